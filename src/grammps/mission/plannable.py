@@ -1,0 +1,198 @@
+"""The plannable form of a mission: a tree of ``&``, ``|``, ``->`` over components.
+
+This is what the grammar compiler (:mod:`grammps.mission.compile`) produces and what the
+mission planner (:mod:`grammps.planner`) searches.
+
+A :class:`Component` is a small problem with a direct solution. It has *slots*: a slot is one
+visit of a goal by one robot chosen from the slot's eligible robots. Every slot of a component
+is visited, except in a ``choose_goal`` component, where exactly one slot is. ``before`` lists
+precedences between slots of the same component, ``(i, j)``: slot ``i`` completes before slot
+``j`` does (waits included, as in the spec's timeline).
+
+===================  =======================================  ================================
+kind                 form                                      slots / before
+===================  =======================================  ================================
+``go``               ``r(g)``                                  one slot, one robot
+``choose_goal``      ``r(g1 | … | gn)``                        one of the slots, all robot r
+``choose_robot``     ``(r1 | … | rm)(g)``                      one slot, robots r1…rm
+``route``            ``r(g1 -> … -> gn)``                      chain ``(0,1), (1,2), …``
+``tsp``              ``r(g1 & … & gn)``                        no precedences
+``ordered_tsp``      a TSP with some precedences               a partial order
+``mtsp``             ``(r1 | … | rm)(g1 & … & gn)``            all slots eligible for all robots
+``constrained_mtsp`` an MTSP with per-slot robot sets and/or   any
+                     precedences
+===================  =======================================  ================================
+
+The tree: :class:`PAnd` (parts never share a robot), :class:`POr` (one part is chosen),
+:class:`PThen` (every visit of a part completes before any visit of the next). Where the tree
+cannot say an order exactly (the spec's "N shape"), a :class:`PAnd` carries explicit
+:class:`Edge` s between slots of its components.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any, TypeAlias
+
+__all__ = [
+    "Component",
+    "Edge",
+    "Kind",
+    "PAnd",
+    "PNode",
+    "POr",
+    "PThen",
+    "Plannable",
+    "SlotRef",
+    "Slot",
+]
+
+
+class Kind(StrEnum):
+    """The kinds of component."""
+
+    GO = "go"
+    CHOOSE_GOAL = "choose_goal"
+    CHOOSE_ROBOT = "choose_robot"
+    ROUTE = "route"
+    TSP = "tsp"
+    ORDERED_TSP = "ordered_tsp"
+    MTSP = "mtsp"
+    CONSTRAINED_MTSP = "constrained_mtsp"
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One visit of ``goal`` by one of ``robots``."""
+
+    goal: str
+    robots: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        if not self.robots:
+            raise ValueError("a slot needs at least one eligible robot")
+
+
+#: (component id, slot index)
+SlotRef: TypeAlias = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Component:
+    """A leaf of the plannable form; see the module docstring for the kinds."""
+
+    id: int
+    kind: Kind
+    slots: tuple[Slot, ...]
+    before: tuple[tuple[int, int], ...] = ()
+
+    @property
+    def robots(self) -> tuple[str, ...]:
+        """Every robot that may take part, in order of first appearance."""
+        return tuple(dict.fromkeys(r for s in self.slots for r in s.robots))
+
+    @property
+    def goals(self) -> tuple[str, ...]:
+        """The goals of the slots, in slot order (repeats kept)."""
+        return tuple(s.goal for s in self.slots)
+
+    @property
+    def one_of(self) -> bool:
+        """True when exactly one slot is visited (``choose_goal``), else every slot is."""
+        return self.kind is Kind.CHOOSE_GOAL
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (JSON-able)."""
+        return {
+            "id": self.id,
+            "kind": self.kind.value,
+            "robots": list(self.robots),
+            "slots": [{"goal": s.goal, "robots": list(s.robots)} for s in self.slots],
+            "before": [list(p) for p in self.before],
+        }
+
+
+@dataclass(frozen=True)
+class Edge:
+    """An explicit precedence: the visit of slot ``before`` completes before that of ``after``."""
+
+    before: SlotRef
+    after: SlotRef
+
+
+@dataclass(frozen=True)
+class PAnd:
+    """All parts; no two parts share a robot. ``edges`` order slots across the parts."""
+
+    parts: tuple[PNode, ...]
+    edges: tuple[Edge, ...] = field(default=())
+
+
+@dataclass(frozen=True)
+class POr:
+    """One of the parts."""
+
+    parts: tuple[PNode, ...]
+
+
+@dataclass(frozen=True)
+class PThen:
+    """The parts in order."""
+
+    parts: tuple[PNode, ...]
+
+
+PNode: TypeAlias = Component | PAnd | POr | PThen
+
+
+def _node_dict(n: PNode) -> dict[str, Any]:
+    if isinstance(n, Component):
+        return {"op": "component", "id": n.id}
+    d: dict[str, Any] = {
+        "op": {PAnd: "and", POr: "or", PThen: "then"}[type(n)],
+        "parts": [_node_dict(p) for p in n.parts],
+    }
+    if isinstance(n, PAnd) and n.edges:
+        d["edges"] = [{"before": list(e.before), "after": list(e.after)} for e in n.edges]
+    return d
+
+
+@dataclass(frozen=True)
+class Plannable:
+    """A compiled mission: the tree, and its components by id (``components[i].id == i``)."""
+
+    root: PNode
+    components: tuple[Component, ...]
+
+    def __post_init__(self) -> None:
+        for i, c in enumerate(self.components):
+            if c.id != i:
+                raise ValueError("components must be numbered 0, 1, … in order")
+
+    def walk(self) -> Iterator[PNode]:
+        """Every node of the tree, parents before children."""
+        stack: list[PNode] = [self.root]
+        while stack:
+            n = stack.pop()
+            yield n
+            if not isinstance(n, Component):
+                stack.extend(reversed(n.parts))
+
+    @property
+    def robots(self) -> tuple[str, ...]:
+        """Every robot named, in order of first appearance."""
+        return tuple(dict.fromkeys(r for c in self.components for r in c.robots))
+
+    @property
+    def goals(self) -> tuple[str, ...]:
+        """Every goal named, in order of first appearance."""
+        return tuple(dict.fromkeys(g for c in self.components for g in c.goals))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (JSON-able): ``{"tree": …, "components": [...]}``."""
+        return {
+            "tree": _node_dict(self.root),
+            "components": [c.to_dict() for c in self.components],
+        }
