@@ -23,7 +23,7 @@ Task(robots=Robot(name='R1'), goals=And(parts=(Goal(name='G1'), Goal(name='G2'))
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TypeAlias
 
@@ -125,12 +125,12 @@ GoalExpr: TypeAlias = Goal | And | Or | Then
 Mission: TypeAlias = Task | And | Or | Then
 
 
-def make(op: type[And] | type[Or] | type[Then], parts: list[Expr] | tuple[Expr, ...]) -> Expr:
+def make(op: type[And] | type[Or] | type[Then], parts: Sequence[Expr]) -> Expr:
     """Build ``op(parts)`` flattened; a single part is returned as it is."""
     flat: list[Expr] = []
     for p in parts:
         if type(p) is op:
-            flat.extend(p.parts)  # type: ignore[union-attr]
+            flat.extend(p.parts)
         else:
             flat.append(p)
     if not flat:

@@ -45,8 +45,8 @@ __all__ = [
     "POr",
     "PThen",
     "Plannable",
-    "SlotRef",
     "Slot",
+    "SlotRef",
 ]
 
 

@@ -1,0 +1,212 @@
+"""The grammar compiler: expected forms, invariants, and preservation of the optimum."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from grammps.mission.ast import And, Goal, Mission, Or, Robot, Task, Then, make
+from grammps.mission.compile import compile_mission, is_plannable
+from grammps.mission.metric import Metric
+from grammps.mission.plannable import Component, Kind, PAnd, POr, PThen
+from grammps.mission.reduce import reduce_mission
+from grammps.mission.reference import TableCosts, VisitNet, optimum
+
+ROBOTS = ["R1", "R2", "R3"]
+GOALS = ["G1", "G2", "G3", "G4", "G5"]
+
+
+def r(name: str) -> Robot:
+    return Robot(name)
+
+
+def g(name: str) -> Goal:
+    return Goal(name)
+
+
+def kinds(m: Mission) -> list[str]:
+    return [c.kind.value for c in compile_mission(m).components]
+
+
+def test_tsp_and_mtsp_recombine() -> None:
+    tsp = make(And, [Task(r("R1"), g(x)) for x in ("G1", "G2", "G3")])
+    assert kinds(tsp) == ["tsp"]  # type: ignore[arg-type]
+    rr = Or((r("R1"), r("R2")))
+    mtsp = make(And, [Task(rr, g(x)) for x in ("G1", "G2")])
+    assert kinds(mtsp) == ["mtsp"]  # type: ignore[arg-type]
+
+
+def test_slide_example() -> None:
+    m = Then(
+        (
+            Task(Or((r("R1"), r("R2"))), And(tuple(g(f"G{i}") for i in range(1, 5)))),
+            Task(And((r("R1"), r("R2"))), g("G5")),
+        )
+    )
+    p = compile_mission(m)
+    assert isinstance(p.root, PThen)
+    first, second = p.root.parts
+    assert isinstance(first, Component) and first.kind is Kind.MTSP
+    assert set(first.goals) == {"G1", "G2", "G3", "G4"}
+    assert isinstance(second, PAnd)
+    assert [c.kind for c in second.parts if isinstance(c, Component)] == [Kind.GO, Kind.GO]
+
+
+def test_trash_example_is_routes_and_choices_per_robot() -> None:
+    m = Task(
+        Or((And((r("R1"), r("R2"))), r("R3"))),
+        Then((g("G1"), Or((g("G2"), g("G3"))))),
+    )
+    p = compile_mission(m)
+    assert isinstance(p.root, POr)
+    team, alone = p.root.parts
+    assert isinstance(team, PAnd) and isinstance(alone, PThen)
+    assert kinds(m) == ["go", "choose_goal", "go", "choose_goal", "go", "choose_goal"]
+    assert is_plannable(p)
+
+
+def test_same_robot_sequence_becomes_route() -> None:
+    m = Then((Task(r("R1"), g("G1")), Task(r("R1"), g("G2")), Task(r("R1"), g("G3"))))
+    p = compile_mission(m)
+    assert isinstance(p.root, Component) and p.root.kind is Kind.ROUTE
+    assert p.root.goals == ("G1", "G2", "G3")
+
+
+def test_n_shape_needs_edges() -> None:
+    # (R2(G2) -> R1(G3)) & (R1(G1) -> R3(G4)): the spec's "N" shape
+    m = And(
+        (
+            Then((Task(r("R2"), g("G2")), Task(r("R1"), g("G3")))),
+            Then((Task(r("R1"), g("G1")), Task(r("R3"), g("G4")))),
+        )
+    )
+    p = compile_mission(m)
+    assert isinstance(p.root, PAnd)
+    assert len(p.root.edges) == 2
+    assert sorted(kinds(m)) == ["go", "go", "tsp"]
+    assert is_plannable(p)
+
+
+def test_choice_of_goal_inside_a_conflict_is_distributed() -> None:
+    m = And((Task(r("R1"), Or((g("G1"), g("G2")))), Task(r("R1"), g("G3"))))
+    p = compile_mission(m)
+    assert isinstance(p.root, POr)
+    assert kinds(m) == ["tsp", "tsp"]
+
+
+# -- property: compiling preserves the reference optimum -------------------------------------
+
+
+def _robot_exprs(draw: st.DrawFn, depth: int) -> Robot | And | Or:
+    if depth == 0 or draw(st.integers(0, 2)) == 0:
+        return r(draw(st.sampled_from(ROBOTS)))
+    op = draw(st.sampled_from([And, Or]))
+    parts = [_robot_exprs(draw, depth - 1) for _ in range(draw(st.integers(2, 3)))]
+    return make(op, parts)  # type: ignore[return-value]
+
+
+def _goal_exprs(draw: st.DrawFn, depth: int) -> Goal | And | Or | Then:
+    if depth == 0 or draw(st.integers(0, 2)) == 0:
+        return g(draw(st.sampled_from(GOALS)))
+    op = draw(st.sampled_from([And, Or, Then]))
+    parts = [_goal_exprs(draw, depth - 1) for _ in range(draw(st.integers(2, 3)))]
+    return make(op, parts)  # type: ignore[return-value]
+
+
+@st.composite
+def small_missions(draw: st.DrawFn) -> Mission:
+    def mission(depth: int) -> Mission:
+        if depth == 0 or draw(st.integers(0, 2)) == 0:
+            return Task(_robot_exprs(draw, 1), _goal_exprs(draw, 2))
+        op = draw(st.sampled_from([And, Or, Then]))
+        parts = [mission(depth - 1) for _ in range(draw(st.integers(2, 3)))]
+        return make(op, parts)  # type: ignore[return-value]
+
+    return mission(2)
+
+
+def _visits(m: Mission) -> int:
+    return sum(1 for k in VisitNet.from_mission(m).kinds if k == "visit")
+
+
+def _work(m: Mission) -> float:
+    """A rough count of executions, to keep the brute force small."""
+    net = VisitNet.from_mission(m)
+    per_robot: dict[str | None, int] = {}
+    for k, rb in zip(net.kinds, net.robot, strict=True):
+        if k == "visit":
+            per_robot[rb] = per_robot.get(rb, 0) + 1
+    return math.prod(math.factorial(n) for n in per_robot.values()) * 2 ** net.kinds.count("or")
+
+
+def _costs(seed: int) -> TableCosts:
+    rng = random.Random(seed)
+    style = rng.choice(["euclid", "table", "unreachable"])
+    names = ROBOTS + GOALS
+    pos = {n: (rng.uniform(0, 10), rng.uniform(0, 10)) for n in names}
+    rc: dict[str, dict[str, float]] = {}
+    gc: dict[str, dict[str, float]] = {}
+    for a in ROBOTS:
+        rc[a] = {b: math.dist(pos[a], pos[b]) for b in GOALS}
+    for a in GOALS:
+        gc[a] = {b: math.dist(pos[a], pos[b]) for b in GOALS}
+    if style != "euclid":
+        for tab in (rc, gc):
+            for a in tab:
+                for b in tab[a]:
+                    if a != b:
+                        tab[a][b] = float(rng.randint(1, 9))
+    if style == "unreachable":
+        for _ in range(3):
+            rc[rng.choice(ROBOTS)][rng.choice(GOALS)] = math.inf
+    speeds = {a: rng.choice([1.0, 1.0, 0.5, 2.0]) for a in ROBOTS}
+    return TableCosts(rc, gc, speeds)
+
+
+METRICS = [Metric(1.0, 0.0), Metric(0.0, 1.0), Metric(1.0, 0.5)]
+
+
+def _assert_same_optimum(m: Mission, seed: int) -> None:
+    p = compile_mission(m)
+    assert is_plannable(p), p
+    costs = _costs(seed)
+    metric = METRICS[seed % len(METRICS)]
+    want = optimum(m, costs, metric, ROBOTS)
+    got = optimum(p, costs, metric, ROBOTS)
+    if want is None:
+        assert got is None
+    else:
+        assert got is not None
+        assert math.isclose(got.cost, want.cost, rel_tol=1e-9, abs_tol=1e-12), (m, want, got)
+
+
+@settings(
+    max_examples=350,
+    deadline=None,
+    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
+)
+@given(small_missions(), st.integers(0, 10_000))
+def test_compile_preserves_optimum(m: Mission, seed: int) -> None:
+    from hypothesis import assume
+
+    assume(_visits(m) <= 7 and _work(m) <= 3000)
+    _assert_same_optimum(m, seed)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_reduced_mission_has_the_same_optimum(seed: int) -> None:
+    rng = random.Random(seed)
+    m = Task(
+        Or((r("R1"), r("R2"))) if rng.random() < 0.5 else And((r("R1"), r("R2"))),
+        make(rng.choice([And, Then]), [g("G1"), Or((g("G2"), g("G3")))]),
+    )
+    costs = _costs(seed)
+    a = optimum(m, costs, Metric(), ROBOTS)  # type: ignore[arg-type]
+    b = optimum(reduce_mission(m), costs, Metric(), ROBOTS)  # type: ignore[arg-type]
+    assert (a is None) == (b is None)
+    if a and b:
+        assert a.cost == b.cost
