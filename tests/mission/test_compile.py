@@ -14,10 +14,8 @@ from grammps.mission.compile import compile_mission, is_plannable
 from grammps.mission.metric import Metric
 from grammps.mission.plannable import Component, Kind, PAnd, POr, PThen
 from grammps.mission.reduce import reduce_mission
-from grammps.mission.reference import TableCosts, VisitNet, optimum
-
-ROBOTS = ["R1", "R2", "R3"]
-GOALS = ["G1", "G2", "G3", "G4", "G5"]
+from grammps.mission.reference import optimum
+from mission_gen import METRICS, ROBOTS, costs_for, small_missions, visits, work
 
 
 def r(name: str) -> Robot:
@@ -101,79 +99,10 @@ def test_choice_of_goal_inside_a_conflict_is_distributed() -> None:
 # -- property: compiling preserves the reference optimum -------------------------------------
 
 
-def _robot_exprs(draw: st.DrawFn, depth: int) -> Robot | And | Or:
-    if depth == 0 or draw(st.integers(0, 2)) == 0:
-        return r(draw(st.sampled_from(ROBOTS)))
-    op = draw(st.sampled_from([And, Or]))
-    parts = [_robot_exprs(draw, depth - 1) for _ in range(draw(st.integers(2, 3)))]
-    return make(op, parts)  # type: ignore[return-value]
-
-
-def _goal_exprs(draw: st.DrawFn, depth: int) -> Goal | And | Or | Then:
-    if depth == 0 or draw(st.integers(0, 2)) == 0:
-        return g(draw(st.sampled_from(GOALS)))
-    op = draw(st.sampled_from([And, Or, Then]))
-    parts = [_goal_exprs(draw, depth - 1) for _ in range(draw(st.integers(2, 3)))]
-    return make(op, parts)  # type: ignore[return-value]
-
-
-@st.composite
-def small_missions(draw: st.DrawFn) -> Mission:
-    def mission(depth: int) -> Mission:
-        if depth == 0 or draw(st.integers(0, 2)) == 0:
-            return Task(_robot_exprs(draw, 1), _goal_exprs(draw, 2))
-        op = draw(st.sampled_from([And, Or, Then]))
-        parts = [mission(depth - 1) for _ in range(draw(st.integers(2, 3)))]
-        return make(op, parts)  # type: ignore[return-value]
-
-    return mission(2)
-
-
-def _visits(m: Mission) -> int:
-    return sum(1 for k in VisitNet.from_mission(m).kinds if k == "visit")
-
-
-def _work(m: Mission) -> float:
-    """A rough count of executions, to keep the brute force small."""
-    net = VisitNet.from_mission(m)
-    per_robot: dict[str | None, int] = {}
-    for k, rb in zip(net.kinds, net.robot, strict=True):
-        if k == "visit":
-            per_robot[rb] = per_robot.get(rb, 0) + 1
-    return math.prod(math.factorial(n) for n in per_robot.values()) * 2 ** net.kinds.count("or")
-
-
-def _costs(seed: int) -> TableCosts:
-    rng = random.Random(seed)
-    style = rng.choice(["euclid", "table", "unreachable"])
-    names = ROBOTS + GOALS
-    pos = {n: (rng.uniform(0, 10), rng.uniform(0, 10)) for n in names}
-    rc: dict[str, dict[str, float]] = {}
-    gc: dict[str, dict[str, float]] = {}
-    for a in ROBOTS:
-        rc[a] = {b: math.dist(pos[a], pos[b]) for b in GOALS}
-    for a in GOALS:
-        gc[a] = {b: math.dist(pos[a], pos[b]) for b in GOALS}
-    if style != "euclid":
-        for tab in (rc, gc):
-            for a in tab:
-                for b in tab[a]:
-                    if a != b:
-                        tab[a][b] = float(rng.randint(1, 9))
-    if style == "unreachable":
-        for _ in range(3):
-            rc[rng.choice(ROBOTS)][rng.choice(GOALS)] = math.inf
-    speeds = {a: rng.choice([1.0, 1.0, 0.5, 2.0]) for a in ROBOTS}
-    return TableCosts(rc, gc, speeds)
-
-
-METRICS = [Metric(1.0, 0.0), Metric(0.0, 1.0), Metric(1.0, 0.5)]
-
-
 def _assert_same_optimum(m: Mission, seed: int) -> None:
     p = compile_mission(m)
     assert is_plannable(p), p
-    costs = _costs(seed)
+    costs = costs_for(seed)
     metric = METRICS[seed % len(METRICS)]
     want = optimum(m, costs, metric, ROBOTS)
     got = optimum(p, costs, metric, ROBOTS)
@@ -193,7 +122,7 @@ def _assert_same_optimum(m: Mission, seed: int) -> None:
 def test_compile_preserves_optimum(m: Mission, seed: int) -> None:
     from hypothesis import assume
 
-    assume(_visits(m) <= 7 and _work(m) <= 3000)
+    assume(visits(m) <= 7 and work(m) <= 3000)
     _assert_same_optimum(m, seed)
 
 
@@ -204,7 +133,7 @@ def test_reduced_mission_has_the_same_optimum(seed: int) -> None:
         Or((r("R1"), r("R2"))) if rng.random() < 0.5 else And((r("R1"), r("R2"))),
         make(rng.choice([And, Then]), [g("G1"), Or((g("G2"), g("G3")))]),
     )
-    costs = _costs(seed)
+    costs = costs_for(seed)
     a = optimum(m, costs, Metric(), ROBOTS)  # type: ignore[arg-type]
     b = optimum(reduce_mission(m), costs, Metric(), ROBOTS)  # type: ignore[arg-type]
     assert (a is None) == (b is None)

@@ -103,11 +103,38 @@ class Component:
         """True when exactly one slot is visited (``choose_goal``), else every slot is."""
         return self.kind is Kind.CHOOSE_GOAL
 
+    def text(self) -> str:
+        """The component in mission syntax, precedences that the syntax cannot say appended.
+
+        >>> Component(0, Kind.MTSP, (Slot("G1", ("R1", "R2")), Slot("G2", ("R1", "R2")))).text()
+        '(R1 | R2)(G1 & G2)'
+        """
+
+        def team(rs: tuple[str, ...]) -> str:
+            return rs[0] if len(rs) == 1 else "(" + " | ".join(rs) + ")"
+
+        names = [s.goal for s in self.slots]
+        label = [
+            f"{g}#{i}" if names.count(g) > 1 else g for i, g in enumerate(names)
+        ]  # repeated goals are told apart by slot index
+        same = all(s.robots == self.slots[0].robots for s in self.slots)
+        if self.kind is Kind.ROUTE:
+            return f"{team(self.slots[0].robots)}({' -> '.join(names)})"
+        if same:
+            sep = " | " if self.one_of else " & "
+            body = f"{team(self.slots[0].robots)}({sep.join(names)})"
+        else:
+            body = " & ".join(f"{team(s.robots)}({s.goal})" for s in self.slots)
+        if self.before:
+            body += " with " + ", ".join(f"{label[a]} before {label[b]}" for a, b in self.before)
+        return body
+
     def to_dict(self) -> dict[str, Any]:
         """Plain data (JSON-able)."""
         return {
             "id": self.id,
             "kind": self.kind.value,
+            "text": self.text(),
             "robots": list(self.robots),
             "slots": [{"goal": s.goal, "robots": list(s.robots)} for s in self.slots],
             "before": [list(p) for p in self.before],

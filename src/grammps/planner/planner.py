@@ -1,0 +1,796 @@
+"""The central mission planner: optimal plans over the plannable form, and replanning.
+
+The planner holds the compiled mission (:class:`~grammps.mission.plannable.Plannable`) for the
+whole life of a mission. Progress is recorded *on* that structure, never by recompiling: reached
+slots are marked done (and the ``|`` branches they are in are committed), failed robots are
+struck from the slots' robot sets, unreachable slots are set aside while they stay unreachable.
+Each :meth:`MissionPlanner.plan` traverses the live part of the structure:
+
+* a component is solved by its component solver (direct for go / choices / routes, exact
+  dynamic programming or annealing for TSP and MTSP);
+* an ``|`` takes its best branch; an ``&`` of independent parts combines its parts' optima
+  (max for ``minmax``, sum for ``sum``);
+* a part whose components interact through time (``->``, explicit edges, a weighted metric over
+  an ``&``) is solved exactly by branch and bound over its executions
+  (:func:`grammps.planner.flat.solve_exact`) when that finishes within its share of the time
+  limit, and otherwise part by part in order, each from the state the previous leaves.
+
+Component solutions are cached by the costs they were computed from, so a replan after a
+change re-optimizes only the components whose costs changed, warm-started from their last
+solution. Every plan's cost is computed by the spec's timeline from its routes
+(:func:`grammps.planner.flat.evaluate`), whatever found it; ``optimal`` is true only when every
+part of the search was exact.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from grammps.mission.ast import Mission
+from grammps.mission.compile import compile_mission
+from grammps.mission.metric import INF, Metric, TravelCosts
+from grammps.mission.plannable import Component, PAnd, Plannable, PNode, POr, PThen, SlotRef
+from grammps.planner import components as comp_solvers
+from grammps.planner.flat import FlatProblem, FlatSolution, SearchTimeout, evaluate, solve_exact
+from grammps.planner.result import Event, EventKind, Plan, Unreachable
+
+__all__ = ["MissionPlanner", "PlannerParams"]
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Parameters of the mission planner.
+
+    Parameters
+    ----------
+    time_limit
+        Seconds for one plan (the search stops and returns its best plan).
+    seed
+        Seed of the annealing (plans are reproducible for a given seed).
+    exact_slots
+        Parts with more slots than this are not searched exhaustively as a whole (their
+        components still are, where their solvers can).
+    replan_share
+        Share of ``time_limit`` a warm-started replan of an annealed component may use.
+    """
+
+    time_limit: float = 2.0
+    seed: int = 0
+    exact_slots: int = 12
+    replan_share: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not (self.time_limit > 0 and math.isfinite(self.time_limit)):
+            raise ValueError("time_limit must be a positive number of seconds")
+        if self.exact_slots < 0:
+            raise ValueError("exact_slots must be >= 0")
+        if not 0 < self.replan_share <= 1:
+            raise ValueError("replan_share must be in (0, 1]")
+
+
+# -- the live view of the structure ---------------------------------------------------------
+
+
+@dataclass(eq=False)
+class _LComp:
+    comp: Component
+    slots: list[int]  # pending slot indices of comp
+    robots: list[list[str]]  # eligible (not failed) robots per pending slot
+    before: list[tuple[int, int]]  # between positions in `slots`
+    one_of: bool = False  # exactly one slot is visited (a choice of goal)
+
+    @property
+    def refs(self) -> list[SlotRef]:
+        return [(self.comp.id, i) for i in self.slots]
+
+
+@dataclass(eq=False)
+class _LGroup:
+    op: str  # "and" | "or" | "then"
+    parts: list[_LNode]
+    node: PNode
+    edges: list[tuple[SlotRef, SlotRef]] = field(default_factory=list)
+
+
+_LNode = _LComp | _LGroup
+
+
+def _refs(n: _LNode) -> list[SlotRef]:
+    if isinstance(n, _LComp):
+        return n.refs
+    return [r for p in n.parts for r in _refs(p)]
+
+
+def _robots(n: _LNode) -> set[str]:
+    if isinstance(n, _LComp):
+        return {r for rs in n.robots for r in rs}
+    return set().union(*(_robots(p) for p in n.parts))
+
+
+def _choices(n: _LNode) -> Iterator[tuple[list[SlotRef], list[tuple[SlotRef, SlotRef]]]]:
+    """Every choice of the ``|`` under ``n``: chosen slots and the precedences among them."""
+    if isinstance(n, _LComp):
+        refs = n.refs
+        if n.one_of:
+            for r in refs:
+                yield [r], []
+        else:
+            yield refs, [(refs[a], refs[b]) for a, b in n.before]
+        return
+    if n.op == "or":
+        for p in n.parts:
+            yield from _choices(p)
+        return
+    for combo in itertools.product(*(list(_choices(p)) for p in n.parts)):
+        slots = [s for ss, _ in combo for s in ss]
+        prec = [q for _, qs in combo for q in qs]
+        if n.op == "then":
+            for (a, _), (b, _) in itertools.pairwise(combo):
+                prec.extend((x, y) for x in a for y in b)
+        chosen = set(slots)
+        prec.extend((a, b) for a, b in n.edges if a in chosen and b in chosen)
+        yield slots, prec
+
+
+def _count_choices(n: _LNode) -> int:
+    if isinstance(n, _LComp):
+        return len(n.slots) if n.one_of else 1
+    counts = [_count_choices(p) for p in n.parts]
+    return sum(counts) if n.op == "or" else math.prod(counts)
+
+
+def _precedences(n: _LNode, chosen: set[SlotRef]) -> list[tuple[SlotRef, SlotRef]]:
+    """The precedences among the chosen slots of a live tree."""
+    out: list[tuple[SlotRef, SlotRef]] = []
+    if isinstance(n, _LComp):
+        refs = n.refs
+        out.extend((refs[a], refs[b]) for a, b in n.before if refs[a] in chosen)
+        return [(a, b) for a, b in out if b in chosen]
+    for p in n.parts:
+        out.extend(_precedences(p, chosen))
+    if n.op == "then":
+        sets = [[r for r in _refs(p) if r in chosen] for p in n.parts]
+        for i, a in enumerate(sets):
+            for b in sets[i + 1 :]:
+                out.extend((x, y) for x in a for y in b)
+    out.extend((a, b) for a, b in n.edges if a in chosen and b in chosen)
+    return out
+
+
+# -- solutions -------------------------------------------------------------------------------
+
+
+@dataclass
+class _Sol:
+    routes: dict[str, list[SlotRef]]
+    optimal: bool
+
+
+class MissionPlanner:
+    """Plans a mission for a team of robots, and keeps planning as it executes.
+
+    Parameters
+    ----------
+    mission
+        The mission (compiled on the spot) or its plannable form.
+    robots
+        Every robot of the team (idle ones included), in a fixed order.
+    costs
+        Travel costs from each robot's *current* position, between goals, and robot speeds.
+    metric
+        ``Metric()`` is min-max.
+
+    Examples
+    --------
+    >>> from grammps.mission.reference import TableCosts
+    >>> from grammps.mission.ast import And, Goal, Robot, Task
+    >>> costs = TableCosts({"R1": {"G1": 2.0, "G2": 5.0}}, {"G1": {"G2": 1.0}}, symmetric=True)
+    >>> planner = MissionPlanner(Task(Robot("R1"), And((Goal("G1"), Goal("G2")))), ["R1"], costs)
+    >>> plan = planner.plan()
+    >>> plan.routes, plan.cost, plan.optimal
+    ({'R1': ['G1', 'G2']}, 3.0, True)
+    """
+
+    def __init__(
+        self,
+        mission: Mission | Plannable,
+        robots: Sequence[str],
+        costs: TravelCosts,
+        metric: Metric | None = None,
+        params: PlannerParams | None = None,
+    ) -> None:
+        self.plannable = mission if isinstance(mission, Plannable) else compile_mission(mission)
+        self.robots = list(dict.fromkeys(robots))
+        missing = [r for r in self.plannable.robots if r not in self.robots]
+        if missing:
+            raise ValueError(f"the mission names robots not in the team: {missing}")
+        self.costs = costs
+        self.metric = metric or Metric()
+        self.params = params or PlannerParams()
+        self.done: dict[SlotRef, tuple[str, float | None]] = {}
+        self.failed: set[str] = set()
+        self._committed: dict[int, int] = {}  # id(POr node) -> chosen branch index
+        self._or_path: dict[int, list[tuple[POr, int]]] = {}
+        self._then_path: dict[int, list[tuple[PThen, int]]] = {}
+        self._edges_into: dict[SlotRef, list[SlotRef]] = {}
+        self._index(self.plannable.root, [], [])
+        self._cache: dict[tuple[object, ...], tuple[bytes, _Sol]] = {}
+        self._memo_rg: dict[tuple[str, str], float] = {}
+        self._memo_gg: dict[tuple[str, str], float] = {}
+        self._reported: set[Unreachable] = set()
+        self._last: Plan | None = None
+        self._deadline = 0.0
+        self._exact = True
+        self._warm = False
+
+    # -- structure bookkeeping --------------------------------------------------------------
+
+    def _index(self, n: PNode, ors: list[tuple[POr, int]], thens: list[tuple[PThen, int]]) -> None:
+        if isinstance(n, Component):
+            self._or_path[n.id] = list(ors)
+            self._then_path[n.id] = list(thens)
+            return
+        if isinstance(n, PAnd):
+            for e in n.edges:
+                self._edges_into.setdefault(e.after, []).append(e.before)
+        for i, p in enumerate(n.parts):
+            self._index(
+                p,
+                [*ors, (n, i)] if isinstance(n, POr) else ors,
+                [*thens, (n, i)] if isinstance(n, PThen) else thens,
+            )
+
+    def _live(self, n: PNode) -> _LNode | None:
+        """The part of ``n`` still to do (None when it is all done)."""
+        if isinstance(n, Component):
+            if n.one_of and any((n.id, i) in self.done for i in range(len(n.slots))):
+                return None
+            pending = [i for i in range(len(n.slots)) if (n.id, i) not in self.done]
+            if not pending:
+                return None
+            pos = {i: k for k, i in enumerate(pending)}
+            return _LComp(
+                n,
+                pending,
+                [[r for r in n.slots[i].robots if r not in self.failed] for i in pending],
+                [(pos[a], pos[b]) for a, b in n.before if a in pos and b in pos],
+                n.one_of,
+            )
+        if isinstance(n, POr) and id(n) in self._committed:
+            return self._live(n.parts[self._committed[id(n)]])
+        parts = [q for q in (self._live(p) for p in n.parts) if q is not None]
+        if len(parts) <= 1:
+            return parts[0] if parts else None
+        op = "and" if isinstance(n, PAnd) else "or" if isinstance(n, POr) else "then"
+        edges = []
+        if isinstance(n, PAnd):
+            edges = [(e.before, e.after) for e in n.edges if e.before not in self.done]
+        return _LGroup(op, parts, n, edges)
+
+    def _pending_subtree(self, n: PNode) -> bool:
+        return self._live(n) is not None
+
+    def _can_complete(self, ref: SlotRef) -> bool:
+        """True when every visit that must precede slot ``ref`` is done."""
+        cid, i = ref
+        comp = self.plannable.components[cid]
+        if any(b == i and (cid, a) not in self.done for a, b in comp.before):
+            return False
+        if any(p not in self.done for p in self._edges_into.get(ref, [])):
+            return False
+        for then, k in self._then_path[cid]:
+            if any(self._pending_subtree(p) for p in then.parts[:k]):
+                return False
+        return True
+
+    # -- costs -------------------------------------------------------------------------------
+
+    def _rg(self, r: str, g: str) -> float:
+        key = (r, g)
+        v = self._memo_rg.get(key)
+        if v is None:
+            v = float(self.costs.robot_to_goal(r, g))
+            self._memo_rg[key] = v
+        return v
+
+    def _gg(self, a: str, b: str) -> float:
+        if a == b:
+            return 0.0
+        key = (a, b)
+        v = self._memo_gg.get(key)
+        if v is None:
+            v = float(self.costs.goal_to_goal(a, b))
+            self._memo_gg[key] = v
+        return v
+
+    def update_costs(self, costs: TravelCosts | None = None) -> None:
+        """The costs have changed (robots moved, the map changed): forget the fetched ones.
+
+        Component solutions stay cached; the next :meth:`plan` re-solves only the components
+        whose cost matrices differ.
+        """
+        if costs is not None:
+            self.costs = costs
+        self._memo_rg.clear()
+        self._memo_gg.clear()
+
+    def _problem(
+        self,
+        slots: Sequence[SlotRef],
+        prec: Sequence[tuple[SlotRef, SlotRef]],
+        robots_of: dict[SlotRef, list[str]],
+        entry: dict[str, tuple[str | None, float]] | None = None,
+        release: float = 0.0,
+    ) -> tuple[FlatProblem, list[str]]:
+        """A flat problem over ``slots``; also returns its goal names (by local index)."""
+        goals = list(dict.fromkeys(self._goal(s) for s in slots))
+        gi = {g: k for k, g in enumerate(goals)}
+        m, k = len(self.robots), len(goals)
+        entry = entry or {}
+        involved = {r for s in slots for r in robots_of[s]}
+        # Each robot's start row holds its costs from where it enters: its current position,
+        # or the goal it entered at; so every robot starts at "position -1".
+        start = np.full((m, k), INF)
+        for ri, r in enumerate(self.robots):
+            at = entry.get(r, (None, 0.0))[0]
+            if r in involved:
+                for g, j in gi.items():
+                    start[ri, j] = self._rg(r, g) if at is None else self._gg(at, g)
+        goal = np.zeros((k, k))
+        for a, i in gi.items():
+            for b, j in gi.items():
+                if i != j:
+                    goal[i, j] = self._gg(a, b)
+        idx = {s: n for n, s in enumerate(slots)}
+        rix = {r: n for n, r in enumerate(self.robots)}
+        p = FlatProblem(
+            slot_goal=[gi[self.plannable.components[c].slots[i].goal] for c, i in slots],
+            slot_robots=[[rix[r] for r in robots_of[s]] for s in slots],
+            prec=[(idx[a], idx[b]) for a, b in prec if a in idx and b in idx],
+            start_cost=start,
+            goal_cost=goal,
+            speed=np.array([float(self.costs.speed(r)) for r in self.robots]),
+            entry_pos=[-1] * m,
+            entry_clock=[entry.get(r, (None, 0.0))[1] for r in self.robots],
+            release=release,
+        )
+        return p, goals
+
+    # -- unreachable slots -------------------------------------------------------------------
+
+    def _dead(self, n: _LNode) -> set[SlotRef]:
+        """Slots that no eligible robot can reach, directly or by way of other goals."""
+        robots_of = self._robots_of(n)
+        goals = list(dict.fromkeys(self._goal(s) for s in robots_of))
+        reach: dict[str, set[str]] = {}
+        for r in {r for rs in robots_of.values() for r in rs}:
+            seen = {g for g in goals if math.isfinite(self._rg(r, g))}
+            frontier = list(seen)
+            while frontier:
+                a = frontier.pop()
+                for b in goals:
+                    if b not in seen and math.isfinite(self._gg(a, b)):
+                        seen.add(b)
+                        frontier.append(b)
+            reach[r] = seen
+        return {s for s, rs in robots_of.items() if not any(self._goal(s) in reach[r] for r in rs)}
+
+    def _prune(self, n: _LNode, dead: set[SlotRef], dropped: list[SlotRef]) -> _LNode | None:
+        """Take out what cannot be done: infeasible ``|`` branches where another is feasible,
+        else the unreachable slots themselves (recorded in ``dropped``)."""
+        if isinstance(n, _LComp):
+            alive = [k for k, ref in enumerate(n.refs) if ref not in dead]
+            if n.one_of:
+                if alive:
+                    keep = alive
+                else:
+                    dropped.extend(n.refs)
+                    return None
+            else:
+                dropped.extend(ref for ref in n.refs if ref in dead)
+                keep = alive
+            if not keep:
+                return None
+            pos = {k: j for j, k in enumerate(keep)}
+            return _LComp(
+                n.comp,
+                [n.slots[k] for k in keep],
+                [n.robots[k] for k in keep],
+                [(pos[a], pos[b]) for a, b in n.before if a in pos and b in pos],
+                n.one_of,
+            )
+        if n.op == "or":
+            feasible = [p for p in n.parts if self._feasible(p, dead)]
+            candidates = feasible or n.parts
+            parts = []
+            for p in candidates:
+                sub: list[SlotRef] = []
+                q = self._prune(p, dead, sub)
+                if q is not None:
+                    parts.append(q)
+                if not feasible:
+                    dropped.extend(sub)
+            dropped[:] = list(dict.fromkeys(dropped))
+            if not parts:
+                return None
+            return parts[0] if len(parts) == 1 else _LGroup("or", parts, n.node)
+        kept = [q for q in (self._prune(p, dead, dropped) for p in n.parts) if q is not None]
+        if not kept:
+            return None
+        if len(kept) == 1:
+            return kept[0]
+        ok = set().union(*(set(_refs(q)) for q in kept))
+        edges = [(a, b) for a, b in n.edges if a in ok and b in ok]
+        return _LGroup(n.op, kept, n.node, edges)
+
+    def _feasible(self, n: _LNode, dead: set[SlotRef]) -> bool:
+        if isinstance(n, _LComp):
+            refs = n.refs
+            if n.one_of:
+                return any(r not in dead for r in refs)
+            return all(r not in dead for r in refs)
+        if n.op == "or":
+            return any(self._feasible(p, dead) for p in n.parts)
+        return all(self._feasible(p, dead) for p in n.parts)
+
+    # -- solving -----------------------------------------------------------------------------
+
+    def _robots_of(self, n: _LNode) -> dict[SlotRef, list[str]]:
+        if isinstance(n, _LComp):
+            return dict(zip(n.refs, n.robots, strict=True))
+        out: dict[SlotRef, list[str]] = {}
+        for p in n.parts:
+            out.update(self._robots_of(p))
+        return out
+
+    def _evaluate(
+        self,
+        n: _LNode,
+        routes: dict[str, list[SlotRef]],
+        entry: dict[str, tuple[str | None, float]] | None = None,
+        release: float = 0.0,
+    ) -> FlatSolution | None:
+        """The timeline of ``routes`` under the precedences of ``n`` (None: infeasible).
+
+        The solution's slot indices count the routes' slots robot by robot, in route order.
+        """
+        chosen = {s for rt in routes.values() for s in rt}
+        slots = [s for r in self.robots for s in routes.get(r, [])]
+        robots_of = {s: [r] for r, rt in routes.items() for s in rt}
+        p, _ = self._problem(slots, _precedences(n, chosen), robots_of, entry, release)
+        idx = {s: k for k, s in enumerate(slots)}
+        return evaluate(p, [[idx[s] for s in routes.get(r, [])] for r in self.robots], self.metric)
+
+    def _solve(self, n: _LNode) -> _Sol | None:
+        """Best solution of a live subtree, all its robots entering from where they are."""
+        if isinstance(n, _LComp):
+            return self._solve_component(n, None)
+        if n.op == "or":
+            best: tuple[float, _Sol] | None = None
+            for p in n.parts:
+                s = self._solve(p)
+                if s is None:
+                    continue
+                ev = self._evaluate(p, s.routes)
+                if ev is not None and (best is None or ev.cost < best[0]):
+                    best = (ev.cost, s)
+            return None if best is None else best[1]
+        separable = (
+            n.op == "and" and not n.edges and (self.metric.alpha == 0 or self.metric.beta == 0)
+        )
+        if separable:
+            sols = [self._solve(p) for p in n.parts]
+            if any(s is None for s in sols):
+                return None
+            routes: dict[str, list[SlotRef]] = {}
+            for s in sols:
+                assert s is not None
+                routes.update(s.routes)
+            return _Sol(routes, all(s.optimal for s in sols if s is not None))
+        return self._solve_coupled(n)
+
+    def _solve_coupled(self, n: _LGroup) -> _Sol | None:
+        """A part whose pieces interact in time: exact search if small, else piece by piece."""
+        n_slots = len(_refs(n))
+        incumbent: _Sol | None = None
+        if n_slots <= self.params.exact_slots and _count_choices(n) <= 64:
+            key = ("coupled", id(n.node), tuple(_refs(n)))
+            sol, complete = self._exact_over_choices(n, key)
+            if complete:
+                return sol  # the optimum, or None: proved infeasible
+            incumbent = sol
+        heur = self._sequential(n, None, 0.0)
+        self._exact = False
+        if incumbent is None:
+            return heur
+        if heur is None:
+            return incumbent
+        a, b = self._evaluate(n, incumbent.routes), self._evaluate(n, heur.routes)
+        if a is None:
+            return heur
+        if b is None:
+            return incumbent
+        return incumbent if a.cost <= b.cost else heur
+
+    def _exact_over_choices(self, n: _LNode, key: tuple[object, ...]) -> tuple[_Sol | None, bool]:
+        """The best solution over every choice of ``n``, and whether the search completed."""
+        robots_of = self._robots_of(n)
+        problems = []
+        for slots, prec in _choices(n):
+            p, _goals = self._problem(slots, prec, robots_of)
+            problems.append((slots, p))
+        fingerprint = b"".join(
+            p.start_cost.tobytes() + p.goal_cost.tobytes() + p.speed.tobytes() for _, p in problems
+        )
+        cached = self._cache.get(key)
+        if cached is not None and cached[0] == fingerprint:
+            return cached[1], True
+        share = max(0.05, 0.5 * (self._deadline - time.perf_counter()))
+        deadline = time.perf_counter() + share
+        best: tuple[float, _Sol] | None = None
+        timed_out = False
+        for slots, p in problems:
+            ub = INF if best is None else best[0]
+            try:
+                fs = solve_exact(p, self.metric, upper_bound=ub, deadline=deadline)
+            except SearchTimeout as t:
+                fs = t.incumbent
+                timed_out = True
+            if fs is not None and (best is None or fs.cost < best[0]):
+                routes = {
+                    self.robots[r]: [slots[s] for s in rt] for r, rt in enumerate(fs.routes) if rt
+                }
+                best = (fs.cost, _Sol(routes, True))
+            if timed_out:
+                break
+        if best is None:
+            return None, not timed_out
+        best[1].optimal = not timed_out
+        if not timed_out:
+            self._cache[key] = (fingerprint, best[1])
+        return best[1], not timed_out
+
+    def _sequential(
+        self, n: _LNode, entry: dict[str, tuple[str | None, float]] | None, release: float
+    ) -> _Sol | None:
+        """Solve the pieces one after another, each from the state the previous leaves."""
+        entry = dict(entry or {})
+        if isinstance(n, _LComp):
+            return self._solve_component(n, entry)
+        if n.op == "or":
+            best: tuple[float, _Sol] | None = None
+            for p in n.parts:
+                s = self._sequential(p, entry, release)
+                if s is None:
+                    continue
+                ev = self._evaluate(p, s.routes, entry, release)
+                if ev is not None and (best is None or ev.cost < best[0]):
+                    best = (ev.cost, s)
+            return None if best is None else best[1]
+        routes: dict[str, list[SlotRef]] = {}
+        if n.op == "and":
+            for p in n.parts:
+                s = self._sequential(p, entry, release)
+                if s is None:
+                    return None
+                for r, rt in s.routes.items():
+                    routes.setdefault(r, []).extend(rt)
+            return _Sol(routes, False)
+        done_parts: list[_LNode] = []
+        for p in n.parts:
+            s = self._sequential(p, entry, release)
+            if s is None:
+                return None
+            for r, rt in s.routes.items():
+                routes.setdefault(r, []).extend(rt)
+            done_parts.append(p)
+            ev = self._evaluate(_LGroup("then", done_parts, n.node), routes)
+            if ev is None:
+                return None
+            release = ev.makespan
+            for ri, r in enumerate(self.robots):
+                if routes.get(r):
+                    last = routes[r][-1]
+                    g = self.plannable.components[last[0]].slots[last[1]].goal
+                    entry[r] = (g, ev.exit_clock[ri])
+        return _Sol(routes, False)
+
+    def _solve_component(
+        self, c: _LComp, entry: dict[str, tuple[str | None, float]] | None
+    ) -> _Sol | None:
+        robots_of = dict(zip(c.refs, c.robots, strict=True))
+        refs = c.refs
+        prec = [(refs[a], refs[b]) for a, b in c.before]
+        if c.one_of:
+            best: tuple[float, _Sol] | None = None
+            for ref in refs:
+                s = self._solve_component(_LComp(c.comp, [ref[1]], [robots_of[ref]], []), entry)
+                if s is None:
+                    continue
+                ev = self._evaluate(_LComp(c.comp, [ref[1]], [robots_of[ref]], []), s.routes, entry)
+                if ev is not None and (best is None or ev.cost < best[0]):
+                    best = (ev.cost, s)
+            return None if best is None else best[1]
+        p, _ = self._problem(refs, prec, robots_of, entry)
+        fingerprint = p.start_cost.tobytes() + p.goal_cost.tobytes() + p.speed.tobytes()
+        fingerprint += np.asarray(p.entry_clock).tobytes()
+        key = ("comp", c.comp.id, tuple(refs), tuple(map(tuple, c.robots)))
+        cached = self._cache.get(key)
+        if cached is not None and cached[0] == fingerprint:
+            if not cached[1].optimal:
+                self._exact = False
+            return cached[1]
+        warm = None
+        if cached is not None:
+            idx = {s: k for k, s in enumerate(refs)}
+            warm = [[idx[s] for s in cached[1].routes.get(r, []) if s in idx] for r in self.robots]
+        remaining = max(1e-3, self._deadline - time.perf_counter())
+        budget = (
+            remaining
+            if warm is None
+            else min(remaining, self.params.replan_share * self.params.time_limit)
+        )
+        res = comp_solvers.solve(
+            p,
+            self.metric,
+            time_limit=budget,
+            seed=self.params.seed,
+            warm_start=warm,
+        )
+        if res is None:
+            return None
+        routes_idx, optimal = res
+        routes = {self.robots[r]: [refs[s] for s in rt] for r, rt in enumerate(routes_idx) if rt}
+        sol = _Sol(routes, optimal)
+        if not optimal:
+            self._exact = False
+        self._cache[key] = (fingerprint, sol)
+        return sol
+
+    # -- the public life cycle ---------------------------------------------------------------
+
+    def plan(self) -> Plan:
+        """Plan the rest of the mission from the robots' current positions."""
+        t0 = time.perf_counter()
+        self._deadline = t0 + self.params.time_limit
+        self._exact = True
+        live = self._live(self.plannable.root)
+        if live is None:
+            self._last = Plan({r: [] for r in self.robots}, {r: [] for r in self.robots},
+                              0.0, 0.0, 0.0, True, (), time.perf_counter() - t0)  # fmt: skip
+            return self._last
+        dead = self._dead(live)
+        dropped: list[SlotRef] = []
+        pruned = self._prune(live, dead, dropped) if dead else live
+        unreachable = tuple(self._unreachable(ref) for ref in dropped)
+        sol = self._solve(pruned) if pruned is not None else _Sol({}, True)
+        ev = None
+        if sol is not None and pruned is not None:
+            ev = self._evaluate(pruned, sol.routes)
+        if sol is None or (pruned is not None and ev is None):
+            # nothing feasible even among reachable slots (e.g. goals cut off from each other)
+            refs = _refs(live)
+            unreachable = tuple(self._unreachable(r, "no feasible execution") for r in refs)
+            sol, ev = _Sol({}, True), None
+        routes = {r: [] for r in self.robots}  # type: dict[str, list[str]]
+        times = {r: [] for r in self.robots}  # type: dict[str, list[float]]
+        slots = {r: list(sol.routes.get(r, [])) for r in self.robots}
+        k = 0  # slot index in the evaluation: robot by robot, in route order
+        for r in self.robots:
+            for s in slots[r]:
+                routes[r].append(self._goal(s))
+                if ev is not None:
+                    times[r].append(ev.completion[k])
+                k += 1
+        makespan = ev.makespan if ev is not None else 0.0
+        travel = ev.travel if ev is not None else 0.0
+        cost: float | None = ev.cost if ev is not None else 0.0
+        if unreachable:
+            cost = None
+        self._last = Plan(
+            routes=routes,
+            times=times,
+            cost=cost,
+            makespan=makespan,
+            travel=travel,
+            optimal=self._exact and sol.optimal,
+            unreachable=unreachable,
+            plan_seconds=time.perf_counter() - t0,
+            slots=slots,
+        )
+        return self._last
+
+    def replan(self) -> Plan:
+        """Plan again with the current costs (cached components are reused where unchanged)."""
+        self.update_costs()
+        return self.plan()
+
+    @property
+    def last_plan(self) -> Plan | None:
+        """The most recent plan, if any."""
+        return self._last
+
+    @property
+    def finished(self) -> bool:
+        """True when nothing of the mission is left to do."""
+        return self._live(self.plannable.root) is None
+
+    def assignments(self) -> dict[str, str | None]:
+        """Each robot's next goal in the current plan (None: nothing to do)."""
+        if self._last is None:
+            self.plan()
+        assert self._last is not None
+        return {r: (None if r in self.failed else g) for r, g in self._last.next_goals().items()}
+
+    def _clause(self, ref: SlotRef) -> str:
+        return self.plannable.components[ref[0]].text()
+
+    def _unreachable(self, ref: SlotRef, reason: str = "unreachable") -> Unreachable:
+        g = self.plannable.components[ref[0]].slots[ref[1]].goal
+        comp = self.plannable.components[ref[0]]
+        rs = [r for r in comp.slots[ref[1]].robots if r not in self.failed]
+        if not rs:
+            reason = "no robot left"
+        return Unreachable(g, self._clause(ref), reason)
+
+    def unreachable_events(self, plan: Plan) -> list[Event]:
+        """Events for visits newly unreachable, or reachable again, since the last call."""
+        now = set(plan.unreachable)
+        events = [
+            Event(EventKind.UNREACHABLE, u.to_dict())
+            for u in plan.unreachable
+            if u not in self._reported
+        ]
+        events += [Event(EventKind.REACHABLE_AGAIN, u.to_dict()) for u in self._reported - now]
+        self._reported = now
+        return events
+
+    def goal_reached(self, robot: str, goal: str, time_: float | None = None) -> list[Event]:
+        """``robot`` stands on ``goal``: mark the visit done (if it may complete now).
+
+        The visit is the first slot of the robot's current route with that goal, else any
+        pending slot of that goal open to the robot. Returns the events (``goal_reached``, or
+        ``waiting`` when the visit must wait for others to complete first).
+        """
+        if self._last is None:
+            self.plan()
+        assert self._last is not None
+        cands = [s for s in self._last.slots.get(robot, []) if self._goal(s) == goal]
+        live = self._live(self.plannable.root)
+        if not cands and live is not None:
+            cands = [
+                s
+                for s, rs in self._robots_of(live).items()
+                if self._goal(s) == goal and robot in rs
+            ]
+        for ref in cands:
+            if ref in self.done:
+                continue
+            if not self._can_complete(ref):
+                return [Event(EventKind.WAITING, {"robot": robot, "goal": goal, "time": time_})]
+            self.done[ref] = (robot, time_)
+            for por, k in self._or_path[ref[0]]:
+                self._committed.setdefault(id(por), k)
+            events = [Event(EventKind.GOAL_REACHED, {"robot": robot, "goal": goal, "time": time_})]
+            if self.finished:
+                events.append(Event(EventKind.MISSION_COMPLETE, {"time": time_}))
+            return events
+        return []
+
+    def _goal(self, ref: SlotRef) -> str:
+        return self.plannable.components[ref[0]].slots[ref[1]].goal
+
+    def robot_failed(self, robot: str, time_: float | None = None) -> list[Event]:
+        """``robot`` is out: its unfinished visits go to the others (the next plan says how)."""
+        if robot in self.failed:
+            return []
+        taken = list(self._last.routes.get(robot, [])) if self._last else []
+        self.failed.add(robot)
+        self._cache.clear()
+        return [Event(EventKind.ROBOT_FAILED, {"robot": robot, "time": time_, "unfinished": taken})]
