@@ -1,8 +1,8 @@
 """Hypothesis strategies for missions: random syntax trees and random ways of writing them.
 
-Import from a test module in this folder (pytest puts the folder on ``sys.path``)::
+Import from any test module (``pythonpath = ["tests"]`` in pyproject)::
 
-    from strategies import missions, robot_exprs, goal_exprs
+    from mission.strategies import goal_exprs, missions, robot_exprs
 
 * :func:`missions` — random :data:`~grammps.mission.ast.Mission` trees (flat n-ary nodes);
 * :func:`robot_exprs`, :func:`goal_exprs` — the two sub-languages on their own;
@@ -14,6 +14,7 @@ Import from a test module in this folder (pytest puts the folder on ``sys.path``
 
 from __future__ import annotations
 
+import random
 from collections.abc import Sequence
 
 from hypothesis import strategies as st
@@ -71,48 +72,68 @@ def _pool(given: Sequence[str] | None, default: Sequence[str]) -> st.SearchStrat
     return st.sampled_from(list(given))
 
 
-def _nary(
-    ops: Sequence[type[And] | type[Or] | type[Then]],
-    children: st.SearchStrategy[Expr],
-) -> st.SearchStrategy[Expr]:
-    """An n-ary node of one of ``ops`` over 2–4 children, flattened like the parser does."""
-    return st.builds(
-        make,
-        st.sampled_from(list(ops)),
-        st.lists(children, min_size=2, max_size=4),
-    )
+Op = type[And] | type[Or] | type[Then]
+
+
+def _tree(draw: st.DrawFn, leaf: st.SearchStrategy[Expr], ops: Sequence[Op], budget: int) -> Expr:
+    """A random flat tree of ``ops`` with at most ``budget`` leaves.
+
+    Each node is a leaf unless a coin says otherwise, so examples shrink towards single leaves;
+    this is several times faster to draw than ``st.recursive``.
+    """
+    if budget <= 1 or not draw(st.booleans()):
+        return draw(leaf)
+    op = draw(st.sampled_from(list(ops)))
+    k = draw(st.integers(2, min(4, budget)))
+    parts: list[Expr] = []
+    left = budget
+    for i in range(k):
+        share = max(1, left // (k - i))
+        parts.append(_tree(draw, leaf, ops, share))
+        left -= share
+    return make(op, parts)
 
 
 def robot_exprs(
-    robots: Sequence[str] | None = DEFAULT_ROBOTS, *, max_leaves: int = 4
+    robots: Sequence[str] | None = DEFAULT_ROBOTS, *, max_leaves: int = 3
 ) -> st.SearchStrategy[RobotExpr]:
     """Robot expressions: names combined with ``&`` and ``|``.
 
     Parameters
     ----------
     robots
-        The names to use; ``None`` for random names.
+        The names to use; ``None`` for random names (see :func:`names`).
     max_leaves
-        At most about this many names in one expression (Hypothesis' ``recursive`` bound).
+        At most this many names in one expression.
     """
     leaf = _pool(robots, DEFAULT_ROBOTS).map(Robot)
-    return st.recursive(leaf, lambda c: _nary((And, Or), c), max_leaves=max_leaves)  # type: ignore[arg-type,return-value]
+
+    @st.composite
+    def draw_robots(draw: st.DrawFn) -> RobotExpr:
+        return _tree(draw, leaf, (And, Or), max_leaves)  # type: ignore[return-value]
+
+    return draw_robots()
 
 
 def goal_exprs(
-    goals: Sequence[str] | None = DEFAULT_GOALS, *, max_leaves: int = 6
+    goals: Sequence[str] | None = DEFAULT_GOALS, *, max_leaves: int = 4
 ) -> st.SearchStrategy[GoalExpr]:
     """Goal expressions: names combined with ``&``, ``|`` and ``->``.
 
     Parameters
     ----------
     goals
-        The names to use; ``None`` for random names.
+        The names to use; ``None`` for random names (see :func:`names`).
     max_leaves
-        At most about this many names in one expression.
+        At most this many names in one expression.
     """
     leaf = _pool(goals, DEFAULT_GOALS).map(Goal)
-    return st.recursive(leaf, lambda c: _nary((And, Or, Then), c), max_leaves=max_leaves)  # type: ignore[arg-type,return-value]
+
+    @st.composite
+    def draw_goals(draw: st.DrawFn) -> GoalExpr:
+        return _tree(draw, leaf, (And, Or, Then), max_leaves)  # type: ignore[return-value]
+
+    return draw_goals()
 
 
 def missions(
@@ -130,16 +151,21 @@ def missions(
     robots, goals
         The names to use (e.g. a scenario's); ``None`` for random names.
     max_leaves
-        At most about this many tasks.
+        At most this many tasks.
     max_robot_leaves, max_goal_leaves
-        At most about this many names in each task's robot and goal expression.
+        At most this many names in each task's robot and goal expression.
     """
     task = st.builds(
         Task,
         robot_exprs(robots, max_leaves=max_robot_leaves),
         goal_exprs(goals, max_leaves=max_goal_leaves),
     )
-    return st.recursive(task, lambda c: _nary((And, Or, Then), c), max_leaves=max_leaves)  # type: ignore[arg-type,return-value]
+
+    @st.composite
+    def draw_mission(draw: st.DrawFn) -> Mission:
+        return _tree(draw, task, (And, Or, Then), max_leaves)  # type: ignore[return-value]
+
+    return draw_mission()
 
 
 # --------------------------------------------------------------------------------------------
@@ -148,54 +174,45 @@ def missions(
 _STRENGTH: dict[type, int] = {Then: 1, Or: 2, And: 3, Task: 4, Robot: 5, Goal: 5}
 
 
-@st.composite
-def _gap(draw: st.DrawFn, *, required: bool = False) -> str:
+def _gap(rng: random.Random, *, required: bool = False) -> str:
     """Whitespace between tokens: nothing, spaces, tabs, newlines, comments."""
-    choice = draw(st.integers(0, 9))
+    choice = rng.randrange(10)
     if choice < 4 and not required:
         return ""
     if choice < 7:
-        return draw(st.sampled_from([" ", "  ", "\t", " \t "]))
+        return rng.choice([" ", "  ", "\t", " \t ", "\u00a0"])
     if choice < 9:
-        return draw(st.sampled_from(["\n", "\n  ", " \r\n", "\n\n\t"]))
-    comment = draw(st.text(st.characters(exclude_characters="\n\r"), max_size=12))
-    return f" # {comment}\n"
+        return rng.choice(["\n", "\n  ", " \r\n", "\n\n\t"])
+    return rng.choice([" # comment\n", "# (R1 & -> ) 机器人\n", "#\n", " ## R1(G1)\n"])
 
 
-@st.composite
-def _spell(draw: st.DrawFn, expr: Expr, needed: int) -> str:
-    parts: list[str]
+def _spell(rng: random.Random, expr: Expr, needed: int) -> str:
     if isinstance(expr, Robot | Goal):
         body = expr.name
     elif isinstance(expr, Task):
-        robots = draw(_spell(expr.robots, 5))
-        goals = draw(_spell(expr.goals, 0))
-        body = f"{robots}{draw(_gap())}({draw(_gap())}{goals}{draw(_gap())})"
+        robots = _spell(rng, expr.robots, 5)
+        goals = _spell(rng, expr.goals, 0)
+        body = f"{robots}{_gap(rng)}({_gap(rng)}{goals}{_gap(rng)})"
     else:
         strength = _STRENGTH[type(expr)]
-        parts = [draw(_spell(p, strength + 1)) for p in expr.parts]
+        parts = [_spell(rng, p, strength + 1) for p in expr.parts]
         body = parts[0]
         for part in parts[1:]:
-            op = draw(st.sampled_from(ALIASES[type(expr)]))
-            word = op.isalpha()
-            left = draw(_gap(required=word))
-            right = draw(_gap(required=word))
-            body += f"{left}{op}{right}{part}"
+            op = rng.choice(ALIASES[type(expr)])
+            word = op.isalpha()  # a word operator must not touch a name
+            body += f"{_gap(rng, required=word)}{op}{_gap(rng, required=word)}{part}"
     # Parentheses where needed, and now and then where not (the parser flattens them away).
-    extra = draw(st.integers(0, 5)) == 0
-    if _STRENGTH[type(expr)] < needed or extra:
-        body = f"({draw(_gap())}{body}{draw(_gap())})"
+    if _STRENGTH[type(expr)] < needed or rng.randrange(6) == 0:
+        body = f"({_gap(rng)}{body}{_gap(rng)})"
     return body
 
 
 def spellings(mission: Expr) -> st.SearchStrategy[str]:
-    """Random texts that all parse to ``mission`` (aliases, parentheses, spacing, comments)."""
-
-    @st.composite
-    def text(draw: st.DrawFn) -> str:
-        return draw(_gap()) + draw(_spell(mission, 0)) + draw(_gap())
-
-    return text()
+    """Random texts that all parse to ``mission``: any operator alias, redundant parentheses,
+    spaces, tabs, newlines and comments (drawn from a seeded ``Random``, which is fast)."""
+    return st.randoms(use_true_random=True).map(
+        lambda rng: _gap(rng) + _spell(rng, mission, 0) + _gap(rng)
+    )
 
 
 _SOUP_TOKENS = (

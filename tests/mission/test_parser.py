@@ -63,9 +63,7 @@ class TestSyntax:
             assert parse_mission(f"(R1 {op} R2)(G1)") == Task(node((R1, R2)), G1)
 
     def test_symbol_aliases_need_no_spaces(self) -> None:
-        assert parse_mission("R1(G1∧G2∨G3→G4⇒G5)") == parse_mission(
-            "R1(G1 & G2 | G3 -> G4 -> G5)"
-        )
+        assert parse_mission("R1(G1∧G2∨G3→G4⇒G5)") == parse_mission("R1(G1 & G2 | G3 -> G4 -> G5)")
         assert parse_mission("R1(G1)&R2(G2)|R3(G3)->R1(G4)") == parse_mission(
             "R1(G1) & R2(G2) | R3(G3) -> R1(G4)"
         )
@@ -304,7 +302,7 @@ MALFORMED: list[tuple[str, int, int, str, str]] = [
     ("R1(G1), R2(G2)", 1, 7, "unknown character ','", "'&'"),
     ("R1[G1]", 1, 3, "unknown character '['", "round parentheses"),
     ("R1(!G1)", 1, 4, "unknown character '!'", "negation"),
-    ("R1('G1')", 1, 4, "unknown character \"'\"", "quotes"),
+    ("R1('G1')", 1, 4, 'unknown character "\'"', "quotes"),
     ("1R(G1)", 1, 1, "unknown character '1'", "start with a letter"),
     ("R1(Gé)", 1, 5, "unknown character 'é' (U+00E9)", "ASCII"),
     ("R1(G1)\x1b[0m", 1, 7, "unknown control character U+001B", "# comments"),
