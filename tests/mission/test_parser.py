@@ -305,7 +305,10 @@ MALFORMED: list[tuple[str, int, int, str, str]] = [
     ("R1('G1')", 1, 4, 'unknown character "\'"', "quotes"),
     ("1R(G1)", 1, 1, "unknown character '1'", "start with a letter"),
     ("R1(Gé)", 1, 5, "unknown character 'é' (U+00E9)", "ASCII"),
-    ("R1(G1)\x1b[0m", 1, 7, "unknown control character U+001B", "# comments"),
+    ("R1(G1)\x1b[0m", 1, 7, "unknown unprintable character U+001B", "# comments"),
+    ("\ufeffR1(G1)", 1, 1, "unknown unprintable character U+FEFF", "invisible"),
+    ("R1(G1\u200b)", 1, 6, "unknown unprintable character U+200B", "invisible"),
+    ("R1: G1", 1, 3, "unknown character ':'", "R(G)"),
 ]
 
 
@@ -349,6 +352,18 @@ class TestErrors:
         lines = str(error("R1(机器人)")).splitlines()  # non-ASCII letters are not names
         assert lines[2] == "     ^^"
 
+    def test_long_lines_are_cut_around_the_spot(self) -> None:
+        tasks = " & ".join(f"R{i}(G{i})" for i in range(100))
+        lines = str(error(f"{tasks} & G9 & {tasks}")).splitlines()
+        assert lines[0].startswith(f"<mission>:1:{len(tasks) + 4}: 'G9' is a goal, not a task")
+        assert lines[1].startswith("  …") and lines[1].endswith("…")
+        assert len(lines[1]) == 2 + 1 + 100 + 1
+        assert lines[1][lines[2].index("^") :].startswith("G9 ")
+        assert lines[2].endswith(" ^^")
+        end = str(error(f"{tasks} $")).splitlines()
+        assert end[1].startswith("  …") and end[1].endswith("$")
+        assert end[2].index("^") == len(end[1]) - 1
+
     def test_control_characters_are_not_printed(self) -> None:
         text = str(error("R1(G1) \x1b[31m"))
         assert "\x1b" not in text
@@ -365,6 +380,16 @@ class TestErrors:
         lines = str(error("R1(G1) &\r\nR2(G2) $\r\n")).splitlines()
         assert lines[0].startswith("<mission>:2:8:")
         assert lines[1] == "  R2(G2) $"
+
+    def test_every_operator_spelling_of_the_grammar_is_known(self) -> None:
+        from grammps.mission.parser import _OPERATORS, _lark
+
+        literals = {
+            t.pattern.value
+            for t in _lark().terminals
+            if t.pattern.type == "str" and t.name not in ("LPAR", "RPAR")
+        }
+        assert literals == set(_OPERATORS)
 
     def test_pickles(self) -> None:
         for e in (error("R1()"), error("R1(X)", goals=["G1"])):

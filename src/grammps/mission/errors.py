@@ -21,6 +21,9 @@ from grammps.errors import InputError
 __all__ = ["MissionNameError", "MissionSyntaxError"]
 
 
+_MAX_SHOWN = 100  # longest part of a source line shown under the message
+
+
 def _display(line: str) -> str:
     """``line`` made safe to print: no control characters, no trailing carriage return."""
     line = line.rstrip("\r")
@@ -100,6 +103,13 @@ class MissionSyntaxError(InputError):
         shown = _display(self.line_text)
         start = min(self.column - 1, len(shown))
         stop = min(self.end_column - 1, len(shown))
+        if len(shown) > _MAX_SHOWN:  # a window around the spot
+            left = max(0, min(start - _MAX_SHOWN // 2, len(shown) - _MAX_SHOWN))
+            right = left + _MAX_SHOWN
+            cut_left = "…" if left > 0 else ""
+            shown = cut_left + shown[left:right] + ("…" if right < len(shown) else "")
+            start = start - left + len(cut_left)
+            stop = min(stop - left + len(cut_left), start + _MAX_SHOWN // 2)
         parts = [
             f"{self.source}:{self.line}:{self.column}: {self.message}",
             "  " + shown,

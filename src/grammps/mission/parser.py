@@ -116,7 +116,9 @@ def parse_mission(
     Returns
     -------
     Mission
-        The syntax tree: n-ary ``And``/``Or``/``Then`` kept flat, each node with its ``span``.
+        The syntax tree: n-ary ``And``/``Or``/``Then`` kept flat (also through parentheses),
+        each node with its ``span`` (1-based; ``end_column`` is one past the last character;
+        an operator node spans its parts, without any parentheses around them).
 
     Raises
     ------
@@ -336,10 +338,12 @@ _CHAR_HINTS: dict[str, str] = {
     "!": "missions have no negation: list what must be done",
     "~": "missions have no negation: list what must be done",
     "¬": "missions have no negation: list what must be done",
+    ":": "write a task as R(G): the robots, then their goals in parentheses",
     '"': "names are written without quotes",
     "'": "names are written without quotes",
     "`": "names are written without quotes",
 }
+_INVISIBLE = frozenset("\u200b\u200c\u200d\u2060\ufeff")
 _GENERIC_CHAR_HINT = (
     "a mission is made of names, '(' ')', the operators & | -> "
     "(or and, or, then, ∧, ∨, →, ⇒) and # comments"
@@ -402,13 +406,15 @@ class _Reader:
         pos = exc.pos_in_stream or 0
         char = self.text[pos]
         if not char.isprintable():
-            shown = f"control character U+{ord(char):04X}"
+            shown = f"unprintable character U+{ord(char):04X}"
         else:
             shown = f'"{char}"' if char == "'" else _quote(char)
             shown = f"character {shown}" + (f" (U+{ord(char):04X})" if ord(char) > 127 else "")
         plain = unicodedata.normalize("NFKC", char)
         if plain != char and (plain in _OPERATORS or plain in "()"):
             hint = f"this is not the ASCII {_quote(plain)}: type {plain} instead"
+        elif char in _INVISIBLE:
+            hint = "an invisible character (a zero-width space or byte-order mark): delete it"
         elif char.isdigit():
             hint = "names start with a letter or '_' (letters, digits and '_' may follow)"
         elif char.isalpha():

@@ -17,10 +17,10 @@ uses no reserved word as a name, ``parse_mission(format_mission(m)) == m``.
 from __future__ import annotations
 
 from grammps.mission.ast import And, Expr, Goal, Or, Robot, Task, Then
+from grammps.mission.parser import RESERVED_WORDS
 
 __all__ = ["format_mission"]
 
-_RESERVED = frozenset({"and", "or", "then"})  # = parser.RESERVED_WORDS (no import cycle)
 _SYMBOL: dict[type, str] = {And: " & ", Or: " | ", Then: " -> "}
 # Binding strength: a part binding more loosely than its parent needs parentheses.
 _STRENGTH: dict[type, int] = {Then: 1, Or: 2, And: 3, Task: 4, Robot: 5, Goal: 5}
@@ -53,7 +53,7 @@ def format_mission(expr: Expr) -> str:
         if isinstance(item, str):
             out.append(item)
         elif isinstance(item, Robot | Goal):
-            if item.name in _RESERVED:
+            if item.name in RESERVED_WORDS:
                 raise ValueError(f"{item.name!r} is a reserved word, not a valid name")
             out.append(item.name)
         elif isinstance(item, Task):
