@@ -20,6 +20,7 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 #: sub-command name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "compile": ("grammps.cli.compile_cmd", "print the plannable form of a mission"),
+    "plan": ("grammps.cli.plan_cmd", "plan a mission on a scenario's costs"),
 }
 
 

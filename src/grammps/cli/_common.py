@@ -1,0 +1,45 @@
+"""Helpers shared by the sub-commands: reading missions and scenarios, the built-in example."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from grammps.errors import InputError
+from grammps.mission.ast import Mission
+from grammps.mission.parser import parse_mission, read_mission_arg
+from grammps.scenario import Scenario
+
+__all__ = ["EXAMPLE_MISSION", "example_scenario_path", "load_mission", "load_scenario"]
+
+#: The paper's slide example, the default of ``grammps compile``.
+EXAMPLE_MISSION = "(R1 | R2)(G1 & G2 & G3 & G4) -> (R1 & R2)(G5)"
+
+
+def example_scenario_path() -> Path:
+    """The built-in example scenario (the slide example with positions and speeds)."""
+    return Path(str(resources.files("grammps") / "data" / "slide.yaml"))
+
+
+def load_scenario(path: str | None) -> Scenario:
+    """The scenario at ``path``, or the built-in example when ``path`` is None."""
+    return Scenario.load(path if path is not None else example_scenario_path())
+
+
+def load_mission(arg: str | None, scenario: Scenario | None) -> tuple[Mission, str]:
+    """Parse the mission argument (text or ``@file``), or the scenario's mission.
+
+    Names are checked against the scenario when there is one. Returns the mission and its text.
+    """
+    if arg is None:
+        if scenario is None or scenario.mission is None:
+            raise InputError("no mission given, and the scenario has no 'mission' field")
+        text, source = scenario.mission, "scenario mission"
+    else:
+        text, source = read_mission_arg(arg)
+    if scenario is None:
+        return parse_mission(text, source=source), text
+    return (
+        parse_mission(text, robots=scenario.robot_names, goals=scenario.goal_names, source=source),
+        text,
+    )
