@@ -1,0 +1,915 @@
+"""MTSP component solver: ``m`` robots share ``n`` goals, each goal visited once.
+
+Numeric level: arrays in, orders out. Robots start where they are and do not return (open
+paths); a leg takes ``cost / speed``; each robot enters at its own clock ``t0``. The value of a
+plan is ``alpha * makespan + beta * sum of travel times`` (``../spec/mission-language.md``),
+where a robot's travel includes its *tail* (the cost from the goal it ends at onward, so a
+component can be conditioned on what comes next) and the makespan counts every robot's
+finish ``t0 + travel`` (an idle robot finishes at ``t0 + tail_idle / speed``).
+
+Two solvers:
+
+* **exact** — Held–Karp per robot over subsets of its eligible goals (best open path per
+  subset), then a partition DP over subsets: lexicographic (makespan, sum) for min-max,
+  (sum, makespan) for min-sum, a Pareto DP for a weighted metric. ``optimal=True``.
+* **heuristic** — iterated local search over an extended cost matrix (see
+  :mod:`grammps.planner._kernels`): cheapest-insertion construction, granular local search
+  (2-opt, or-opt, relocate, swap, 2-opt* between routes) under the energy
+  ``E = N * C_max + sum C_i`` (any weighted metric: its own mix), ruin-and-recreate and
+  segment-exchange kicks, Metropolis acceptance; or plain simulated annealing with the spec's
+  moves (``method="anneal"``).
+
+``method="auto"`` picks exact while the calibrated exact time (:mod:`grammps.planner.calibrate`)
+is below the heuristic's and within ``time_limit``.
+
+Example
+-------
+>>> import numpy as np
+>>> D = np.array([[0.0, 1.0, 5.0], [1.0, 0.0, 4.0], [5.0, 4.0, 0.0]])
+>>> S = np.array([[1.0, 2.0, 6.0], [6.0, 5.0, 1.0]])
+>>> sol = solve_mtsp(S, D, method="exact")
+>>> sol.routes, sol.makespan, sol.optimal
+(((0, 1), (2,)), 2.0, True)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from grammps.errors import InputError
+from grammps.mission.metric import Metric
+from grammps.planner import _kernels as K
+
+__all__ = [
+    "MAX_EXACT_MTSP",
+    "EndTable",
+    "Method",
+    "SearchParams",
+    "Solution",
+    "solve_mtsp",
+    "solve_mtsp_closed",
+]
+
+Method = Literal["auto", "exact", "heuristic", "ils", "anneal"]
+FloatArray = npt.NDArray[np.float64]
+
+#: Largest number of goals the exact MTSP search accepts (memory: ``m * 2**n`` tables).
+MAX_EXACT_MTSP = 18
+
+
+@dataclass(frozen=True)
+class SearchParams:
+    """Parameters of the heuristic search (all have working defaults).
+
+    Parameters
+    ----------
+    max_iterations
+        Cap on iterations (ILS: perturb + local search; anneal: proposals). ``None``: no cap
+        when a time limit is given, else an automatic budget that grows with ``n``.
+    patience
+        Stop after this many iterations without improving the best. ``None``: automatic
+        (``max(100, 4 * n)``); ``0``: never (run to the time limit or iteration cap).
+    neighbours
+        Length of the neighbour lists of the granular local search.
+    t_start, t_end
+        Annealing temperatures at the start and the end of the run, in units of the average
+        leg's energy.
+    p_ruin
+        Probability of a ruin-and-recreate kick (else a segment exchange inside a route).
+        ``None``: 0.5 for one robot, 1.0 for several.
+    ruin_fraction, ruin_length
+        At most ``ruin_fraction * n + 1`` goals are removed per kick, in strings of at most
+        ``ruin_length`` (also the longest segment of an exchange kick).
+    blink
+        Probability of skipping an insertion place when recreating.
+    sum_weight
+        Weight of the sum of travel times in the energy when the metric is pure min-max.
+        ``None``: ``1 / m``, the spec's ``E = N * C_max + sum C_i`` up to scale.
+    full_check
+        Re-scan every goal when the don't-look queue empties (``None``: when ``m > 1``).
+    restart_after
+        Go back to the best solution after this many iterations without improvement
+        (``None``: ``20 * n + 200``; ``0``: never).
+    """
+
+    max_iterations: int | None = None
+    patience: int | None = None
+    neighbours: int = 10
+    t_start: float = 0.3
+    t_end: float = 0.01
+    p_ruin: float | None = None
+    ruin_fraction: float = 0.15
+    ruin_length: int = 10
+    blink: float = 0.01
+    sum_weight: float | None = None
+    full_check: bool | None = None
+    restart_after: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("max_iterations", "patience", "restart_after"):
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, int) or v < 0):
+                raise InputError(f"SearchParams.{name} must be a non-negative integer or None")
+        if not isinstance(self.neighbours, int) or self.neighbours < 1:
+            raise InputError("SearchParams.neighbours must be a positive integer")
+        if not isinstance(self.ruin_length, int) or self.ruin_length < 1:
+            raise InputError("SearchParams.ruin_length must be a positive integer")
+        if not (math.isfinite(self.t_start) and math.isfinite(self.t_end)):
+            raise InputError("SearchParams temperatures must be finite")
+        if self.t_start < 0 or self.t_end < 0:
+            raise InputError("SearchParams temperatures must be >= 0")
+        for name in ("p_ruin", "blink"):
+            v = getattr(self, name)
+            if v is not None and not 0.0 <= v <= 1.0:
+                raise InputError(f"SearchParams.{name} must lie in [0, 1]")
+        if not 0.0 <= self.ruin_fraction <= 1.0:
+            raise InputError("SearchParams.ruin_fraction must lie in [0, 1]")
+        if self.sum_weight is not None and not (
+            math.isfinite(self.sum_weight) and self.sum_weight >= 0
+        ):
+            raise InputError("SearchParams.sum_weight must be finite and >= 0")
+
+
+@dataclass(frozen=True)
+class EndTable:
+    """Best solution per end goal (exact TSP): the planner's "one tour per next goal".
+
+    ``costs[j]`` is the least path cost (start leg + legs, no tail) of a path through every
+    goal that ends at ``j`` (``inf``: none, e.g. ``j`` must precede another goal);
+    ``orders[j]`` is that path (``None`` when infeasible); ``finish[j] = t0 + costs[j] /
+    speed`` is the time the robot stands at ``j``.
+    """
+
+    costs: tuple[float, ...]
+    orders: tuple[tuple[int, ...] | None, ...]
+    finish: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Solution:
+    """A solved TSP / MTSP component.
+
+    Attributes
+    ----------
+    routes
+        Per robot, the goals (node indices) in visiting order; ``()`` for an idle robot.
+    times
+        Per robot, the completion time of each visit (``t0 + path cost so far / speed``).
+    travel
+        Per robot, travel time including the tail: ``(path cost + tail) / speed``.
+    finish
+        Per robot, ``t0 + travel``.
+    makespan, total_travel
+        ``max(finish)`` and ``sum(travel)``.
+    value
+        The metric: ``alpha * makespan + beta * total_travel`` (``inf`` if infeasible).
+    optimal
+        True only when the exact search proved this value optimal.
+    method
+        ``"exact"``, ``"ils"`` or ``"anneal"``.
+    iterations, seconds
+        Work done (heuristic iterations; 0 for exact) and wall time.
+    by_end
+        Exact TSP only: the best path for every end goal.
+    """
+
+    routes: tuple[tuple[int, ...], ...]
+    times: tuple[tuple[float, ...], ...]
+    travel: tuple[float, ...]
+    finish: tuple[float, ...]
+    makespan: float
+    total_travel: float
+    value: float
+    optimal: bool
+    method: str
+    iterations: int = 0
+    seconds: float = 0.0
+    by_end: EndTable | None = field(default=None, compare=False)
+
+    @property
+    def feasible(self) -> bool:
+        """Whether every leg of the plan is finite."""
+        return math.isfinite(self.value)
+
+    @property
+    def order(self) -> tuple[int, ...]:
+        """The first robot's route (the whole answer of a TSP)."""
+        return self.routes[0]
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (JSON-able; ``inf`` becomes ``None``)."""
+
+        def f(x: float) -> float | None:
+            return x if math.isfinite(x) else None
+
+        d: dict[str, Any] = {
+            "routes": [list(r) for r in self.routes],
+            "times": [[f(t) for t in ts] for ts in self.times],
+            "travel": [f(x) for x in self.travel],
+            "finish": [f(x) for x in self.finish],
+            "makespan": f(self.makespan),
+            "total_travel": f(self.total_travel),
+            "value": f(self.value),
+            "optimal": self.optimal,
+            "method": self.method,
+            "iterations": self.iterations,
+            "seconds": self.seconds,
+        }
+        if self.by_end is not None:
+            d["by_end"] = {
+                "costs": [f(x) for x in self.by_end.costs],
+                "orders": [None if o is None else list(o) for o in self.by_end.orders],
+                "finish": [f(x) for x in self.by_end.finish],
+            }
+        return d
+
+
+# ---------------------------------------------------------------------------------------------
+# input validation
+
+
+def _costs(name: str, a: Any, shape: tuple[int, ...]) -> FloatArray:
+    try:
+        arr = np.array(a, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{name} must be an array of numbers: {e}") from None
+    if arr.shape != shape:
+        raise InputError(f"{name} must have shape {shape}, not {arr.shape}")
+    if np.isnan(arr).any():
+        raise InputError(f"{name} contains NaN")
+    if (arr < 0).any():
+        raise InputError(f"{name} contains negative costs (costs are path lengths, >= 0)")
+    return arr
+
+
+def _positive(name: str, a: Any, m: int) -> FloatArray:
+    try:
+        arr = np.array(a, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{name} must be numbers: {e}") from None
+    if arr.shape != (m,):
+        raise InputError(f"{name} must have {m} entries, not {arr.shape[0]}")
+    if not (np.isfinite(arr).all() and (arr > 0).all()):
+        raise InputError(f"{name} must be finite and > 0")
+    return arr
+
+
+def _clocks(name: str, a: Any, m: int) -> FloatArray:
+    try:
+        arr = np.array(a, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{name} must be numbers: {e}") from None
+    if arr.shape != (m,):
+        raise InputError(f"{name} must have {m} entries, not {arr.shape[0]}")
+    if not np.isfinite(arr).all():
+        raise InputError(f"{name} must be finite")
+    return arr
+
+
+def _as_metric(metric: Metric | str) -> Metric:
+    if isinstance(metric, Metric):
+        return metric
+    if isinstance(metric, str):
+        return Metric.parse(metric)
+    raise InputError(f"metric must be a Metric or its name, not {type(metric).__name__}")
+
+
+def _time_limit(t: float | None) -> float | None:
+    if t is None:
+        return None
+    if not (isinstance(t, int | float) and math.isfinite(t) and t > 0):
+        raise InputError(f"time_limit must be a positive number of seconds, not {t!r}")
+    return float(t)
+
+
+@dataclass
+class _Problem:
+    """A validated open-path MTSP (internal)."""
+
+    S: FloatArray
+    D: FloatArray
+    speeds: FloatArray
+    t0: FloatArray
+    elig: npt.NDArray[np.bool_]
+    tail: FloatArray
+    tail_idle: FloatArray
+    metric: Metric
+    pred: list[list[int]]
+
+    @property
+    def m(self) -> int:
+        return int(self.S.shape[0])
+
+    @property
+    def n(self) -> int:
+        return int(self.S.shape[1])
+
+
+def _problem(
+    S: Any,
+    D: Any,
+    speeds: Any,
+    t0: Any,
+    eligible: Any,
+    tail: Any,
+    tail_idle: Any,
+    metric: Metric | str,
+    pred: list[list[int]] | None = None,
+) -> _Problem:
+    S_arr = np.array(S, dtype=np.float64) if not isinstance(S, np.ndarray) else S
+    if S_arr.ndim != 2:
+        raise InputError(f"S must be a 2-D array (robots x goals), not {S_arr.ndim}-D")
+    m, n = S_arr.shape
+    if m < 1:
+        raise InputError("an MTSP needs at least one robot")
+    S_arr = _costs("S", S_arr, (m, n))
+    D_arr = _costs("D", D, (n, n))
+    sp = _positive("speeds", np.ones(m) if speeds is None else speeds, m)
+    clocks = _clocks("t0", np.zeros(m) if t0 is None else t0, m)
+    if eligible is None:
+        el = np.ones((m, n), dtype=bool)
+    else:
+        el = np.array(eligible, dtype=bool)
+        if el.shape != (m, n):
+            raise InputError(f"eligible must have shape {(m, n)}, not {el.shape}")
+        lonely = np.flatnonzero(~el.any(axis=0))
+        if lonely.size:
+            raise InputError(f"goal {int(lonely[0])} is eligible for no robot")
+    tl = np.zeros((m, n)) if tail is None else _costs("tail", tail, (m, n))
+    ti = np.zeros(m) if tail_idle is None else _costs("tail_idle", tail_idle, (m,))
+    return _Problem(S_arr, D_arr, sp, clocks, el, tl, ti, _as_metric(metric), pred or [])
+
+
+# ---------------------------------------------------------------------------------------------
+# evaluation
+
+
+def _evaluate(
+    pb: _Problem,
+    routes: Sequence[Sequence[int]],
+    *,
+    optimal: bool,
+    method: str,
+    iterations: int = 0,
+    seconds: float = 0.0,
+    by_end: EndTable | None = None,
+) -> Solution:
+    times: list[tuple[float, ...]] = []
+    travel: list[float] = []
+    finish: list[float] = []
+    for r, seq in enumerate(routes):
+        s = float(pb.speeds[r])
+        c = 0.0
+        ts: list[float] = []
+        prev = -1
+        for g in seq:
+            c += float(pb.S[r, g] if prev < 0 else pb.D[prev, g])
+            ts.append(float(pb.t0[r]) + c / s)
+            prev = g
+        c += float(pb.tail[r, prev] if prev >= 0 else pb.tail_idle[r])
+        times.append(tuple(ts))
+        travel.append(c / s)
+        finish.append(float(pb.t0[r]) + c / s)
+    makespan = max(finish)
+    total = float(sum(travel))
+    return Solution(
+        routes=tuple(tuple(int(g) for g in seq) for seq in routes),
+        times=tuple(times),
+        travel=tuple(travel),
+        finish=tuple(finish),
+        makespan=makespan,
+        total_travel=total,
+        value=pb.metric.cost(makespan, total),
+        optimal=optimal,
+        method=method,
+        iterations=iterations,
+        seconds=seconds,
+        by_end=by_end,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# exact search
+
+
+def _bits(nodes: Sequence[int]) -> int:
+    b = 0
+    for x in nodes:
+        b |= 1 << x
+    return b
+
+
+def _best_open_path(
+    start: FloatArray, D: FloatArray, tail: FloatArray, pred: npt.NDArray[np.int64]
+) -> tuple[float, list[int]]:
+    """Least ``start + legs + tail`` path through all nodes (Held–Karp); ``inf`` if none."""
+    n = start.shape[0]
+    if n == 0:
+        return 0.0, []
+    dp = K.hk_open(start, D, pred)
+    full = (1 << n) - 1
+    ends = dp[full * n : (full + 1) * n] + tail
+    j = int(np.argmin(ends))
+    if not math.isfinite(ends[j]):
+        return math.inf, []
+    out = np.zeros(n, np.int64)
+    K.hk_path(dp, D, n, full, j, out)
+    return float(ends[j]), [int(x) for x in out]
+
+
+def _exact_mtsp(pb: _Problem) -> list[list[int]] | None:
+    m, n = pb.m, pb.n
+    size = 1 << n
+    Fm = np.full((m, size), np.inf)
+    Tm = np.full((m, size), np.inf)
+    zero_pred = np.zeros(n, np.int64)
+    for r in range(m):
+        nodes = np.flatnonzero(pb.elig[r])
+        k = nodes.size
+        if k:
+            sub_D = np.ascontiguousarray(pb.D[np.ix_(nodes, nodes)])
+            dp = K.hk_open(np.ascontiguousarray(pb.S[r, nodes]), sub_D, zero_pred[:k])
+            bits = np.array([1 << int(x) for x in nodes], np.int64)
+            best = K.subset_best(
+                dp, k, np.ascontiguousarray(pb.tail[r, nodes]), float(pb.tail_idle[r]), bits, n
+            )
+        else:
+            best = np.full(size, np.inf)
+            best[0] = pb.tail_idle[r]
+        Tm[r] = best / pb.speeds[r]
+        Fm[r] = pb.t0[r] + Tm[r]
+    a, b = pb.metric.alpha, pb.metric.beta
+    subsets = [0] * m
+    if a > 0 and b > 0:
+        M, Ssum, subs = K.partition_pareto(Fm, Tm, a, b)
+        if not math.isfinite(M):
+            return None
+        subsets = [int(x) for x in subs]
+    else:
+        M, Ssum, choice = K.partition_lex(Fm, Tm, 0 if b == 0 else 1)
+        if not (math.isfinite(M) and math.isfinite(Ssum)):
+            return None
+        mask = size - 1
+        for k in range(m - 1, 0, -1):
+            subsets[k] = int(choice[k, mask])
+            mask ^= subsets[k]
+        subsets[0] = mask
+    routes: list[list[int]] = []
+    for r in range(m):
+        nodes = [g for g in range(n) if (subsets[r] >> g) & 1]
+        if not nodes:
+            routes.append([])
+            continue
+        idx = np.array(nodes)
+        _, order = _best_open_path(
+            np.ascontiguousarray(pb.S[r, idx]),
+            np.ascontiguousarray(pb.D[np.ix_(idx, idx)]),
+            np.ascontiguousarray(pb.tail[r, idx]),
+            np.zeros(len(nodes), np.int64),
+        )
+        routes.append([nodes[q] for q in order])
+    return routes
+
+
+# ---------------------------------------------------------------------------------------------
+# heuristic search
+
+
+def _seed_state(seed: int) -> npt.NDArray[np.uint64]:
+    # splitmix64 of the seed: a non-zero xorshift state
+    z = (int(seed) + 0x9E3779B97F4A7C15) & 0xFFFFFFFFFFFFFFFF
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
+    z ^= z >> 31
+    return np.array([z or 0x2545F4914F6CDD1D], dtype=np.uint64)
+
+
+def _auto_iterations(n: int, m: int, method: str) -> int:
+    if method == "anneal":
+        return 2000 * (n + m) + 20000
+    return 20 * n + 200
+
+
+def _auto_patience(n: int) -> int:
+    return max(100, 4 * n)
+
+
+def _build(pb: _Problem, params: SearchParams, kern: Any) -> tuple[Any, Any, float]:
+    """The kernels' problem tuple ``P``, an empty state ``S``, and the big-cost value."""
+    m, n = pb.m, pb.n
+    N = n + 2 * m
+    fin = [x[np.isfinite(x)] for x in (pb.S, pb.D, pb.tail, pb.tail_idle)]
+    maxf = max([float(f.max()) for f in fin if f.size] + [1.0])
+    ratio = float(pb.speeds.max() / pb.speeds.min())
+    big = 10.0 * (N + 1) * maxf * ratio + 1.0
+
+    def fin_(a: FloatArray) -> FloatArray:
+        return np.where(np.isfinite(a), a, big)
+
+    W = np.full((N, N), big)
+    W[:n, :n] = fin_(pb.D)
+    for r in range(m):
+        W[n + r, :n] = fin_(pb.S[r])
+        W[:n, n + m + r] = fin_(pb.tail[r])
+        W[n + r, n + m + r] = fin_(pb.tail_idle[r : r + 1])[0]
+    Dn = W[:n, :n]
+    sym = bool(np.array_equal(Dn, Dn.T))
+    k = min(params.neighbours, max(n - 1, 0))
+    near = np.minimum(Dn, Dn.T).copy()
+    np.fill_diagonal(near, np.inf)
+    if k > 0:
+        neigh = np.argsort(near, axis=1, kind="stable")[:, :k].astype(np.int64)
+    else:
+        neigh = np.zeros((n, 0), np.int64)
+    snear = np.zeros((n, m), np.uint8)
+    enear = np.zeros((n, m), np.uint8)
+    ks = min(params.neighbours, n)
+    for r in range(m):
+        cand = np.flatnonzero(pb.elig[r])
+        if cand.size == 0:
+            continue
+        o = cand[np.argsort(W[n + r, cand], kind="stable")[:ks]]
+        snear[o, r] = 1
+        tr = W[cand, n + m + r]
+        if tr.size and tr.max() > tr.min():
+            o = cand[np.argsort(tr, kind="stable")[:ks]]
+            enear[o, r] = 1
+    preds = pb.pred if m == 1 and pb.pred else [[] for _ in range(n)]
+    succs: list[list[int]] = [[] for _ in range(n)]
+    for j, ps in enumerate(preds):
+        for i in ps:
+            succs[i].append(j)
+
+    def csr(lists: list[list[int]]) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+        ptr = np.zeros(n + 1, np.int64)
+        for j, ps in enumerate(lists):
+            ptr[j + 1] = ptr[j] + len(ps)
+        flat = np.array([x for ps in lists for x in ps] or [0], np.int64)
+        return ptr, flat
+
+    pp, pl = csr(preds)
+    sp, sl = csr(succs)
+    a, b = pb.metric.alpha, pb.metric.beta
+    if b > 0:
+        ea, eb = a, b
+    else:
+        w = params.sum_weight if params.sum_weight is not None else 1.0 / m
+        ea, eb = a, a * w
+    full_check = params.full_check if params.full_check is not None else m > 1
+    p_ruin = params.p_ruin if params.p_ruin is not None else (0.5 if m == 1 else 1.0)
+    ip = np.array(
+        [n, m, k, int(sym), int(pb.elig.all()), int(bool(pb.pred) and m == 1),
+         int(full_check), params.ruin_length],
+        np.int64,
+    )
+    fp = np.array(
+        [ea, eb, a, b, params.blink, params.ruin_fraction, p_ruin, 1e-12], np.float64
+    )
+    P = (W, 1.0 / pb.speeds, pb.t0.astype(np.float64), pb.elig.astype(np.uint8), neigh,
+         snear, enear, pp, pl, sp, sl, ip, fp)
+    S = kern.make_state(m, n)
+    return P, S, big
+
+
+def _place(pb: _Problem, S: Any, warm: Sequence[Sequence[int]]) -> list[int]:
+    """Copy a warm start into the state; return the goals it leaves out."""
+    m, n = pb.m, pb.n
+    if len(warm) != m:
+        raise InputError(f"warm_start must list one route per robot ({m}), not {len(warm)}")
+    rt, ln = S[0], S[1]
+    seen = np.zeros(n, bool)
+    for r, seq in enumerate(warm):
+        at = 1
+        for g in seq:
+            if not (isinstance(g, int | np.integer) and 0 <= g < n):
+                raise InputError(f"warm_start names goal {g!r}, not an index in 0..{n - 1}")
+            if seen[g]:
+                raise InputError(f"warm_start visits goal {int(g)} twice")
+            seen[g] = True
+            if not pb.elig[r, g]:
+                continue  # re-inserted where it is allowed
+            rt[r, at] = int(g)
+            at += 1
+        rt[r, at] = n + m + r
+        ln[r] = at + 1
+    placed = {int(g) for r in range(m) for g in rt[r, 1 : ln[r] - 1]}
+    return [g for g in range(n) if g not in placed]
+
+
+def _heuristic(
+    pb: _Problem,
+    params: SearchParams,
+    method: str,
+    seed: int,
+    time_limit: float | None,
+    warm_start: Sequence[Sequence[int]] | None,
+    kern: Any = K,
+    t_begin: float | None = None,
+) -> tuple[list[list[int]], int]:
+    t_begin = time.perf_counter() if t_begin is None else t_begin
+    m, n = pb.m, pb.n
+    P, S, _ = _build(pb, params, kern)
+    rng = _seed_state(seed)
+    qa = np.zeros(n, np.int64)
+    qin = np.zeros(n, np.uint8)
+    qs = np.zeros(2, np.int64)
+    buf1 = np.zeros(n + 2, np.int64)
+    buf2 = np.zeros(n + 2, np.int64)
+    posb = np.zeros(n, np.int64)
+    missing = _place(pb, S, warm_start) if warm_start is not None else list(range(n))
+    if warm_start is not None and P[11][5]:
+        # a warm start that breaks a precedence is rebuilt from scratch
+        seq = S[0][0, : S[1][0]].copy()
+        if not kern._prec_ok(P, seq, int(S[1][0]), posb):
+            S = kern.make_state(m, n)
+            missing = list(range(n))
+    for r in range(m):
+        kern.rebuild(P, S, r)
+    kern.refresh(P, S)
+    if missing:
+        rem = np.array(missing, np.int64)
+        kern.recreate(P, S, rng, rem, rem.size, 0.0, qa, qin, qs)
+    for u in range(n):
+        kern._push(u, qa, qin, qs)
+    big_moves = 50 * (n + 10)
+    kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
+    rtc, lnc = S[0].copy(), S[1].copy()
+    rtb, lnb = S[0].copy(), S[1].copy()
+    S[10][:] = 0
+    E = float(kern.energy(P, S))
+    V = float(kern._metric(P, S))
+    restart = params.restart_after if params.restart_after is not None else 20 * n + 200
+    vals = np.array([E, V, E, 0.0, float(restart)])
+    max_it = params.max_iterations
+    if max_it is None and time_limit is None:
+        max_it = _auto_iterations(n, m, method)
+    patience = params.patience if params.patience is not None else _auto_patience(n)
+    if method == "anneal":
+        patience = 0
+    # temperature scale: the energy of an average leg
+    legs = float(np.sum(S[6] * P[1])) / max(n + int(np.sum(S[1] > 2)), 1)
+    unit = (P[12][0] + P[12][1]) * max(legs, 1e-12)
+    T0 = params.t_start * unit
+    T1 = params.t_end * unit if params.t_end > 0 else 0.0
+
+    def temp(p: float) -> float:
+        p = min(max(p, 0.0), 1.0)
+        if T0 <= 0.0:
+            return 0.0
+        if T1 <= 0.0:
+            return T0 * (1.0 - p)
+        return float(T0 * (T1 / T0) ** p)
+
+    def progress(it: int, el: float) -> float:
+        p = 0.0
+        if max_it:
+            p = max(p, it / max_it)
+        if time_limit:
+            p = max(p, el / time_limit)
+        return p
+
+    it = 0
+    per_it = 0.0
+    chunk = 1 if method != "anneal" else 256
+    while n > 1:
+        el = time.perf_counter() - t_begin
+        if max_it is not None and it >= max_it:
+            break
+        if time_limit is not None and el >= time_limit:
+            break
+        if patience and vals[3] >= patience:
+            break
+        if per_it > 0:
+            target = 0.05 if time_limit is None else min(0.05, max(time_limit - el, 0) / 3 + 1e-4)
+            chunk = max(1, int(target / per_it))
+        if max_it is not None:
+            chunk = min(chunk, max_it - it)
+        if patience:
+            chunk = min(chunk, max(1, patience - int(vals[3])))
+        p0 = progress(it, el)
+        p1 = progress(it + chunk, el + chunk * per_it)
+        tic = time.perf_counter()
+        if method == "anneal":
+            kern.anneal_run(P, S, rtb, lnb, rng, chunk, temp(p0), temp(p1), vals)
+        else:
+            kern.ils_run(P, S, rtc, lnc, rtb, lnb, rng, chunk, temp(p0), temp(p1), vals)
+        dt = time.perf_counter() - tic
+        per_it = dt / chunk if per_it == 0 else 0.5 * per_it + 0.5 * dt / chunk
+        it += chunk
+    # polish the best with a final local search (annealing ends wherever it cooled)
+    kern._load(P, S, rtb, lnb, True)
+    if method == "anneal":
+        for u in range(n):
+            kern._push(u, qa, qin, qs)
+        kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
+        if not kern._better(kern._metric(P, S), kern.energy(P, S), vals[1], vals[2], 1e-12):
+            kern._load(P, S, rtb, lnb, True)
+    rt, ln = S[0], S[1]
+    routes = [[int(x) for x in rt[r, 1 : ln[r] - 1]] for r in range(m)]
+    return routes, it
+
+
+# ---------------------------------------------------------------------------------------------
+# public API
+
+
+def _choose(pb: _Problem, method: str, time_limit: float | None, calibration: Any) -> str:
+    if method not in ("auto", "exact", "heuristic", "ils", "anneal"):
+        raise InputError(
+            f"unknown method {method!r}: expected auto, exact, heuristic, ils or anneal"
+        )
+    if method == "heuristic":
+        return "ils"
+    if method == "exact":
+        if pb.n > MAX_EXACT_MTSP:
+            raise InputError(
+                f"exact MTSP search is limited to {MAX_EXACT_MTSP} goals, not {pb.n}"
+            )
+        return "exact"
+    if method != "auto":
+        return method
+    if pb.n <= 1:
+        return "exact"
+    if pb.n > MAX_EXACT_MTSP:
+        return "ils"
+    from grammps.planner.calibrate import get_calibration
+
+    cal = calibration if calibration is not None else get_calibration()
+    weighted = pb.metric.alpha > 0 and pb.metric.beta > 0
+    if pb.m == 1:
+        ok = cal.use_exact_tsp(pb.n, time_limit)
+    else:
+        ok = cal.use_exact_mtsp(pb.n, pb.m, weighted, time_limit)
+    return "exact" if ok else "ils"
+
+
+def solve_mtsp(
+    S: Any,
+    D: Any,
+    *,
+    speeds: Any = None,
+    t0: Any = None,
+    eligible: Any = None,
+    tail: Any = None,
+    tail_idle: Any = None,
+    metric: Metric | str = "minmax",
+    alpha: float | None = None,
+    beta: float | None = None,
+    method: Method = "auto",
+    seed: int = 0,
+    time_limit: float | None = None,
+    warm_start: Sequence[Sequence[int]] | None = None,
+    params: SearchParams | None = None,
+    max_iterations: int | None = None,
+    calibration: Any = None,
+) -> Solution:
+    """Solve an open-path MTSP: each goal visited once by one robot.
+
+    Parameters
+    ----------
+    S
+        ``(m, n)`` cost from each robot's position to each goal (``inf``: unreachable).
+    D
+        ``(n, n)`` goal-to-goal costs (may be asymmetric, hold ``inf`` and zero-cost duplicates).
+    speeds
+        ``(m,)`` robot speeds (default 1); a leg takes ``cost / speed``.
+    t0
+        ``(m,)`` entry clocks (default 0): counted in the makespan, not in the sum.
+    eligible
+        ``(m, n)`` bool: goal ``j`` may only be visited by robots ``r`` with ``eligible[r, j]``.
+    tail
+        ``(m, n)`` cost added when robot ``r``'s route ends at goal ``j`` (default 0).
+    tail_idle
+        ``(m,)`` cost for a robot that visits no goal (default 0).
+    metric
+        A :class:`~grammps.mission.metric.Metric` or its name; ``alpha``/``beta`` override it.
+    method
+        ``"auto"`` (exact while cheap, by calibration), ``"exact"``, ``"heuristic"``/``"ils"``
+        (iterated local search), ``"anneal"`` (simulated annealing + a final local search).
+    seed
+        Seed of the heuristic (deterministic for a fixed seed and iteration budget).
+    time_limit
+        Seconds; caps the heuristic and rules out an exact search predicted to take longer.
+    warm_start
+        Per-robot goal orders to start the heuristic from (goals left out are inserted).
+    params
+        Heuristic parameters; ``max_iterations`` overrides ``params.max_iterations``.
+    calibration
+        A :class:`~grammps.planner.calibrate.Calibration` (default: this machine's, cached).
+
+    Returns
+    -------
+    Solution
+    """
+    t_begin = time.perf_counter()
+    met = _as_metric(metric)
+    if alpha is not None or beta is not None:
+        try:
+            met = Metric(met.alpha if alpha is None else alpha, met.beta if beta is None else beta)
+        except ValueError as e:
+            raise InputError(str(e)) from None
+    pb = _problem(S, D, speeds, t0, eligible, tail, tail_idle, met)
+    tl = _time_limit(time_limit)
+    prm = params if params is not None else SearchParams()
+    if max_iterations is not None:
+        prm = SearchParams(**{**prm.__dict__, "max_iterations": max_iterations})
+    how = _choose(pb, method, tl, calibration)
+    return _solve(pb, how, prm, seed, tl, warm_start, t_begin)
+
+
+def _solve(
+    pb: _Problem,
+    how: str,
+    prm: SearchParams,
+    seed: int,
+    tl: float | None,
+    warm_start: Sequence[Sequence[int]] | None,
+    t_begin: float,
+) -> Solution:
+    if how == "exact":
+        routes = _exact_mtsp(pb)
+        if routes is not None:
+            return _evaluate(
+                pb, routes, optimal=True, method="exact",
+                seconds=time.perf_counter() - t_begin,
+            )
+        how = "ils"  # infeasible: still give the heuristic's best effort (value inf)
+    routes, it = _heuristic(pb, prm, how, seed, tl, warm_start, t_begin=t_begin)
+    return _evaluate(
+        pb, routes, optimal=pb.n == 0, method=how, iterations=it,
+        seconds=time.perf_counter() - t_begin,
+    )
+
+
+def solve_mtsp_closed(
+    D: Any,
+    m: int,
+    *,
+    depot: int = 0,
+    metric: Metric | str = "minmax",
+    method: Method = "auto",
+    seed: int = 0,
+    time_limit: float | None = None,
+    warm_start: Sequence[Sequence[int]] | None = None,
+    params: SearchParams | None = None,
+    max_iterations: int | None = None,
+    calibration: Any = None,
+) -> Solution:
+    """MTSP with closed tours: ``m`` robots leave node ``depot`` of ``D`` and return to it.
+
+    The mTSPLib / He & Hao benchmark form. Routes are given in ``D``'s node numbers, without
+    the depot; ``travel`` (at speed 1) is each closed tour's length.
+    """
+    Dm = np.array(D, dtype=np.float64)
+    if Dm.ndim != 2 or Dm.shape[0] != Dm.shape[1]:
+        raise InputError("D must be a square matrix")
+    N = Dm.shape[0]
+    if not (isinstance(m, int) and m >= 1):
+        raise InputError("m must be a positive integer")
+    if not 0 <= depot < N:
+        raise InputError(f"depot must be a node of D (0..{N - 1})")
+    goals = np.array([g for g in range(N) if g != depot], np.int64)
+    S = np.tile(Dm[depot, goals], (m, 1))
+    tail = np.tile(Dm[goals, depot], (m, 1))
+    ws = None
+    if warm_start is not None:
+        inv = {int(g): q for q, g in enumerate(goals)}
+        try:
+            ws = [[inv[int(g)] for g in r] for r in warm_start]
+        except KeyError as e:
+            raise InputError(f"warm_start names node {e.args[0]}, not a goal of D") from None
+    sol = solve_mtsp(
+        S, Dm[np.ix_(goals, goals)], tail=tail, metric=metric, method=method, seed=seed,
+        time_limit=time_limit, warm_start=ws, params=params, max_iterations=max_iterations,
+        calibration=calibration,
+    )
+    return _relabel(sol, goals)
+
+
+def _relabel(sol: Solution, goals: npt.NDArray[np.int64]) -> Solution:
+    routes = tuple(tuple(int(goals[g]) for g in r) for r in sol.routes)
+    by_end = sol.by_end
+    if by_end is not None:
+        N = int(goals.max()) + 2 if goals.size else 1
+        costs = [math.inf] * N
+        orders: list[tuple[int, ...] | None] = [None] * N
+        finish = [math.inf] * N
+        for q, g in enumerate(goals):
+            costs[g] = by_end.costs[q]
+            o = by_end.orders[q]
+            orders[g] = None if o is None else tuple(int(goals[x]) for x in o)
+            finish[g] = by_end.finish[q]
+        by_end = EndTable(tuple(costs), tuple(orders), tuple(finish))
+    return Solution(
+        routes=routes, times=sol.times, travel=sol.travel, finish=sol.finish,
+        makespan=sol.makespan, total_travel=sol.total_travel, value=sol.value,
+        optimal=sol.optimal, method=sol.method, iterations=sol.iterations,
+        seconds=sol.seconds, by_end=by_end,
+    )
