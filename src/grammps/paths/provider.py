@@ -1,0 +1,293 @@
+"""Travel costs for the mission planner, from one D* Lite per goal.
+
+:class:`GridCostProvider` implements :class:`grammps.mission.metric.TravelCosts` over a grid:
+``robot_to_goal(r, g)`` is the planner of ``g`` queried at ``r``'s cell, ``goal_to_goal(a, b)``
+the planner of ``b`` queried at ``a``'s cell. Costs are path costs in world units (a free
+cell-to-cell move costs its length); a leg takes ``cost / speed``. Robots and goals stand for
+their cells' centres.
+
+All costs one planner owes are settled in one search and kept until something changes
+(:attr:`GridCostProvider.version` tells when): the mission planner may ask for them in any
+order and as often as it likes.
+
+A robot on an obstacle cell (the map grew around it, or it was pushed into caution it could
+not see) still gets a cost: it escapes in a straight line to the nearest traversable cell
+(centre to centre, charged as free terrain) and goes on from there — of the traversable cells
+within one diagonal step of the nearest distance, the cheapest in total. With no traversable
+cell on the map its costs are ``inf``. Goals get no such treatment: a goal on an obstacle is
+unreachable (``inf``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+import numpy.typing as npt
+
+from grammps.errors import InputError
+from grammps.paths.dstar import DStarLite
+from grammps.paths.grid import Cell, Changes, GridMap, Point
+
+__all__ = ["GridCostProvider"]
+
+IArr = npt.NDArray[np.int64]
+FArr = npt.NDArray[np.float64]
+
+
+class GridCostProvider:
+    """Robot-to-goal and goal-to-goal costs on a grid, one :class:`DStarLite` per goal.
+
+    Parameters
+    ----------
+    grid
+        The planning map.
+    goals
+        Goal name -> world position ``(x, y)``.
+    robots
+        Robot name -> world position ``(x, y)``.
+    speeds
+        Robot name -> speed (``> 0``, cost units per time unit); missing robots get 1.0.
+    full_field
+        Passed to every planner (see :mod:`grammps.paths.dstar`).
+    focus_radius
+        Each planner keeps the cells within this distance (world units) of every robot cheap
+        to settle — set it to the vote arcs' length when the planners also give votes.
+
+    Positions off the map, unknown names and speeds that are not positive raise
+    :class:`~grammps.errors.InputError`.
+    """
+
+    def __init__(
+        self,
+        grid: GridMap,
+        goals: Mapping[str, Point],
+        robots: Mapping[str, Point],
+        speeds: Mapping[str, float] | None = None,
+        *,
+        full_field: bool = False,
+        focus_radius: float = 0.0,
+    ) -> None:
+        if not (math.isfinite(focus_radius) and focus_radius >= 0):
+            raise ValueError("focus_radius must be finite and >= 0")
+        self._grid = grid
+        self._costs = grid.costs.copy()
+        self._focus_radius = float(focus_radius)
+        self._goal_cells: dict[str, Cell] = {}
+        self._goal_pos: dict[str, Point] = {}
+        for name, xy in goals.items():
+            self._goal_cells[name] = self._cell_of("goal", name, xy)
+            self._goal_pos[name] = (float(xy[0]), float(xy[1]))
+        self._robot_cells: dict[str, Cell] = {}
+        self._robot_pos: dict[str, Point] = {}
+        for name, xy in robots.items():
+            self._robot_cells[name] = self._cell_of("robot", name, xy)
+            self._robot_pos[name] = (float(xy[0]), float(xy[1]))
+        self._speeds: dict[str, float] = {}
+        for name in self._robot_cells:
+            self._speeds[name] = 1.0
+        for name, v in (speeds or {}).items():
+            if name not in self._robot_cells:
+                raise InputError(f"speed given for unknown robot {name!r}")
+            if not (math.isfinite(v) and v > 0):
+                raise InputError(f"robot {name!r}: speed must be a positive number, got {v}")
+            self._speeds[name] = float(v)
+        self._planners = {
+            name: DStarLite(grid, cell, full_field=full_field)
+            for name, cell in self._goal_cells.items()
+        }
+        self._version = 0
+        self._cache: dict[str, dict[Cell, float]] = {}
+        self._escape: dict[Cell, list[tuple[Cell, float]]] = {}
+        self._refocus()
+
+    # ------------------------------------------------------------------ names and cells
+
+    def _cell_of(self, kind: str, name: str, xy: Point) -> Cell:
+        try:
+            x, y = float(xy[0]), float(xy[1])
+        except (TypeError, ValueError, IndexError):
+            raise InputError(f"{kind} {name!r}: position must be two numbers, got {xy!r}") from None
+        cell = self._grid.world_to_cell((x, y))
+        if not (math.isfinite(x) and math.isfinite(y)) or not self._grid.in_bounds(cell):
+            x0, x1, y0, y1 = self._grid.extent
+            raise InputError(
+                f"{kind} {name!r} at ({x:g}, {y:g}) is off the map "
+                f"(x in [{x0:g}, {x1:g}), y in [{y0:g}, {y1:g}))"
+            )
+        return cell
+
+    def _robot(self, name: str) -> Cell:
+        try:
+            return self._robot_cells[name]
+        except KeyError:
+            raise InputError(f"unknown robot {name!r}") from None
+
+    def _goal(self, name: str) -> Cell:
+        try:
+            return self._goal_cells[name]
+        except KeyError:
+            raise InputError(f"unknown goal {name!r}") from None
+
+    @property
+    def version(self) -> int:
+        """Increases whenever any cost may have changed (map change, robot or goal moved)."""
+        return self._version
+
+    @property
+    def goals(self) -> dict[str, Point]:
+        """Goal name -> position."""
+        return dict(self._goal_pos)
+
+    @property
+    def robots(self) -> dict[str, Point]:
+        """Robot name -> position."""
+        return dict(self._robot_pos)
+
+    @property
+    def grid(self) -> GridMap:
+        """The planning map as it stands, changes applied."""
+        return GridMap._trusted(self._costs.copy(), self._grid.origin, self._grid.resolution)
+
+    def planner(self, goal: str) -> DStarLite:
+        """The D* Lite of a goal (for votes and paths; change the map through :meth:`apply`)."""
+        self._goal(goal)
+        return self._planners[goal]
+
+    def robot_cell(self, robot: str) -> Cell:
+        """The cell a robot stands on."""
+        return self._robot(robot)
+
+    def goal_cell(self, goal: str) -> Cell:
+        """The cell of a goal."""
+        return self._goal(goal)
+
+    # ------------------------------------------------------------------ TravelCosts
+
+    def robot_to_goal(self, robot: str, goal: str) -> float:
+        """Cost from the robot's cell to the goal (``inf`` when unreachable)."""
+        cell = self._robot(robot)
+        table = self._table(goal)
+        return min((d + table[c] for c, d in self._escape_of(cell)), default=math.inf)
+
+    def goal_to_goal(self, a: str, b: str) -> float:
+        """Cost from goal ``a`` to goal ``b`` (0 when ``a == b``)."""
+        cell = self._goal(a)
+        if a == b:
+            return 0.0
+        return self._table(b)[cell]
+
+    def speed(self, robot: str) -> float:
+        """The robot's speed."""
+        self._robot(robot)
+        return self._speeds[robot]
+
+    # ------------------------------------------------------------------ changes
+
+    def set_robot_position(self, robot: str, xy: Point) -> None:
+        """Move a robot; :attr:`version` increases when it changes cell."""
+        old = self._robot(robot)
+        cell = self._cell_of("robot", robot, xy)
+        self._robot_pos[robot] = (float(xy[0]), float(xy[1]))
+        if cell != old:
+            self._robot_cells[robot] = cell
+            self._changed()
+            self._refocus()
+
+    def set_speed(self, robot: str, speed: float) -> None:
+        """Change a robot's speed (costs stay, so :attr:`version` does not change)."""
+        self._robot(robot)
+        if not (math.isfinite(speed) and speed > 0):
+            raise InputError(f"robot {robot!r}: speed must be a positive number, got {speed}")
+        self._speeds[robot] = float(speed)
+
+    def set_goal_position(self, goal: str, xy: Point) -> None:
+        """Move a goal (its planner repairs itself); :attr:`version` increases."""
+        old = self._goal(goal)
+        cell = self._cell_of("goal", goal, xy)
+        self._goal_pos[goal] = (float(xy[0]), float(xy[1]))
+        if cell != old:
+            self._goal_cells[goal] = cell
+            self._planners[goal].move_goal(cell)
+            self._changed()
+            self._refocus()
+
+    def apply(self, changes: Changes) -> None:
+        """Apply a change list to the map and every planner; :attr:`version` increases."""
+        if not len(changes):
+            return
+        self._grid.check_changes(changes)
+        self._costs[changes.rows, changes.cols] = changes.costs
+        for p in self._planners.values():
+            p.update(changes)
+        self._changed()
+
+    def _changed(self) -> None:
+        self._version += 1
+        self._cache.clear()
+        self._escape.clear()
+
+    # ------------------------------------------------------------------ internals
+
+    def _refocus(self) -> None:
+        robots = sorted(set(self._robot_cells.values()))
+        for name, p in self._planners.items():
+            others = sorted({c for g, c in self._goal_cells.items() if g != name} - set(robots))
+            cells = robots + others
+            if not cells:
+                continue
+            radii = [self._focus_radius] * len(robots) + [0.0] * len(others)
+            p.set_focus(cells, radii)
+
+    def _escape_of(self, cell: Cell) -> list[tuple[Cell, float]]:
+        """``(cell, extra cost)`` options to leave ``cell``: itself when traversable."""
+        if math.isfinite(self._costs[cell]):
+            return [(cell, 0.0)]
+        hit = self._escape.get(cell)
+        if hit is not None:
+            return hit
+        rows, cols = self._costs.shape
+        r, c = cell
+        found: list[tuple[Cell, float]] = []
+        best = math.inf
+        k = 1
+        while k <= max(rows, cols):
+            if k > best + math.sqrt(2.0):
+                break
+            r0, r1, c0, c1 = (
+                max(0, r - k),
+                min(rows, r + k + 1),
+                max(0, c - k),
+                min(cols, c + k + 1),
+            )
+            block = self._costs[r0:r1, c0:c1]
+            rr, cc = np.nonzero(np.isfinite(block))
+            rr = rr + r0
+            cc = cc + c0
+            ring = np.maximum(np.abs(rr - r), np.abs(cc - c)) == k
+            for i, j in zip(rr[ring].tolist(), cc[ring].tolist(), strict=True):
+                d = math.hypot(i - r, j - c)
+                found.append(((i, j), d))
+                best = min(best, d)
+            k += 1
+        res = self._grid.resolution
+        out = [(cl, d * res) for cl, d in found if d <= best + math.sqrt(2.0) + 1e-9]
+        self._escape[cell] = out
+        return out
+
+    def _table(self, goal: str) -> dict[Cell, float]:
+        self._goal(goal)
+        hit = self._cache.get(goal)
+        if hit is not None:
+            return hit
+        cells: set[Cell] = {c for g, c in self._goal_cells.items() if g != goal}
+        for rc in self._robot_cells.values():
+            cells.update(c for c, _ in self._escape_of(rc))
+        ordered = sorted(cells)
+        table: dict[Cell, float] = {}
+        if ordered:
+            values = self._planners[goal].costs_to_goal(np.array(ordered, dtype=np.int64))
+            table = dict(zip(ordered, values.tolist(), strict=True))
+        self._cache[goal] = table
+        return table
