@@ -1,0 +1,174 @@
+"""Messages between robots, path planners and the mission planner: plain JSON-able dataclasses.
+
+Every message has a ``type`` (its registry name), :meth:`Message.to_dict` gives plain JSON data
+and :func:`message_from_dict` reads it back, so any transport (in-process, Zenoh) can carry it.
+Topics (see :mod:`grammps.intercom.transport`):
+
+========================  ==================================================================
+``map``                   :class:`MapUpdate` and :class:`ClearFootprint` (every robot sends)
+``pose``                  :class:`Pose` (every robot, every navigator cycle)
+``arcs``                  :class:`ArcSet` (each robot once: the arcs it can be advised on)
+``votes/<robot>``         :class:`Votes` for that robot (from the path planner guiding it)
+``assign``                :class:`Assignment` (from the mission planner)
+``status``                :class:`GoalArrival`, :class:`RobotStatus` (robots to the planner)
+========================  ==================================================================
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+__all__ = [
+    "ArcSet",
+    "Assignment",
+    "ClearFootprint",
+    "GoalArrival",
+    "MapUpdate",
+    "Message",
+    "Pose",
+    "RobotStatus",
+    "Votes",
+    "message_from_dict",
+]
+
+_REGISTRY: dict[str, type[Message]] = {}
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, tuple | list):
+        return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    return v
+
+
+@dataclass(frozen=True)
+class Message:
+    """Base of all messages: who sent it and when (simulated seconds)."""
+
+    sender: str
+    time: float
+
+    type_name: ClassVar[str] = "message"
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        _REGISTRY[cls.type_name] = cls
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON data: ``{"type": ..., field: value, ...}`` (non-finite floats as null)."""
+        d = {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
+        return {"type": self.type_name, **d}
+
+
+def message_from_dict(data: dict[str, Any]) -> Message:
+    """The message that :meth:`Message.to_dict` wrote (``ValueError`` when malformed)."""
+    kind = data.get("type")
+    cls = _REGISTRY.get(str(kind))
+    if cls is None:
+        raise ValueError(f"unknown message type {kind!r}")
+    names = {f.name for f in dataclasses.fields(cls)}
+    try:
+        return cls(**{k: v for k, v in data.items() if k in names})
+    except TypeError as exc:
+        raise ValueError(f"malformed {kind} message: {exc}") from None
+
+
+@dataclass(frozen=True)
+class MapUpdate(Message):
+    """Perceived obstacle state of shared-map cells after resolution reduction.
+
+    ``cells`` are ``[row, col]`` of the shared map; ``obstacle[i]`` tells whether cell ``i`` is
+    now seen as an obstacle (else free). Receivers grow obstacles and derive their own cost
+    change lists (:class:`grammps.intercom.mapping.SharedMap`).
+    """
+
+    type_name: ClassVar[str] = "map_update"
+    cells: list[list[int]] = field(default_factory=list)
+    obstacle: list[bool] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class ClearFootprint(Message):
+    """The sender stood here (``polygon``, world points) and is leaving: whatever was mapped
+    under it was the sender itself, so receivers clear those cells."""
+
+    type_name: ClassVar[str] = "clear_footprint"
+    polygon: list[list[float]] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Pose(Message):
+    """Position sharing: a robot's pose and state.
+
+    ``moving`` is false while the robot stands still (stopped, waiting, idle, failed).
+    """
+
+    type_name: ClassVar[str] = "pose"
+    x: float = 0.0
+    y: float = 0.0
+    heading: float = 0.0
+    speed: float = 0.0
+    moving: bool = False
+    priority: int = 0
+    radius: float = 0.0
+
+
+@dataclass(frozen=True)
+class ArcSet(Message):
+    """The arcs a robot's navigator chooses among, in the robot's frame.
+
+    ``samples[a]`` lists ``[s, dx, dy]`` points along arc ``a`` (``s``: distance along it;
+    ``dx`` ahead, ``dy`` to the left). Path planners vote on these arcs.
+    """
+
+    type_name: ClassVar[str] = "arc_set"
+    samples: list[list[list[float]]] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Votes(Message):
+    """A path planner's advice to one robot: for each arc of its :class:`ArcSet`, the cost of
+    reaching ``goal`` that way (``None``: no way). Lower is better; the navigator may ignore it.
+
+    ``pose`` is the robot pose ``[x, y, heading]`` the votes were computed from.
+    """
+
+    type_name: ClassVar[str] = "votes"
+    robot: str = ""
+    goal: str = ""
+    pose: list[float] = field(default_factory=list)
+    costs: list[float | None] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Assignment(Message):
+    """The mission planner's word to one robot: its next goal (None: stand by) and the route."""
+
+    type_name: ClassVar[str] = "assignment"
+    robot: str = ""
+    goal: str | None = None
+    route: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class GoalArrival(Message):
+    """A robot reached its assigned goal."""
+
+    type_name: ClassVar[str] = "goal_arrival"
+    robot: str = ""
+    goal: str = ""
+
+
+@dataclass(frozen=True)
+class RobotStatus(Message):
+    """A robot's health: ``state`` is ``"ok"`` or ``"failed"``."""
+
+    type_name: ClassVar[str] = "robot_status"
+    robot: str = ""
+    state: str = "ok"

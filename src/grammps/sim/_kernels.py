@@ -1,0 +1,346 @@
+"""Numba kernels of the simulator (private: arrays and scalars in, arrays out).
+
+Rasters follow :class:`grammps.paths.grid.GridMap`: cell ``(r, c)`` covers
+``ox + [c, c + 1) * res`` in ``x`` and ``oy + [r, r + 1) * res`` in ``y``.
+
+Local map states (``int8``): :data:`UNKNOWN`, :data:`FREE`, :data:`OBSTACLE`.
+
+Each kernel has a plain Python reference (``*_reference``), written independently and simply,
+that the tests run against the kernel.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+__all__ = [
+    "FREE",
+    "OBSTACLE",
+    "UNKNOWN",
+    "arcs_free",
+    "arcs_free_reference",
+    "footprint_blocked",
+    "footprint_blocked_reference",
+    "perceive",
+    "perceive_reference",
+]
+
+F = TypeVar("F", bound=Callable[..., Any])
+FArr = npt.NDArray[np.float64]
+IArr = npt.NDArray[np.int64]
+I8Arr = npt.NDArray[np.int8]
+U8Arr = npt.NDArray[np.uint8]
+
+UNKNOWN = 0
+FREE = 1
+OBSTACLE = 2
+
+
+def _jit(f: F) -> F:
+    """``numba.njit(cache=True)``, typed for mypy."""
+    return cast(F, njit(cache=True)(f))
+
+
+# --------------------------------------------------------------------------- perception
+
+
+@_jit
+def _in_rects(x: float, y: float, rects: FArr) -> bool:
+    for k in range(rects.shape[0]):
+        dx = x - rects[k, 0]
+        dy = y - rects[k, 1]
+        c = math.cos(rects[k, 2])
+        s = math.sin(rects[k, 2])
+        lx = c * dx + s * dy
+        ly = -s * dx + c * dy
+        if abs(lx) <= rects[k, 3] and abs(ly) <= rects[k, 4]:
+            return True
+    return False
+
+
+@_jit
+def perceive(
+    truth: U8Arr,
+    rects: FArr,
+    state: I8Arr,
+    x: float,
+    y: float,
+    heading: float,
+    fov: float,
+    max_range: float,
+    ox: float,
+    oy: float,
+    res: float,
+    factor: int,
+    stamp: IArr,
+    tag: int,
+    dirty: IArr,
+) -> int:
+    """Ray-cast the truth from ``(x, y)`` and write what is seen into ``state``.
+
+    Rays fan out over ``fov`` radians centred on ``heading`` (``fov >= 2 pi``: all around),
+    spaced so that neighbouring rays are at most ~0.7 cells apart at ``max_range``. Along a
+    ray every cell is seen :data:`FREE` until the first cell that is an obstacle in ``truth``
+    (non-zero) or holds a point of one of ``rects`` (other robots: rows ``x, y, heading,
+    half_length, half_width``), which is seen :data:`OBSTACLE`; the map's edge ends a ray.
+
+    Returns the number of coarse blocks (``factor`` x ``factor`` cells, flat index
+    ``(r // factor) * ceil(cols / factor) + c // factor``) whose cells changed state, written
+    to ``dirty`` without repeats (``stamp`` per block, marked with ``tag``).
+    """
+    rows = truth.shape[0]
+    cols = truth.shape[1]
+    bcols = (cols + factor - 1) // factor
+    full = fov >= 2.0 * math.pi - 1e-9
+    n_rays = int(math.ceil(fov * max_range / (0.7 * res))) + 1
+    if n_rays < 2:
+        n_rays = 2
+    step = 0.5 * res
+    n_steps = int(math.ceil(max_range / step))
+    n_dirty = 0
+    r0 = int(math.floor((y - oy) / res))
+    c0 = int(math.floor((x - ox) / res))
+    for i in range(n_rays):
+        if full:
+            a = heading + 2.0 * math.pi * i / n_rays
+        else:
+            a = heading - 0.5 * fov + fov * i / (n_rays - 1)
+        ca = math.cos(a)
+        sa = math.sin(a)
+        pr = -1
+        pc = -1
+        for k in range(1, n_steps + 1):
+            t = k * step
+            if t > max_range:
+                t = max_range
+            px = x + t * ca
+            py = y + t * sa
+            r = int(math.floor((py - oy) / res))
+            c = int(math.floor((px - ox) / res))
+            if r == pr and c == pc:
+                continue
+            pr = r
+            pc = c
+            if r < 0 or r >= rows or c < 0 or c >= cols:
+                break
+            hit = truth[r, c] != 0 or _in_rects(px, py, rects)
+            if r == r0 and c == c0 and not hit:
+                continue
+            new = OBSTACLE if hit else FREE
+            if state[r, c] != new:
+                state[r, c] = new
+                b = (r // factor) * bcols + c // factor
+                if stamp[b] != tag:
+                    stamp[b] = tag
+                    dirty[n_dirty] = b
+                    n_dirty += 1
+            if hit:
+                break
+    return n_dirty
+
+
+def perceive_reference(
+    truth: U8Arr,
+    rects: FArr,
+    state: I8Arr,
+    x: float,
+    y: float,
+    heading: float,
+    fov: float,
+    max_range: float,
+    ox: float,
+    oy: float,
+    res: float,
+    factor: int,
+) -> set[int]:
+    """Plain Python :func:`perceive` (same rays); returns the set of dirty coarse blocks."""
+    rows, cols = truth.shape
+    bcols = -(-cols // factor)
+    full = fov >= 2 * math.pi - 1e-9
+    n_rays = max(2, math.ceil(fov * max_range / (0.7 * res)) + 1)
+    angles = (
+        [heading + 2 * math.pi * i / n_rays for i in range(n_rays)]
+        if full
+        else [heading - fov / 2 + fov * i / (n_rays - 1) for i in range(n_rays)]
+    )
+    step = res / 2
+    own = (math.floor((y - oy) / res), math.floor((x - ox) / res))
+
+    def robot_at(px: float, py: float) -> bool:
+        for rx, ry, rh, hl, hw in rects.tolist():
+            lx = math.cos(rh) * (px - rx) + math.sin(rh) * (py - ry)
+            ly = -math.sin(rh) * (px - rx) + math.cos(rh) * (py - ry)
+            if abs(lx) <= hl and abs(ly) <= hw:
+                return True
+        return False
+
+    dirty: set[int] = set()
+    for a in angles:
+        last = None
+        for k in range(1, math.ceil(max_range / step) + 1):
+            t = min(k * step, max_range)
+            px, py = x + t * math.cos(a), y + t * math.sin(a)
+            cell = (math.floor((py - oy) / res), math.floor((px - ox) / res))
+            if cell == last:
+                continue
+            last = cell
+            r, c = cell
+            if not (0 <= r < rows and 0 <= c < cols):
+                break
+            hit = bool(truth[r, c]) or robot_at(px, py)
+            if cell == own and not hit:
+                continue
+            new = OBSTACLE if hit else FREE
+            if state[r, c] != new:
+                state[r, c] = new
+                dirty.add((r // factor) * bcols + c // factor)
+            if hit:
+                break
+    return dirty
+
+
+# --------------------------------------------------------------------------- footprints
+
+
+@_jit
+def footprint_blocked(
+    grid: U8Arr | I8Arr,
+    code: int,
+    ox: float,
+    oy: float,
+    res: float,
+    x: float,
+    y: float,
+    heading: float,
+    half_length: float,
+    half_width: float,
+) -> bool:
+    """Whether the rectangle (centre ``x, y``, ``heading``) touches a cell with ``grid >= code``.
+
+    A cell counts when its centre lies within the rectangle grown by half a cell; cells off the
+    grid count as blocked.
+    """
+    rows = grid.shape[0]
+    cols = grid.shape[1]
+    c = math.cos(heading)
+    s = math.sin(heading)
+    hl = half_length + 0.5 * res
+    hw = half_width + 0.5 * res
+    ex = abs(c) * hl + abs(s) * hw
+    ey = abs(s) * hl + abs(c) * hw
+    c0 = int(math.floor((x - ex - ox) / res))
+    c1 = int(math.floor((x + ex - ox) / res))
+    r0 = int(math.floor((y - ey - oy) / res))
+    r1 = int(math.floor((y + ey - oy) / res))
+    for r in range(r0, r1 + 1):
+        cy = oy + (r + 0.5) * res - y
+        for cc in range(c0, c1 + 1):
+            cx = ox + (cc + 0.5) * res - x
+            lx = c * cx + s * cy
+            ly = -s * cx + c * cy
+            if abs(lx) > hl or abs(ly) > hw:
+                continue
+            if r < 0 or r >= rows or cc < 0 or cc >= cols:
+                return True
+            if grid[r, cc] >= code:
+                return True
+    return False
+
+
+def footprint_blocked_reference(
+    grid: U8Arr | I8Arr,
+    code: int,
+    ox: float,
+    oy: float,
+    res: float,
+    x: float,
+    y: float,
+    heading: float,
+    half_length: float,
+    half_width: float,
+) -> bool:
+    """Plain numpy :func:`footprint_blocked`: test every cell centre of a padded window."""
+    rows, cols = grid.shape
+    reach = math.hypot(half_length, half_width) + res
+    c0, c1 = math.floor((x - reach - ox) / res), math.floor((x + reach - ox) / res)
+    r0, r1 = math.floor((y - reach - oy) / res), math.floor((y + reach - oy) / res)
+    rr, cc = np.meshgrid(np.arange(r0, r1 + 1), np.arange(c0, c1 + 1), indexing="ij")
+    px = ox + (cc + 0.5) * res - x
+    py = oy + (rr + 0.5) * res - y
+    lx = math.cos(heading) * px + math.sin(heading) * py
+    ly = -math.sin(heading) * px + math.cos(heading) * py
+    inside = (np.abs(lx) <= half_length + res / 2) & (np.abs(ly) <= half_width + res / 2)
+    if not inside.any():
+        return False
+    r, c = rr[inside], cc[inside]
+    off = (r < 0) | (r >= rows) | (c < 0) | (c >= cols)
+    if off.any():
+        return True
+    return bool((grid[r, c] >= code).any())
+
+
+@_jit
+def arcs_free(
+    grid: I8Arr,
+    code: int,
+    ox: float,
+    oy: float,
+    res: float,
+    poses: FArr,
+    half_length: float,
+    half_width: float,
+) -> IArr:
+    """For each arc (``poses[a]`` = its ``(x, y, heading)`` samples), the number of leading
+    samples whose footprint is clear of cells ``>= code``."""
+    n_arcs = poses.shape[0]
+    n_samples = poses.shape[1]
+    out = np.empty(n_arcs, dtype=np.int64)
+    for a in range(n_arcs):
+        k = 0
+        while k < n_samples:
+            if footprint_blocked(
+                grid,
+                code,
+                ox,
+                oy,
+                res,
+                poses[a, k, 0],
+                poses[a, k, 1],
+                poses[a, k, 2],
+                half_length,
+                half_width,
+            ):
+                break
+            k += 1
+        out[a] = k
+    return out
+
+
+def arcs_free_reference(
+    grid: I8Arr,
+    code: int,
+    ox: float,
+    oy: float,
+    res: float,
+    poses: FArr,
+    half_length: float,
+    half_width: float,
+) -> IArr:
+    """Plain :func:`arcs_free` over :func:`footprint_blocked_reference`."""
+    out = []
+    for arc in poses:
+        k = 0
+        for x, y, h in arc.tolist():
+            if footprint_blocked_reference(
+                grid, code, ox, oy, res, x, y, h, half_length, half_width
+            ):
+                break
+            k += 1
+        out.append(k)
+    return np.array(out, dtype=np.int64)

@@ -1,0 +1,506 @@
+"""The simulation: the true world, the robots and the base, each on its own simulated clock.
+
+The loop advances simulated time by the navigators' period ``dt``. At each step every robot
+perceives and navigates; the path planners run when their period has passed, the mission
+planner when its (longer) period has; the transport delivers between the parts. None waits for
+another: a navigator drives on the latest votes it has, a path planner plans on the map it has.
+
+Recording and drawing hang on :class:`SimObserver` callbacks; the core prints nothing.
+
+Example
+-------
+>>> from grammps.sim.scenario import SimScenario, shipped_scenarios
+>>> sc = SimScenario.load(shipped_scenarios()["one-car"])     # doctest: +SKIP
+>>> result = Simulation(sc).run()                              # doctest: +SKIP
+>>> result.summary["completed"]                                # doctest: +SKIP
+True
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Sequence
+from enum import StrEnum
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from grammps.errors import InputError
+from grammps.intercom.mapping import SharedMap, reduce_resolution
+from grammps.intercom.transport import InProcessTransport, Transport
+from grammps.mission.metric import Metric
+from grammps.mission.parser import parse_mission
+from grammps.planner import PlannerParams
+from grammps.sim import _kernels as K
+from grammps.sim.base import BaseStation
+from grammps.sim.navigator import ArcNavigator, LocalNavigator
+from grammps.sim.result import Frame, RobotRecord, RunResult, WorldRecord
+from grammps.sim.robot import Robot, RobotState, Sensor
+from grammps.sim.scenario import FailEvent, ObstacleEvent, SimRobotSpec, SimScenario
+from grammps.sim.vehicle import Vehicle, VehicleParams
+from grammps.sim.world import World, build_prior, build_world
+
+__all__ = ["NullObserver", "SimObserver", "SimStatus", "Simulation", "rects_gap"]
+
+FArr = npt.NDArray[np.float64]
+
+
+class SimStatus(StrEnum):
+    """The simulation's status (py_trees style)."""
+
+    INVALID = "invalid"  # not set up
+    RUNNING = "running"
+    SUCCESS = "success"  # the mission was completed
+    FAILURE = "failure"  # it could not be completed (or time ran out)
+
+
+class SimObserver(Protocol):
+    """Callbacks of a run (all optional in :class:`NullObserver`)."""
+
+    def on_start(self, sim: Simulation) -> None:
+        """The simulation is set up."""
+        ...
+
+    def on_event(self, event: dict[str, Any]) -> None:
+        """An event was logged."""
+        ...
+
+    def on_step(self, sim: Simulation) -> None:
+        """A step was simulated."""
+        ...
+
+    def on_end(self, result: RunResult) -> None:
+        """The run is over."""
+        ...
+
+
+class NullObserver:
+    """An observer that does nothing (subclass it and override what you need)."""
+
+    def on_start(self, sim: Simulation) -> None:
+        """Nothing."""
+
+    def on_event(self, event: dict[str, Any]) -> None:
+        """Nothing."""
+
+    def on_step(self, sim: Simulation) -> None:
+        """Nothing."""
+
+    def on_end(self, result: RunResult) -> None:
+        """Nothing."""
+
+
+def _corners(x: float, y: float, h: float, hl: float, hw: float) -> FArr:
+    c, s = math.cos(h), math.sin(h)
+    loc = np.array([(-hl, -hw), (hl, -hw), (hl, hw), (-hl, hw)])
+    return np.stack([x + c * loc[:, 0] - s * loc[:, 1], y + s * loc[:, 0] + c * loc[:, 1]], axis=1)
+
+
+def rects_gap(
+    a: tuple[float, float, float, float, float], b: tuple[float, float, float, float, float]
+) -> float:
+    """A lower bound of the gap between two rectangles ``(x, y, heading, hl, hw)``.
+
+    The largest separation along the four edge normals (0 when they overlap): exact when the
+    closest features are an edge and a vertex, which is what matters for a safety check.
+
+    >>> rects_gap((0, 0, 0, 1, 1), (3, 0, 0, 1, 1))
+    1.0
+    """
+    pa, pb = _corners(*a), _corners(*b)
+    best = 0.0
+    for h in (a[2], b[2]):
+        for axis in ((math.cos(h), math.sin(h)), (-math.sin(h), math.cos(h))):
+            ax = np.array(axis)
+            ra, rb = pa @ ax, pb @ ax
+            sep = max(float(rb.min() - ra.max()), float(ra.min() - rb.max()))
+            best = max(best, sep)
+    return best
+
+
+def _vehicle_params(spec: SimRobotSpec) -> VehicleParams:
+    w, length = spec.body
+    return VehicleParams(
+        spec.kind, w, length, spec.speed, spec.turn_radius, accel=1.0 if spec.kind == "car" else 1.5
+    )
+
+
+class Simulation:
+    """A whole mission in simulation (a Behaviour: ``setup``, ``tick``, ``shutdown``).
+
+    Parameters
+    ----------
+    scenario
+        The scenario.
+    navigator_factory
+        Makes each robot's navigator (default: an :class:`ArcNavigator`).
+    transport
+        The transport (default: an :class:`InProcessTransport`).
+    observers
+        Callbacks.
+    record_frames
+        Keep snapshots for an animation (every ``scenario.sim.frame_period`` seconds).
+    """
+
+    def __init__(
+        self,
+        scenario: SimScenario,
+        *,
+        navigator_factory: Callable[[SimRobotSpec], LocalNavigator] | None = None,
+        transport: Transport | None = None,
+        observers: Sequence[SimObserver] = (),
+        record_frames: bool = True,
+    ) -> None:
+        self.scenario = scenario
+        self.params = scenario.sim
+        self.navigator_factory = navigator_factory or (lambda spec: ArcNavigator())
+        self.transport: Transport = transport or InProcessTransport()
+        self.observers = list(observers)
+        self.record_frames = record_frames
+        self.status = SimStatus.INVALID
+        self.time = 0.0
+        self.steps = 0
+        self.events: list[dict[str, Any]] = []
+        self.robots: list[Robot] = []
+        self.frames: list[Frame] = []
+        self.collisions = 0
+        self.close_calls = 0
+        self.min_gap = math.inf
+        self.timing: dict[str, float] = {}
+        self._tracks: dict[str, list[tuple[float, float, float, float]]] = {}
+        self._t_wall0 = 0.0
+        self._tick_wall = 0.0
+
+    # -- setup -------------------------------------------------------------------------------
+
+    def setup(self) -> None:
+        """Build the world, the robots and the base; make the first plan."""
+        t0 = _time.perf_counter()
+        self._t_wall0 = t0
+        sc, p = self.scenario, self.params
+        robot_names, goal_names = sc.robot_names, sc.goal_names
+        assert sc.mission is not None
+        mission = parse_mission(
+            sc.mission, robots=robot_names, goals=goal_names, source="scenario mission"
+        )
+        metric = Metric.parse(sc.metric) if sc.metric else Metric()
+        self.world: World = build_world(sc)
+        self.truth = self.world.occupancy.astype(np.uint8)
+        prior_fine = build_prior(sc, self.world)
+        self.factor = round(p.map_resolution / self.world.resolution)
+        rows, cols = self.world.shape
+        f = self.factor
+        cshape = (-(-rows // f), -(-cols // f))
+        specs = sorted(sc.robots, key=lambda s: s.priority if s.priority is not None else 0)
+        order = sorted(
+            range(len(sc.robots)),
+            key=lambda i: (sc.robots[i].priority if sc.robots[i].priority is not None else i, i),
+        )
+        specs = [sc.robots[i] for i in order]
+        grow = max(s.body[0] for s in specs) / 2
+        shared = SharedMap(
+            cshape, self.world.origin, p.map_resolution, robot_names,
+            grow=grow, caution=p.caution, caution_cost=p.caution_cost,
+        )  # fmt: skip
+        blocks = np.arange(cshape[0] * cshape[1], dtype=np.int64)
+        cells, obst = reduce_resolution(prior_fine, blocks, f)
+        prior_coarse = np.zeros(cshape, dtype=bool)
+        prior_coarse[cells[:, 0], cells[:, 1]] = obst
+        shared.set_prior(prior_coarse)
+        self.prior_coarse = prior_coarse
+        goals = {g.name: (float(g.position[0]), float(g.position[1])) for g in sc.goals}
+        tol = {g.name: g.tolerance or p.goal_tolerance for g in sc.goals}
+        self.goals = goals
+        ranges = [s.sensor_range for s in specs]
+        stop_distance = p.stop_distance or (max(ranges) + max(s.body[1] for s in specs))
+        self.robot_specs = {s.name: s for s in specs}
+        for prio, spec in enumerate(specs):
+            vp = _vehicle_params(spec)
+            veh = Vehicle(vp, spec.position[0], spec.position[1], math.radians(spec.heading))
+            robot = Robot(
+                spec.name, prio, veh, Sensor(spec.sensor_range, math.radians(spec.sensor_fov)),
+                self.navigator_factory(spec), self.transport, prior_fine, self.world.origin,
+                self.world.resolution, f, stop_distance, goals, tol,
+            )  # fmt: skip
+            self.robots.append(robot)
+            self._tracks[spec.name] = [(0.0, veh.x, veh.y, veh.heading)]
+        by_name = {r.name: r for r in self.robots}
+        self._obstacle_events: list[ObstacleEvent] = []
+        for ev in sc.events:
+            if isinstance(ev, FailEvent):
+                if ev.at is not None:
+                    by_name[ev.robot].fail_at = ev.at
+                elif ev.on_goal is not None:
+                    by_name[ev.robot].fail_on_goal.add(ev.on_goal)
+            else:
+                self._obstacle_events.append(ev)
+        self._obstacle_events.sort(key=lambda e: e.at)
+        self.base = BaseStation(
+            mission, sc.mission, [s.name for s in specs], {s.name: s.speed for s in specs}, goals,
+            {s.name: (float(s.position[0]), float(s.position[1])) for s in specs}, self.transport,
+            shared, metric, PlannerParams(time_limit=p.plan_time_limit, seed=sc.seed),
+        )  # fmt: skip
+        self.transport.setup()
+        try:
+            self.base.setup()
+        except ValueError as exc:
+            raise InputError(f"{sc.name}: {exc}") from None
+        for r in self.robots:
+            r.setup()
+        self.transport.deliver()
+        self.base.replan(0.0, "start")
+        self.transport.deliver()
+        self._next_path = p.path_period
+        self._next_mission = p.mission_period
+        self._next_frame = 0.0
+        self._idle_since: float | None = None
+        self.status = SimStatus.RUNNING
+        self.timing = {"setup": _time.perf_counter() - t0, "perception": 0.0, "navigator": 0.0,
+                       "path planners": 0.0, "mission planner": 0.0}  # fmt: skip
+        self._collect_events()
+        self._frame()
+        for o in self.observers:
+            o.on_start(self)
+
+    def shutdown(self) -> None:
+        """Close the transport and the navigators."""
+        for r in self.robots:
+            r.shutdown()
+        self.base.shutdown()
+        self.transport.shutdown()
+
+    # -- the step ----------------------------------------------------------------------------
+
+    def _bodies(self) -> FArr:
+        out = np.zeros((len(self.robots), 5))
+        for i, r in enumerate(self.robots):
+            v = r.vehicle
+            out[i] = (v.x, v.y, v.heading, v.params.half_length, v.params.half_width)
+        return out
+
+    def _collect_events(self) -> None:
+        new: list[dict[str, Any]] = []
+        if self.base.events:
+            new.extend(self.base.events)
+            self.base.events.clear()
+        for r in self.robots:
+            if r.notes:
+                new.extend(r.notes)
+                r.notes.clear()
+        for e in new:
+            self._log(e)
+
+    def _log(self, e: dict[str, Any]) -> None:
+        e.setdefault("time", round(self.time, 3))
+        self.events.append(e)
+        for o in self.observers:
+            o.on_event(e)
+
+    def tick(self) -> SimStatus:
+        """Simulate one navigator period; returns the status."""
+        if self.status is not SimStatus.RUNNING:
+            return self.status
+        p = self.params
+        dt = p.dt
+        self.time = t = round(self.time + dt, 9)
+        self.steps += 1
+        t_start = _time.perf_counter()
+        while self._obstacle_events and self._obstacle_events[0].at <= t:
+            ev = self._obstacle_events.pop(0)
+            added = self.world.add(ev.shape)
+            self.truth[added] = 1
+            self._log({"event": "obstacle_appeared", "time": t, "cells": int(added.sum())})
+        bodies = self._bodies()
+        idx = np.arange(len(self.robots))
+        for i, r in enumerate(self.robots):
+            r.perceive(self.truth, t, bodies[idx != i])
+        self.transport.deliver()
+        for r in self.robots:
+            r.tick(t, dt)
+        self.transport.deliver()
+        if t + 1e-9 >= self._next_path:
+            self._next_path += p.path_period
+            cells_before = self.base.map_cells_changed
+            self.base.path_tick(t)
+            if self.base.map_cells_changed > cells_before:
+                self._log(
+                    {
+                        "event": "map_update",
+                        "time": t,
+                        "cells": self.base.map_cells_changed - cells_before,
+                    }
+                )
+            self.transport.deliver()
+        if t + 1e-9 >= self._next_mission:
+            self._next_mission += p.mission_period
+            self.base.mission_tick(t)
+            self.transport.deliver()
+        self._check_safety(t)
+        self._collect_events()
+        for r in self.robots:
+            v = r.vehicle
+            self._tracks[r.name].append((t, v.x, v.y, v.heading))
+        if self.record_frames and t + 1e-9 >= self._next_frame:
+            self._frame()
+        for o in self.observers:
+            o.on_step(self)
+        self._tick_wall += _time.perf_counter() - t_start
+        self._check_end(t)
+        return self.status
+
+    def _frame(self) -> None:
+        self._next_frame = self.time + self.params.frame_period
+        self.frames.append(
+            Frame(
+                time=self.time,
+                poses={r.name: r.vehicle.pose for r in self.robots},
+                states={r.name: r.state.value for r in self.robots},
+                routes={k: list(v) for k, v in self.base.routes.items()},
+                known=self.base.shared.raw.astype(bool),
+                reached=frozenset(str(x["goal"]) for x in self.base.reached),
+            )
+        )
+
+    def _check_safety(self, t: float) -> None:
+        w = self.world
+        for r in self.robots:
+            v = r.vehicle
+            if K.footprint_blocked(self.truth, 1, w.origin[0], w.origin[1], 0.0 + w.resolution,
+                                   v.x, v.y, v.heading, v.params.half_length - 0.5 * w.resolution,
+                                   v.params.half_width - 0.5 * w.resolution):  # fmt: skip
+                self.collisions += 1
+                if self.collisions <= 20:
+                    self._log(
+                        {"event": "collision", "time": t, "robot": r.name, "x": v.x, "y": v.y}
+                    )
+        n = len(self.robots)
+        for i in range(n):
+            a = self.robots[i].vehicle
+            for j in range(i + 1, n):
+                b = self.robots[j].vehicle
+                if math.hypot(a.x - b.x, a.y - b.y) > a.params.radius + b.params.radius + 5:
+                    continue
+                gap = rects_gap(
+                    (a.x, a.y, a.heading, a.params.half_length, a.params.half_width),
+                    (b.x, b.y, b.heading, b.params.half_length, b.params.half_width),
+                )
+                self.min_gap = min(self.min_gap, gap)
+                if gap < self.params.safety_gap:
+                    self.close_calls += 1
+                    if self.close_calls <= 20:
+                        self._log(
+                            {
+                                "event": "too_close",
+                                "time": t,
+                                "robots": [self.robots[i].name, self.robots[j].name],
+                                "gap": gap,
+                            }
+                        )
+
+    def _check_end(self, t: float) -> None:
+        base = self.base
+        if base.complete_time is not None:
+            self.status = SimStatus.SUCCESS
+            return
+        alive = [r for r in self.robots if r.state is not RobotState.FAILED]
+        idle = all(base.assigned.get(r.name) is None for r in alive) and not base.waiting
+        if idle:
+            if self._idle_since is None:
+                self._idle_since = t
+            elif t - self._idle_since >= self.params.mission_period + self.params.dt:
+                self.status = SimStatus.FAILURE
+                return
+        else:
+            self._idle_since = None
+        if t >= self.params.max_time - 1e-9:
+            self.status = SimStatus.FAILURE
+
+    # -- the whole run ----------------------------------------------------------------------
+
+    def run(self) -> RunResult:
+        """Set up (if needed), simulate to the end, shut down; the result."""
+        if self.status is SimStatus.INVALID:
+            self.setup()
+        while self.tick() is SimStatus.RUNNING:
+            pass
+        result = self.result()
+        self.shutdown()
+        for o in self.observers:
+            o.on_end(result)
+        return result
+
+    def result(self) -> RunResult:
+        """The result so far."""
+        base, sc = self.base, self.scenario
+        for r in self.robots:
+            for k, v in r.timing.items():
+                self.timing[k] = self.timing.get(k, 0.0) + v
+                r.timing[k] = 0.0
+        for k, v in base.timing.items():
+            self.timing[k] = self.timing.get(k, 0.0) + v
+            base.timing[k] = 0.0
+        parts = ("perception", "navigator", "path planners", "mission planner")
+        self.timing["other"] = max(
+            0.0, self._tick_wall - sum(self.timing.get(k, 0.0) for k in parts)
+        )
+        completed = self.status is SimStatus.SUCCESS
+        unreachable: list[str] = []
+        if not completed and base.last_plan is not None:
+            unreachable = list(dict.fromkeys(u.goal for u in base.last_plan.unreachable))
+        mission_time = base.complete_time if base.complete_time is not None else self.time
+        wall = _time.perf_counter() - self._t_wall0
+        counts: dict[str, int] = {}
+        for e in self.events:
+            counts[str(e["event"])] = counts.get(str(e["event"]), 0) + 1
+        summary: dict[str, Any] = {
+            "scenario": sc.name,
+            "completed": completed,
+            "mission_time": round(mission_time, 3),
+            "goals_reached": [dict(g) for g in base.reached],
+            "distance": {r.name: round(r.vehicle.odometer, 3) for r in self.robots},
+            "failed_robots": sorted(base.failed),
+            "unreachable": unreachable,
+            "replans": base.replans,
+            "mission": sc.mission,
+            "metric": (Metric.parse(sc.metric) if sc.metric else Metric()).name,
+            "seed": sc.seed,
+            "sim_time": round(self.time, 3),
+            "wall_time": round(wall, 3),
+            "collisions": self.collisions,
+            "too_close": self.close_calls,
+            "min_gap": None if not math.isfinite(self.min_gap) else round(self.min_gap, 3),
+            "event_counts": counts,
+        }
+        world = WorldRecord(
+            truth=self.world.occupancy.copy(),
+            origin=self.world.origin,
+            resolution=self.world.resolution,
+            polygons=[list(p) for p in self.world.polygons],
+            known=base.shared.raw.astype(bool),
+            prior=self.prior_coarse.copy(),
+            map_resolution=self.params.map_resolution,
+        )
+        robots = [
+            RobotRecord(s.name, s.kind, s.body[0], s.body[1], s.sensor_range, s.sensor_fov)
+            for s in (self.robot_specs[r.name] for r in self.robots)
+        ]
+        return RunResult(
+            scenario=sc.name,
+            description=sc.description or "",
+            summary=summary,
+            events=list(self.events),
+            robots=robots,
+            goals=dict(self.goals),
+            world=world,
+            tracks={k: np.array(v) for k, v in self._tracks.items()},
+            routes={k: list(v) for k, v in base.routes.items()},
+            paths=base.current_paths() if not completed else {},
+            final_poses={r.name: r.vehicle.pose for r in self.robots},
+            states={r.name: r.state.value for r in self.robots},
+            frames=list(self.frames),
+            timing=dict(self.timing),
+            sim_time=self.time,
+            wall_time=wall,
+        )

@@ -1,0 +1,289 @@
+"""Local navigators: keep the vehicle safe, and follow the path planners' advice when it is safe.
+
+:class:`LocalNavigator` is the protocol a user's navigator implements; :class:`ArcNavigator` is
+the in-tree one. Every navigator cycle it gets a :class:`NavigatorView` (its pose, its own
+perceived map, its goal, and the latest votes on its arcs, if any) and returns a
+:class:`~grammps.sim.vehicle.Command`. It is free to ignore the advice: the planners always
+advise from wherever the robot is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import numpy.typing as npt
+
+from grammps.sim import _kernels as K
+from grammps.sim.vehicle import STOP, Arc, Command, VehicleParams, make_arcs
+
+__all__ = ["ArcNavigator", "ArcNavigatorParams", "LocalNavigator", "NavigatorView"]
+
+FArr = npt.NDArray[np.float64]
+I8Arr = npt.NDArray[np.int8]
+
+
+@dataclass(frozen=True)
+class NavigatorView:
+    """What a navigator knows at one cycle.
+
+    Parameters
+    ----------
+    time
+        Simulated time.
+    pose
+        ``(x, y, heading)``.
+    speed
+        Current speed (m/s, negative backward).
+    local_map
+        The robot's own perceived map: ``int8`` cells, ``2`` = obstacle, ``1`` = seen free,
+        ``0`` = unknown (see :mod:`grammps.sim._kernels`).
+    origin, resolution
+        Placement of ``local_map``.
+    goal
+        Where the robot is sent (None: stand by).
+    votes
+        The path planner's cost for each arc of the navigator's arc set (``inf``: no way), or
+        None when no advice has come.
+    """
+
+    time: float
+    pose: tuple[float, float, float]
+    speed: float
+    local_map: I8Arr
+    origin: tuple[float, float]
+    resolution: float
+    goal: tuple[float, float] | None
+    votes: FArr | None
+
+
+@runtime_checkable
+class LocalNavigator(Protocol):
+    """A local navigator (replaceable by the user's own)."""
+
+    def setup(self, vehicle: VehicleParams) -> list[Arc]:
+        """Prepare for this vehicle; return the arcs the path planners should vote on."""
+        ...
+
+    def tick(self, view: NavigatorView) -> Command:
+        """The command for the next cycle."""
+        ...
+
+    def shutdown(self) -> None:
+        """Release whatever :meth:`setup` took."""
+        ...
+
+
+@dataclass(frozen=True)
+class ArcNavigatorParams:
+    """Parameters of :class:`ArcNavigator`.
+
+    Parameters
+    ----------
+    lookahead
+        Length of the arcs (default: the larger of 2 vehicle lengths and 3 s at top speed).
+    margin
+        Clearance kept around the body when checking arcs, metres.
+    stop_distance
+        An arc is vetoed when it is clear for less than this (plus the braking distance).
+    slow_distance
+        Below this much clear arc ahead the vehicle slows down in proportion.
+    turn_weight
+        Cost per unit change of curvature (times the lookahead), against dithering.
+    blocked_weight
+        Cost per metre of an arc that is not clear.
+    reverse_penalty
+        Extra cost of backing up (cars), so they do it only when nothing forward is safe.
+    backup_distance
+        Once a car starts backing up it keeps going this far (metres) before looking forward
+        again (default: one vehicle length), so it does not rock back and forth.
+    """
+
+    lookahead: float | None = None
+    margin: float = 0.2
+    stop_distance: float = 1.0
+    slow_distance: float = 4.0
+    turn_weight: float = 0.6
+    blocked_weight: float = 1.0
+    reverse_penalty: float = 20.0
+    backup_distance: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.lookahead is not None and not self.lookahead > 0:
+            raise ValueError("lookahead must be > 0")
+        for name in ("margin", "stop_distance", "slow_distance", "turn_weight", "blocked_weight",
+                     "reverse_penalty"):  # fmt: skip
+            v = getattr(self, name)
+            if not (v >= 0 and math.isfinite(v)):
+                raise ValueError(f"{name} must be >= 0")
+
+
+class ArcNavigator:
+    """An arc-based local navigator.
+
+    Each cycle it lays its arcs from the current pose over its perceived map, vetoes those whose
+    swept body (plus ``margin``) hits an obstacle before ``stop_distance`` plus the braking
+    distance, and among the safe ones takes the arc the votes like best, plus costs for turning
+    and for the part of the arc that is not clear. Without usable votes it heads for its goal in
+    a straight line, as far as that is safe. It slows down as the clear length of the chosen arc
+    shrinks and stops when no arc is safe (a car first tries to back up).
+    """
+
+    def __init__(self, params: ArcNavigatorParams | None = None) -> None:
+        self.params = params or ArcNavigatorParams()
+        self._vehicle: VehicleParams | None = None
+        self._arcs: list[Arc] = []
+        self._local: FArr = np.zeros((0, 0, 4))
+        self._last = 0
+        self.vetoed = 0
+        self.chosen: int | None = None
+        self._backing = 0.0  # metres of backing up still to do
+        self._backing_arc = -1
+        self._t_last: float | None = None
+
+    @property
+    def arcs(self) -> list[Arc]:
+        """The arc set (after :meth:`setup`)."""
+        return self._arcs
+
+    def setup(self, vehicle: VehicleParams) -> list[Arc]:
+        """Build the arc set for this vehicle."""
+        self._vehicle = vehicle
+        look = self.params.lookahead or max(2.0 * vehicle.length, 3.0 * vehicle.max_speed)
+        self._arcs = make_arcs(vehicle, look)
+        n = max(a.samples.shape[0] for a in self._arcs)
+        local = np.zeros((len(self._arcs), n, 4))
+        for i, a in enumerate(self._arcs):
+            k = a.samples.shape[0]
+            local[i, :k] = a.samples
+            local[i, k:] = a.samples[-1]
+        self._local = local
+        self._last = int(np.argmin([abs(a.curvature) + abs(a.direction) for a in self._arcs]))
+        return self._arcs
+
+    def shutdown(self) -> None:
+        """Nothing to release."""
+
+    def _poses(self, pose: tuple[float, float, float]) -> FArr:
+        x, y, h = pose
+        c, s = math.cos(h), math.sin(h)
+        loc = self._local
+        out = np.empty(loc.shape[:2] + (3,))
+        out[..., 0] = x + c * loc[..., 1] - s * loc[..., 2]
+        out[..., 1] = y + s * loc[..., 1] + c * loc[..., 2]
+        out[..., 2] = h + loc[..., 3]
+        return out
+
+    def tick(self, view: NavigatorView) -> Command:
+        """Choose an arc and a speed."""
+        veh = self._vehicle
+        if veh is None:
+            raise RuntimeError("ArcNavigator.tick before setup")
+        if view.goal is None:
+            self.chosen = None
+            return STOP
+        p = self.params
+        poses = self._poses(view.pose)
+        ox, oy = view.origin
+        free_n = K.arcs_free(
+            view.local_map, K.OBSTACLE, ox, oy, view.resolution, poses,
+            veh.half_length + p.margin, veh.half_width + p.margin,
+        )  # fmt: skip
+        lengths = np.array([a.length for a in self._arcs])
+        free = np.array(
+            [
+                0.0 if k == 0 else float(a.samples[min(k, a.samples.shape[0]) - 1, 0])
+                for a, k in zip(self._arcs, free_n.tolist(), strict=True)
+            ]
+        )
+        free = np.where(free_n >= np.array([a.samples.shape[0] for a in self._arcs]), lengths, free)
+        reverse = np.array([a.reverse for a in self._arcs])
+        if (
+            reverse.any()
+            and not (
+                free[~reverse]
+                >= np.minimum(lengths[~reverse], p.stop_distance + view.speed**2 / (2 * veh.accel))
+            ).any()
+        ):
+            # backing up: only into space seen free (the sensor does not look back)
+            seen = np.where(view.local_map == K.FREE, 0, K.OBSTACLE).astype(np.int8)
+            back = K.arcs_free(
+                seen, K.OBSTACLE, ox, oy, view.resolution, poses[reverse],
+                veh.half_length + p.margin, veh.half_width + p.margin,
+            )  # fmt: skip
+            idx = np.flatnonzero(reverse)
+            for j, k in zip(idx.tolist(), back.tolist(), strict=True):
+                a = self._arcs[j]
+                free[j] = (
+                    lengths[j]
+                    if k >= a.samples.shape[0]
+                    else (0.0 if k == 0 else float(a.samples[k - 1, 0]))
+                )
+        braking = view.speed**2 / (2 * veh.accel)
+        need = np.where(
+            reverse, min(p.stop_distance, 1.0), np.minimum(lengths, p.stop_distance + braking)
+        )
+        safe = free >= need - 1e-9
+        self.vetoed = int((~safe).sum())
+        if not safe.any():
+            self.chosen = None
+            return STOP
+        score = self._advice(view, poses)
+        kappa = np.array([a.curvature for a in self._arcs])
+        direc = np.array([a.direction for a in self._arcs])
+        last = self._arcs[self._last]
+        turn = np.abs(kappa - last.curvature) * lengths + np.abs(_wrap(direc)) * 0.5
+        score = score + p.turn_weight * turn + p.blocked_weight * (lengths - free)
+        score = score + np.where(reverse, p.reverse_penalty, 0.0)
+        forward_ok = safe & ~reverse
+        dt = self._dt(view)
+        continuing = self._backing > 0 and bool(safe[self._backing_arc])
+        if continuing:
+            allowed = np.zeros_like(safe)
+            allowed[self._backing_arc] = True
+            self._backing -= abs(view.speed) * dt
+        else:
+            self._backing = 0.0
+            allowed = forward_ok if forward_ok.any() else safe
+        score = np.where(allowed, score, np.inf)
+        if not np.isfinite(score).any():
+            self.chosen = None
+            return STOP
+        i = int(np.argmin(score))
+        self.chosen, self._last = i, i
+        arc = self._arcs[i]
+        clear = free[i] - p.stop_distance
+        v = veh.max_speed * min(1.0, max(0.15, clear / p.slow_distance))
+        if view.goal is not None:
+            d_goal = math.dist(view.pose[:2], view.goal)
+            v = min(v, max(0.3 * veh.max_speed, d_goal / 2.0))
+        if arc.reverse:
+            if not continuing:
+                self._backing = p.backup_distance or veh.length
+                self._backing_arc = i
+            return Command(-min(v, 0.5 * veh.max_speed), arc.curvature, 0.0)
+        return Command(v, arc.curvature, arc.direction)
+
+    def _dt(self, view: NavigatorView) -> float:
+        dt = view.time - self._t_last if self._t_last is not None else 0.0
+        self._t_last = view.time
+        return max(0.0, dt)
+
+    def _advice(self, view: NavigatorView, poses: FArr) -> FArr:
+        """The votes, made relative (0 for the best arc); a straight-line fallback without."""
+        votes = view.votes
+        if votes is not None and votes.shape[0] == len(self._arcs) and np.isfinite(votes).any():
+            best = float(np.min(votes[np.isfinite(votes)]))
+            return np.where(np.isfinite(votes), votes - best, 1e6)
+        assert view.goal is not None
+        gx, gy = view.goal
+        d = np.hypot(poses[..., 0] - gx, poses[..., 1] - gy).min(axis=1)
+        out: FArr = d - d.min()
+        return out
+
+
+def _wrap(a: FArr) -> FArr:
+    out: FArr = (a + math.pi) % (2 * math.pi) - math.pi
+    return out

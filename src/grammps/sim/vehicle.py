@@ -1,0 +1,220 @@
+"""Simulated vehicles: kinematics per kind, footprints, and the arcs a navigator chooses among.
+
+Two kinds:
+
+* ``car``: non-holonomic (a bicycle model). It drives forward or backward along circular arcs
+  whose curvature is bounded by ``1 / min_turn_radius``; it cannot turn on the spot.
+* ``omni``: holonomic. It drives straight in any direction, and faces where it drives.
+
+Speeds change at most by ``accel`` per second (both kinds); an arc is integrated exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["Arc", "Command", "Vehicle", "VehicleParams", "make_arcs"]
+
+FArr = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """A vehicle's body and limits.
+
+    Parameters
+    ----------
+    kind
+        ``"car"`` or ``"omni"``.
+    width, length
+        Body size in metres (a rectangle, length along the heading).
+    max_speed
+        Top speed, m/s.
+    turn_radius
+        Minimum turning radius (cars), metres; 0 for omni robots.
+    accel
+        Largest change of speed per second, m/s^2.
+    """
+
+    kind: str
+    width: float
+    length: float
+    max_speed: float
+    turn_radius: float = 0.0
+    accel: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("car", "omni"):
+            raise ValueError(f"vehicle kind must be 'car' or 'omni', not {self.kind!r}")
+        for name in ("width", "length", "max_speed", "accel"):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ValueError(f"{name} must be > 0")
+        if self.kind == "car" and not self.turn_radius > 0:
+            raise ValueError("a car needs a minimum turning radius > 0")
+
+    @property
+    def half_length(self) -> float:
+        """Half the body length."""
+        return self.length / 2
+
+    @property
+    def half_width(self) -> float:
+        """Half the body width."""
+        return self.width / 2
+
+    @property
+    def radius(self) -> float:
+        """Radius of the circle around the body."""
+        return math.hypot(self.half_length, self.half_width)
+
+
+@dataclass(frozen=True)
+class Command:
+    """What the navigator asks of the vehicle for the next step.
+
+    ``speed`` (m/s, negative = backward for cars); ``curvature`` (1/m, > 0 turns left; cars);
+    ``direction`` (radians from the current heading; omni robots turn to it and drive straight).
+    """
+
+    speed: float = 0.0
+    curvature: float = 0.0
+    direction: float = 0.0
+
+
+#: stop
+STOP = Command()
+
+
+@dataclass(frozen=True)
+class Arc:
+    """One candidate motion, in the robot's frame.
+
+    ``samples`` is ``(k, 4)``: ``s, dx, dy, dheading`` at distances ``s`` along the arc (``dx``
+    ahead, ``dy`` left). ``reverse`` arcs are driven backward (cars only).
+    """
+
+    curvature: float
+    direction: float
+    reverse: bool
+    samples: FArr = field(repr=False)
+
+    @property
+    def length(self) -> float:
+        """Length of the arc."""
+        return float(self.samples[-1, 0])
+
+
+def _arc_samples(kappa: float, length: float, step: float, sign: float) -> FArr:
+    n = max(2, math.ceil(length / step))
+    s = np.linspace(length / n, length, n)
+    if abs(kappa) < 1e-9:
+        dx, dy, dh = sign * s, np.zeros(n), np.zeros(n)
+    else:
+        dh = sign * kappa * s
+        dx = np.sin(dh) / kappa
+        dy = (1 - np.cos(dh)) / kappa
+    return np.stack([s, dx, dy, dh], axis=1)
+
+
+def make_arcs(
+    params: VehicleParams, lookahead: float, *, step: float = 0.5, n_arcs: int = 15
+) -> list[Arc]:
+    """The arc set of a vehicle: forward arcs (and a few backward ones) or straight directions.
+
+    Cars: ``n_arcs`` forward arcs with curvatures evenly spread over ``[-1/R, 1/R]`` and three
+    backward arcs (half as long); omni robots: ``2 * n_arcs`` straight lines all around.
+    """
+    if params.kind == "car":
+        kmax = 1.0 / params.turn_radius
+        arcs = [
+            Arc(float(k), 0.0, False, _arc_samples(float(k), lookahead, step, 1.0))
+            for k in np.linspace(-kmax, kmax, n_arcs)
+        ]
+        arcs += [
+            Arc(float(k), 0.0, True, _arc_samples(float(k), lookahead / 2, step, -1.0))
+            for k in (-kmax, 0.0, kmax)
+        ]
+        return arcs
+    out = []
+    n = 2 * n_arcs
+    for i in range(n):
+        a = 2 * math.pi * i / n
+        if a > math.pi:
+            a -= 2 * math.pi
+        base = _arc_samples(0.0, lookahead, step, 1.0)
+        s = base[:, 0]
+        samples = np.stack([s, s * math.cos(a), s * math.sin(a), np.full(s.shape, a)], axis=1)
+        out.append(Arc(0.0, a, False, samples))
+    return out
+
+
+class Vehicle:
+    """A vehicle's state (pose and speed) and its motion.
+
+    >>> v = Vehicle(VehicleParams("omni", 1, 1, 1.0, accel=10.0), 0.0, 0.0, 0.0)
+    >>> v.step(Command(1.0, 0.0, math.pi / 2), 1.0)
+    >>> round(v.x, 6), round(v.y, 6), round(v.heading, 6)
+    (0.0, 1.0, 1.570796)
+    """
+
+    def __init__(self, params: VehicleParams, x: float, y: float, heading: float) -> None:
+        self.params = params
+        self.x = float(x)
+        self.y = float(y)
+        self.heading = float(heading)
+        self.speed = 0.0
+        self.odometer = 0.0
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """``(x, y, heading)``."""
+        return (self.x, self.y, self.heading)
+
+    def footprint(self) -> list[tuple[float, float]]:
+        """The body's corners, counter-clockwise."""
+        c, s = math.cos(self.heading), math.sin(self.heading)
+        hl, hw = self.params.half_length, self.params.half_width
+        return [
+            (self.x + c * dx - s * dy, self.y + s * dx + c * dy)
+            for dx, dy in ((-hl, -hw), (hl, -hw), (hl, hw), (-hl, hw))
+        ]
+
+    def step(self, cmd: Command, dt: float) -> None:
+        """Drive for ``dt`` seconds under ``cmd`` (speed ramps by ``accel``)."""
+        p = self.params
+        target = max(-p.max_speed, min(p.max_speed, cmd.speed))
+        if p.kind == "omni":
+            target = max(0.0, target)
+            if cmd.direction:
+                # an omni robot changes direction at once; it keeps its speed only when the
+                # turn is gentle
+                self.heading = _wrap(self.heading + cmd.direction)
+                self.speed *= max(0.0, math.cos(cmd.direction))
+        dv = p.accel * dt
+        v0 = self.speed
+        v1 = min(target, v0 + dv) if target > v0 else max(target, v0 - dv)
+        dist = 0.5 * (v0 + v1) * dt
+        self.speed = v1
+        if p.kind == "car":
+            kappa = max(-1.0 / p.turn_radius, min(1.0 / p.turn_radius, cmd.curvature))
+            if abs(kappa) < 1e-9:
+                self.x += dist * math.cos(self.heading)
+                self.y += dist * math.sin(self.heading)
+            else:
+                h1 = self.heading + kappa * dist
+                self.x += (math.sin(h1) - math.sin(self.heading)) / kappa
+                self.y -= (math.cos(h1) - math.cos(self.heading)) / kappa
+                self.heading = _wrap(h1)
+        else:
+            self.x += dist * math.cos(self.heading)
+            self.y += dist * math.sin(self.heading)
+        self.odometer += abs(dist)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
