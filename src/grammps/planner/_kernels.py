@@ -69,6 +69,11 @@ __all__ = [
     "warmup",
 ]
 
+# Helpers that allocate nothing are compiled without the reference-counting runtime: numba
+# otherwise emits atomic reference-count updates around array accesses in branchy code, which
+# made a single move evaluation cost ~100x more than the arithmetic it does.
+_hot = njit(cache=True, _nrt=False)
+
 _U13 = np.uint64(13)
 _U7 = np.uint64(7)
 _U17 = np.uint64(17)
@@ -100,7 +105,7 @@ _INV53 = 1.0 / 9007199254740992.0
 # random numbers
 
 
-@njit(cache=True)
+@_hot
 def _rng_next(state: Any) -> Any:
     x = state[0]
     x ^= x << _U13
@@ -110,13 +115,13 @@ def _rng_next(state: Any) -> Any:
     return x
 
 
-@njit(cache=True)
+@_hot
 def rng_float(state: Any) -> float:
     """A uniform float in [0, 1) from the xorshift64 ``state`` (``uint64[1]``, advanced)."""
     return float(_rng_next(state) >> _U11) * _INV53
 
 
-@njit(cache=True)
+@_hot
 def rng_int(state: Any, k: int) -> int:
     """A uniform integer in ``[0, k)`` (``k >= 1``)."""
     return int(rng_float(state) * k)
@@ -171,7 +176,7 @@ def hk_open(start: Any, D: Any, pred: Any) -> Any:
     return dp
 
 
-@njit(cache=True)
+@_hot
 def hk_path(dp: Any, D: Any, n: int, mask: int, end: int, out: Any) -> int:
     """Write the path behind ``dp[mask * n + end]`` into ``out``; return its length.
 
@@ -194,7 +199,7 @@ def hk_path(dp: Any, D: Any, n: int, mask: int, end: int, out: Any) -> int:
         pm = mask ^ (1 << j)
         found = -1
         for i in range(n):
-            if (pm >> i) & 1 and dp[pm * n + i] + D[i, j] == v:
+            if (pm >> i) & 1 == 1 and dp[pm * n + i] + D[i, j] == v:
                 found = i
                 break
         if found < 0:
@@ -441,7 +446,7 @@ def make_state(m: int, n: int) -> tuple[Any, ...]:
     )
 
 
-@njit(cache=True)
+@_hot
 def rebuild(P: Any, S: Any, r: int) -> None:
     """Recompute route ``r``'s prefix sums, cost, finish and goal positions from ``rt``."""
     W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp = P
@@ -468,7 +473,7 @@ def rebuild(P: Any, S: Any, r: int) -> None:
     dirty[r] = 1
 
 
-@njit(cache=True)
+@_hot
 def refresh(P: Any, S: Any) -> None:
     """Recompute the three latest robots and the sum of travel times (O(m))."""
     W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp = P
@@ -493,7 +498,7 @@ def refresh(P: Any, S: Any) -> None:
     tot[0] = s
 
 
-@njit(cache=True)
+@_hot
 def energy(P: Any, S: Any) -> float:
     """The current energy ``ea * makespan + eb * sum``."""
     fp = P[12]
@@ -503,13 +508,13 @@ def energy(P: Any, S: Any) -> float:
     return fp[0] * F[tp[0]] + fp[1] * tot[0]
 
 
-@njit(cache=True)
+@_hot
 def _metric(P: Any, S: Any) -> float:
     fp = P[12]
     return fp[2] * S[7][S[8][0]] + fp[3] * S[9][0]
 
 
-@njit(cache=True)
+@_hot
 def _energy2(P: Any, S: Any, a: int, Ca: float, b: int, Cb: float) -> float:
     # energy after routes a (and b, if b >= 0) get costs Ca, Cb; O(1)
     inv_s = P[1]
@@ -536,7 +541,7 @@ def _energy2(P: Any, S: Any, a: int, Ca: float, b: int, Cb: float) -> float:
     return fp[0] * M + fp[1] * s
 
 
-@njit(cache=True)
+@_hot
 def route_cost(P: Any, seq: Any, L: int) -> float:
     """Cost of the route ``seq[:L]`` (start node first, end node last), summed leg by leg."""
     W = P[0]
@@ -550,16 +555,16 @@ def route_cost(P: Any, seq: Any, L: int) -> float:
 # move evaluation (O(1)) and materialization (O(L))
 
 
-@njit(cache=True)
+@_hot
 def _seg(P: Any, S: Any, r: int, i: int, j: int, rev: int) -> float:
     fw = S[4]
-    if rev and P[11][3] == 0:
+    if rev != 0 and P[11][3] == 0:
         bw = S[5]
         return bw[r, j] - bw[r, i]
     return fw[r, j] - fw[r, i]
 
 
-@njit(cache=True)
+@_hot
 def _repl(P: Any, S: Any, r: int, i: int, j: int, x0: int, x1: int, cx: float,
           empty: bool) -> float:
     # cost of route r with rt[r, i..j] (j = i - 1: nothing) replaced by a piece x0..x1 of cost cx
@@ -577,14 +582,14 @@ def _repl(P: Any, S: Any, r: int, i: int, j: int, x0: int, x1: int, cx: float,
     return c
 
 
-@njit(cache=True)
+@_hot
 def ev_reverse(P: Any, S: Any, r: int, i: int, j: int) -> float:
     """New cost of route ``r`` after reversing positions ``i..j`` (``1 <= i < j <= ln-2``)."""
     rt = S[0]
     return _repl(P, S, r, i, j, rt[r, j], rt[r, i], _seg(P, S, r, i, j, 1), False)
 
 
-@njit(cache=True)
+@_hot
 def ev_intra(P: Any, S: Any, r: int, i: int, j: int, p: int, rev: int) -> float:
     """New cost of route ``r`` after moving positions ``i..j`` to just after position ``p``.
 
@@ -610,7 +615,7 @@ def ev_intra(P: Any, S: Any, r: int, i: int, j: int, p: int, rev: int) -> float:
             + W[rt[r, p], x0] + cx + W[x1, rt[r, p + 1]] + (Cr - fw[r, p + 1]))
 
 
-@njit(cache=True)
+@_hot
 def ev_exchange(P: Any, S: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int,
                 rev1: int, rev2: int) -> Any:
     """New costs ``(Ca, Cb)`` after exchanging ``a[i1..j1]`` with ``b[i2..j2]`` (``a != b``).
@@ -643,7 +648,7 @@ def ev_exchange(P: Any, S: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: i
     return Ca, Cb
 
 
-@njit(cache=True)
+@_hot
 def mat_reverse(S: Any, r: int, i: int, j: int, buf: Any) -> int:
     """Write route ``r`` with ``i..j`` reversed into ``buf``; return its length."""
     rt = S[0]
@@ -655,7 +660,7 @@ def mat_reverse(S: Any, r: int, i: int, j: int, buf: Any) -> int:
     return L
 
 
-@njit(cache=True)
+@_hot
 def mat_intra(S: Any, r: int, i: int, j: int, p: int, rev: int, buf: Any) -> int:
     """Write route ``r`` with ``i..j`` moved after ``p`` (reversed if ``rev``) into ``buf``."""
     rt = S[0]
@@ -673,7 +678,7 @@ def mat_intra(S: Any, r: int, i: int, j: int, p: int, rev: int, buf: Any) -> int
     return L
 
 
-@njit(cache=True)
+@_hot
 def _mat_repl(S: Any, r: int, i: int, j: int, src: int, si: int, sj: int, rev: int,
               buf: Any) -> int:
     rt = S[0]
@@ -691,7 +696,7 @@ def _mat_repl(S: Any, r: int, i: int, j: int, src: int, si: int, sj: int, rev: i
     return at
 
 
-@njit(cache=True)
+@_hot
 def mat_exchange(S: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int, rev1: int,
                  rev2: int, buf1: Any, buf2: Any) -> Any:
     """Write both routes of :func:`ev_exchange` into ``buf1``, ``buf2``; return the lengths."""
@@ -700,7 +705,7 @@ def mat_exchange(S: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int, rev
     return La, Lb
 
 
-@njit(cache=True)
+@_hot
 def _commit(P: Any, S: Any, r: int, buf: Any, L: int) -> None:
     rt = S[0]
     for t in range(L):
@@ -709,7 +714,7 @@ def _commit(P: Any, S: Any, r: int, buf: Any, L: int) -> None:
     rebuild(P, S, r)
 
 
-@njit(cache=True)
+@_hot
 def _elig_ok(P: Any, S: Any, a: int, i: int, j: int, b: int) -> bool:
     # may robot b take the goals rt[a, i..j]?
     if P[11][4]:
@@ -722,7 +727,7 @@ def _elig_ok(P: Any, S: Any, a: int, i: int, j: int, b: int) -> bool:
     return True
 
 
-@njit(cache=True)
+@_hot
 def _prec_ok(P: Any, buf: Any, L: int, posb: Any) -> bool:
     # does the single route buf[:L] respect every precedence?
     pp = P[7]
@@ -741,7 +746,7 @@ def _prec_ok(P: Any, buf: Any, L: int, posb: Any) -> bool:
 # local search
 
 
-@njit(cache=True)
+@_hot
 def _push(u: int, qa: Any, qin: Any, qs: Any) -> None:
     # qs = [head, count]; circular queue of goals
     if qin[u]:
@@ -752,7 +757,7 @@ def _push(u: int, qa: Any, qin: Any, qs: Any) -> None:
     qin[u] = 1
 
 
-@njit(cache=True)
+@_hot
 def _push_around(P: Any, S: Any, r: int, t: int, qa: Any, qin: Any, qs: Any) -> None:
     # push the goals at positions t-1, t, t+1 of route r (if goals)
     n = P[11][0]
@@ -765,7 +770,7 @@ def _push_around(P: Any, S: Any, r: int, t: int, qa: Any, qin: Any, qs: Any) -> 
                 _push(x, qa, qin, qs)
 
 
-@njit(cache=True)
+@_hot
 def _apply(P: Any, S: Any, mv: Any, buf1: Any, buf2: Any, posb: Any, check_prec: bool,
            qa: Any, qin: Any, qs: Any) -> bool:
     # apply move mv = [typ, a, i1, j1, b, i2, j2, p/rev1, rev2]; typ 0 reverse, 1 intra,
@@ -811,7 +816,7 @@ def _apply(P: Any, S: Any, mv: Any, buf1: Any, buf2: Any, posb: Any, check_prec:
     return True
 
 
-@njit(cache=True)
+@_hot
 def _cand(P: Any, S: Any, best: Any, mv: Any, E: float, typ: int, a: int, i1: int, j1: int,
           b: int, i2: int, j2: int, x7: int, x8: int) -> None:
     # record a candidate move if it beats best[0]
@@ -828,7 +833,7 @@ def _cand(P: Any, S: Any, best: Any, mv: Any, E: float, typ: int, a: int, i1: in
         mv[8] = x8
 
 
-@njit(cache=True)
+@_hot
 def _try_exchange(P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int, b: int,
                   i2: int, j2: int) -> None:
     # exchange a[i1..j1] with b[i2..j2] in every orientation that matters
@@ -844,7 +849,7 @@ def _try_exchange(P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int, 
             _cand(P, S, best, mv, _energy2(P, S, a, Ca, b, Cb), 2, a, i1, j1, b, i2, j2, x, y)
 
 
-@njit(cache=True)
+@_hot
 def _try_exchange2(P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int, b: int,
                    i2: int, j2: int) -> None:
     # exchange a[i1..j1] with b[i2..j2], both reversed (the crossing 2-opt* of two paths)
@@ -858,7 +863,7 @@ def _try_exchange2(P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int,
     _cand(P, S, best, mv, _energy2(P, S, a, Ca, b, Cb), 2, a, i1, j1, b, i2, j2, 1, 1)
 
 
-@njit(cache=True)
+@_hot
 def _try_intra(P: Any, S: Any, best: Any, mv: Any, a: int, i: int, j: int, p: int) -> None:
     L = S[1][a]
     if p < 0 or p > L - 2 or (i - 1 <= p <= j):
@@ -868,7 +873,7 @@ def _try_intra(P: Any, S: Any, best: Any, mv: Any, a: int, i: int, j: int, p: in
         _cand(P, S, best, mv, _energy2(P, S, a, Ca, -1, 0.0), 1, a, i, j, -1, 0, 0, p, x)
 
 
-@njit(cache=True)
+@_hot
 def _try_reverse(P: Any, S: Any, best: Any, mv: Any, a: int, i: int, j: int) -> None:
     if i < 1 or j > S[1][a] - 2 or j <= i:
         return
@@ -876,7 +881,7 @@ def _try_reverse(P: Any, S: Any, best: Any, mv: Any, a: int, i: int, j: int) -> 
     _cand(P, S, best, mv, _energy2(P, S, a, Ca, -1, 0.0), 0, a, i, j, -1, 0, 0, 0, 0)
 
 
-@njit(cache=True)
+@_hot
 def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any) -> None:
     # scan the granular neighbourhood of goal u; best[0] holds the energy to beat
     W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp = P
@@ -960,14 +965,12 @@ def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any) -> None:
                 _try_exchange(P, S, best, mv, a, i, last, b, 1, 0)
 
 
-@njit(cache=True)
+@_hot
 def _ls_core(P: Any, S: Any, qa: Any, qin: Any, qs: Any, buf1: Any, buf2: Any, posb: Any,
-             max_moves: int) -> int:
+             max_moves: int, best: Any, mv: Any) -> int:
     ip = P[11]
     tol_rel = P[12][7]
     check_prec = ip[5] != 0
-    best = np.zeros(1)
-    mv = np.zeros(11, np.int64)
     moves = 0
     n = qa.shape[0]
     while qs[1] > 0 and moves < max_moves:
@@ -1001,12 +1004,14 @@ def local_search(P: Any, S: Any, qa: Any, qin: Any, qs: Any, buf1: Any, buf2: An
     """
     ip = P[11]
     n = ip[0]
-    total = _ls_core(P, S, qa, qin, qs, buf1, buf2, posb, max_moves)
+    best = np.zeros(1)
+    mv = np.zeros(11, np.int64)
+    total = _ls_core(P, S, qa, qin, qs, buf1, buf2, posb, max_moves, best, mv)
     if ip[6] != 0:
         while total < max_moves:
             for u in range(n):
                 _push(u, qa, qin, qs)
-            got = _ls_core(P, S, qa, qin, qs, buf1, buf2, posb, max_moves - total)
+            got = _ls_core(P, S, qa, qin, qs, buf1, buf2, posb, max_moves - total, best, mv)
             total += got
             if got == 0:
                 break
@@ -1017,7 +1022,7 @@ def local_search(P: Any, S: Any, qa: Any, qin: Any, qs: Any, buf1: Any, buf2: An
 # construction, ruin and recreate
 
 
-@njit(cache=True)
+@_hot
 def recreate(P: Any, S: Any, rng: Any, rem: Any, cnt: int, blink: float, qa: Any, qin: Any,
              qs: Any) -> None:
     """Insert the goals ``rem[:cnt]`` (not on any route) one by one at their cheapest place.
@@ -1084,7 +1089,7 @@ def recreate(P: Any, S: Any, rng: Any, rem: Any, cnt: int, blink: float, qa: Any
         _push_around(P, S, br, bp, qa, qin, qs)
 
 
-@njit(cache=True)
+@_hot
 def _ruin(P: Any, S: Any, rng: Any, rem: Any, flags: Any, rflag: Any, buf: Any, qmax: int,
           lmax: int) -> int:
     # remove strings of goals around a random seed goal (SISR-like); return how many
@@ -1146,7 +1151,7 @@ def _ruin(P: Any, S: Any, rng: Any, rem: Any, flags: Any, rflag: Any, buf: Any, 
     return cnt
 
 
-@njit(cache=True)
+@_hot
 def _kick(P: Any, S: Any, rng: Any, buf: Any, posb: Any, qa: Any, qin: Any, qs: Any,
           lmax: int) -> bool:
     # segment exchange inside one route (the double bridge of a path: A B C D -> A C B D)
@@ -1177,7 +1182,7 @@ def _kick(P: Any, S: Any, rng: Any, buf: Any, posb: Any, qa: Any, qin: Any, qs: 
     return True
 
 
-@njit(cache=True)
+@_hot
 def _save(S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
     rt, ln, dirty = S[0], S[1], S[10]
     m = ln.shape[0]
@@ -1190,7 +1195,7 @@ def _save(S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
         dirty[r] = 0
 
 
-@njit(cache=True)
+@_hot
 def _load(P: Any, S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
     rt, ln, dirty = S[0], S[1], S[10]
     m = ln.shape[0]
@@ -1205,7 +1210,7 @@ def _load(P: Any, S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
     refresh(P, S)
 
 
-@njit(cache=True)
+@_hot
 def _better(v: float, e: float, bv: float, be: float, tol: float) -> bool:
     s = tol * (1.0 + abs(bv))
     if v < bv - s:

@@ -60,6 +60,12 @@ __all__ = [
 Method = Literal["auto", "exact", "heuristic", "ils", "anneal"]
 FloatArray = npt.NDArray[np.float64]
 
+#: Weight of the sum in the ILS energy ``C_max + w * sum C_i`` for a pure min-max metric. The
+#: spec's annealing energy ``N * C_max + sum C_i`` (``w = 1 / N``, kept for ``method="anneal"``)
+#: lets the search trade makespan for total length; on mTSPLib rat99 it ends 10-25 % above
+#: the makespan that ``w = 0.01`` reaches (benchmarks/bench_mtsp.py).
+ILS_SUM_WEIGHT = 0.01
+
 #: Largest number of goals the exact MTSP search accepts (memory: ``m * 2**n`` tables).
 MAX_EXACT_MTSP = 18
 
@@ -93,7 +99,7 @@ class SearchParams:
         Weight of the sum of travel times in the energy when the metric is pure min-max.
         ``None``: ``1 / m``, the spec's ``E = N * C_max + sum C_i`` up to scale.
     full_check
-        Re-scan every goal when the don't-look queue empties (``None``: when ``m > 1``).
+        Re-scan every goal when the don't-look queue empties (slower; off by default).
     restart_after
         Go back to the best solution after this many iterations without improvement
         (``None``: ``20 * n + 200``; ``0``: never).
@@ -501,7 +507,9 @@ def _auto_patience(n: int) -> int:
     return max(100, 4 * n)
 
 
-def _build(pb: _Problem, params: SearchParams, kern: Any) -> tuple[Any, Any, float]:
+def _build(
+    pb: _Problem, params: SearchParams, kern: Any, method: str = "ils"
+) -> tuple[Any, Any, float]:
     """The kernels' problem tuple ``P``, an empty state ``S``, and the big-cost value."""
     m, n = pb.m, pb.n
     N = n + 2 * m
@@ -560,9 +568,11 @@ def _build(pb: _Problem, params: SearchParams, kern: Any) -> tuple[Any, Any, flo
     if b > 0:
         ea, eb = a, b
     else:
-        w = params.sum_weight if params.sum_weight is not None else 1.0 / m
+        w = params.sum_weight
+        if w is None:
+            w = 1.0 / m if method == "anneal" else ILS_SUM_WEIGHT
         ea, eb = a, a * w
-    full_check = params.full_check if params.full_check is not None else m > 1
+    full_check = bool(params.full_check)
     p_ruin = params.p_ruin if params.p_ruin is not None else (0.5 if m == 1 else 1.0)
     ip = np.array(
         [n, m, k, int(sym), int(pb.elig.all()), int(bool(pb.pred) and m == 1),
@@ -615,7 +625,7 @@ def _heuristic(
 ) -> tuple[list[list[int]], int]:
     t_begin = time.perf_counter() if t_begin is None else t_begin
     m, n = pb.m, pb.n
-    P, S, _ = _build(pb, params, kern)
+    P, S, _ = _build(pb, params, kern, method)
     rng = _seed_state(seed)
     qa = np.zeros(n, np.int64)
     qin = np.zeros(n, np.uint8)
