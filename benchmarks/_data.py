@@ -33,26 +33,50 @@ __all__ = [
 
 #: Proven optimal closed-tour lengths (TSPLIB nint distances).
 TSPLIB_OPT = {
-    "eil51": 426, "berlin52": 7542, "st70": 675, "eil76": 538, "pr76": 108159,
-    "rat99": 1211, "kroA100": 21282,
+    "eil51": 426,
+    "berlin52": 7542,
+    "st70": 675,
+    "eil76": 538,
+    "pr76": 108159,
+    "rat99": 1211,
+    "kroA100": 21282,
 }
 #: Best-known open paths from node 1 with a free end (nint distances; README section 1).
 TSPLIB_OPEN_BEST = {
-    "eil51": 411, "berlin52": 7302, "st70": 651, "eil76": 523, "rat99": 1190,
-    "kroA100": 20737, "pr76": 101523,
+    "eil51": 411,
+    "berlin52": 7302,
+    "st70": 651,
+    "eil76": 523,
+    "rat99": 1190,
+    "kroA100": 20737,
+    "pr76": 101523,
 }
 #: mTSPLib min-max, real Euclidean, closed tours, depot node 1: best verified values
 #: (README section 2, last column; "= opt" / "= LB" rows are optimal).
 MTSPLIB_BEST = {
-    ("eil51", 2): 222.73, ("eil51", 3): 159.57, ("eil51", 5): 118.13, ("eil51", 7): 112.07,
-    ("berlin52", 2): 4194.87, ("berlin52", 3): 3153.35, ("berlin52", 5): 2440.92,
+    ("eil51", 2): 222.73,
+    ("eil51", 3): 159.57,
+    ("eil51", 5): 118.13,
+    ("eil51", 7): 112.07,
+    ("berlin52", 2): 4194.87,
+    ("berlin52", 3): 3153.35,
+    ("berlin52", 5): 2440.92,
     ("berlin52", 7): 2440.92,
-    ("eil76", 2): 280.85, ("eil76", 3): 195.72, ("eil76", 5): 142.91, ("eil76", 7): 127.58,
-    ("rat99", 2): 674.82, ("rat99", 3): 541.51, ("rat99", 5): 455.70, ("rat99", 7): 442.48,
+    ("eil76", 2): 280.85,
+    ("eil76", 3): 195.72,
+    ("eil76", 5): 142.91,
+    ("eil76", 7): 127.58,
+    ("rat99", 2): 674.82,
+    ("rat99", 3): 541.51,
+    ("rat99", 5): 455.70,
+    ("rat99", 7): 442.48,
 }
 #: He & Hao instances without a certificate: values of the MILS paper's Table A.1.
 HE_HAO_TABLE_A1 = {
-    "mtsp51_3": 159.57, "mtsp51_5": 118.13, "mtsp51_10": 112.07, "mtsp150_30": 5246.49,
+    "mtsp51_3": 159.57,
+    "mtsp51_5": 118.13,
+    "mtsp51_10": 112.07,
+    "mtsp150_30": 5246.49,
     "gtsp150_30": 1554.64,
 }
 
@@ -100,12 +124,14 @@ def read_tsplib(path: Path) -> npt.NDArray[np.float64]:
 def euclidean(coords: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Real Euclidean distance matrix."""
     d = coords[:, None, :] - coords[None, :, :]
-    return np.sqrt((d**2).sum(-1))
+    out: npt.NDArray[np.float64] = np.sqrt((d**2).sum(-1))
+    return out
 
 
 def nint(coords: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """TSPLIB EUC_2D distances: ``floor(d + 0.5)``."""
-    return np.floor(euclidean(coords) + 0.5)
+    out: npt.NDArray[np.float64] = np.floor(euclidean(coords) + 0.5)
+    return out
 
 
 def tsplib(name: str) -> Instance:

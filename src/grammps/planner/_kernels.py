@@ -36,11 +36,14 @@ from __future__ import annotations
 
 import sys
 import types
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numba import njit
+
+_F = TypeVar("_F", bound=Callable[..., Any])
 
 __all__ = [
     "anneal_run",
@@ -72,7 +75,17 @@ __all__ = [
 # Helpers that allocate nothing are compiled without the reference-counting runtime: numba
 # otherwise emits atomic reference-count updates around array accesses in branchy code, which
 # made a single move evaluation cost ~100x more than the arithmetic it does.
-_hot = njit(cache=True, _nrt=False)
+
+
+def _jit(f: _F) -> _F:
+    """``numba.njit(cache=True)``, typed for mypy."""
+    return cast(_F, njit(cache=True)(f))
+
+
+def _hot(f: _F) -> _F:
+    """``numba.njit(cache=True)`` without the reference-counting runtime (no allocation)."""
+    return cast(_F, njit(cache=True, _nrt=False)(f))  # type: ignore[call-overload]
+
 
 _U13 = np.uint64(13)
 _U7 = np.uint64(7)
@@ -131,7 +144,7 @@ def rng_int(state: Any, k: int) -> int:
 # exact search
 
 
-@njit(cache=True)
+@_jit
 def hk_open(start: Any, D: Any, pred: Any) -> Any:
     """Held–Karp for open paths from a fixed start.
 
@@ -212,7 +225,7 @@ def hk_path(dp: Any, D: Any, n: int, mask: int, end: int, out: Any) -> int:
     return cnt
 
 
-@njit(cache=True)
+@_jit
 def subset_best(dp: Any, n_sub: int, tail_sub: Any, idle: float, bits: Any, n_full: int) -> Any:
     """Best open path per subset of one robot's goals, indexed by the full goal set.
 
@@ -240,7 +253,7 @@ def subset_best(dp: Any, n_sub: int, tail_sub: Any, idle: float, bits: Any, n_fu
     return out
 
 
-@njit(cache=True)
+@_jit
 def partition_lex(F: Any, T: Any, mode: int) -> Any:
     """Best split of all goals among the robots, lexicographic.
 
@@ -303,9 +316,10 @@ def partition_lex(F: Any, T: Any, mode: int) -> Any:
     return gM[full], gS[full], choice
 
 
-@njit(cache=True)
-def _pareto_sweep(cm: Any, cs: Any, ca: Any, cp: Any, cnt: int, oM: Any, oS: Any, oA: Any,
-                  oP: Any, at: int) -> int:
+@_jit
+def _pareto_sweep(
+    cm: Any, cs: Any, ca: Any, cp: Any, cnt: int, oM: Any, oS: Any, oA: Any, oP: Any, at: int
+) -> int:
     # keep the non-dominated (M, S) of the cnt candidates; append at `at`; return new end
     if cnt == 0:
         return at
@@ -324,7 +338,7 @@ def _pareto_sweep(cm: Any, cs: Any, ca: Any, cp: Any, cnt: int, oM: Any, oS: Any
     return at
 
 
-@njit(cache=True)
+@_jit
 def partition_pareto(F: Any, T: Any, alpha: float, beta: float) -> Any:
     """Best split of all goals among the robots for ``alpha * makespan + beta * sum`` (exact).
 
@@ -449,8 +463,8 @@ def make_state(m: int, n: int) -> tuple[Any, ...]:
 @_hot
 def rebuild(P: Any, S: Any, r: int) -> None:
     """Recompute route ``r``'s prefix sums, cost, finish and goal positions from ``rt``."""
-    W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp = P
-    rt, ln, rof, pof, fw, bw, C, F, tp, tot, dirty = S
+    W, inv_s, t0, _elig, _neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, _fp = P
+    rt, ln, rof, pof, fw, bw, C, F, _tp, _tot, dirty = S
     L = ln[r]
     acc = 0.0
     fw[r, 0] = 0.0
@@ -476,8 +490,8 @@ def rebuild(P: Any, S: Any, r: int) -> None:
 @_hot
 def refresh(P: Any, S: Any) -> None:
     """Recompute the three latest robots and the sum of travel times (O(m))."""
-    W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp = P
-    rt, ln, rof, pof, fw, bw, C, F, tp, tot, dirty = S
+    _W, inv_s, _t0, _elig, _neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, _fp = P
+    _rt, _ln, _rof, _pof, _fw, _bw, C, F, tp, tot, _dirty = S
     m = ip[1]
     tp[0] = -1
     tp[1] = -1
@@ -505,13 +519,13 @@ def energy(P: Any, S: Any) -> float:
     F = S[7]
     tp = S[8]
     tot = S[9]
-    return fp[0] * F[tp[0]] + fp[1] * tot[0]
+    return float(fp[0] * F[tp[0]] + fp[1] * tot[0])
 
 
 @_hot
 def _metric(P: Any, S: Any) -> float:
     fp = P[12]
-    return fp[2] * S[7][S[8][0]] + fp[3] * S[9][0]
+    return float(fp[2] * S[7][S[8][0]] + fp[3] * S[9][0])
 
 
 @_hot
@@ -538,7 +552,7 @@ def _energy2(P: Any, S: Any, a: int, Ca: float, b: int, Cb: float) -> float:
             if F[r] > M:
                 M = F[r]
             break
-    return fp[0] * M + fp[1] * s
+    return float(fp[0] * M + fp[1] * s)
 
 
 @_hot
@@ -560,13 +574,14 @@ def _seg(P: Any, S: Any, r: int, i: int, j: int, rev: int) -> float:
     fw = S[4]
     if rev != 0 and P[11][3] == 0:
         bw = S[5]
-        return bw[r, j] - bw[r, i]
-    return fw[r, j] - fw[r, i]
+        return float(bw[r, j] - bw[r, i])
+    return float(fw[r, j] - fw[r, i])
 
 
 @_hot
-def _repl(P: Any, S: Any, r: int, i: int, j: int, x0: int, x1: int, cx: float,
-          empty: bool) -> float:
+def _repl(
+    P: Any, S: Any, r: int, i: int, j: int, x0: int, x1: int, cx: float, empty: bool
+) -> float:
     # cost of route r with rt[r, i..j] (j = i - 1: nothing) replaced by a piece x0..x1 of cost cx
     W = P[0]
     rt = S[0]
@@ -579,7 +594,7 @@ def _repl(P: Any, S: Any, r: int, i: int, j: int, x0: int, x1: int, cx: float,
         c += W[a, z]
     else:
         c += W[a, x0] + cx + W[x1, z]
-    return c
+    return float(c)
 
 
 @_hot
@@ -608,16 +623,30 @@ def ev_intra(P: Any, S: Any, r: int, i: int, j: int, p: int, rev: int) -> float:
     cx = _seg(P, S, r, i, j, rev)
     Cr = C[r]
     if p < i:
-        return (fw[r, p] + W[rt[r, p], x0] + cx + W[x1, rt[r, p + 1]]
-                + (fw[r, i - 1] - fw[r, p + 1]) + W[rt[r, i - 1], rt[r, j + 1]]
-                + (Cr - fw[r, j + 1]))
-    return (fw[r, i - 1] + W[rt[r, i - 1], rt[r, j + 1]] + (fw[r, p] - fw[r, j + 1])
-            + W[rt[r, p], x0] + cx + W[x1, rt[r, p + 1]] + (Cr - fw[r, p + 1]))
+        return float(
+            fw[r, p]
+            + W[rt[r, p], x0]
+            + cx
+            + W[x1, rt[r, p + 1]]
+            + (fw[r, i - 1] - fw[r, p + 1])
+            + W[rt[r, i - 1], rt[r, j + 1]]
+            + (Cr - fw[r, j + 1])
+        )
+    return float(
+        fw[r, i - 1]
+        + W[rt[r, i - 1], rt[r, j + 1]]
+        + (fw[r, p] - fw[r, j + 1])
+        + W[rt[r, p], x0]
+        + cx
+        + W[x1, rt[r, p + 1]]
+        + (Cr - fw[r, p + 1])
+    )
 
 
 @_hot
-def ev_exchange(P: Any, S: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int,
-                rev1: int, rev2: int) -> Any:
+def ev_exchange(
+    P: Any, S: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int, rev1: int, rev2: int
+) -> Any:
     """New costs ``(Ca, Cb)`` after exchanging ``a[i1..j1]`` with ``b[i2..j2]`` (``a != b``).
 
     A piece may be empty (``j = i - 1``: the other piece is inserted before position ``i``), so
@@ -657,7 +686,7 @@ def mat_reverse(S: Any, r: int, i: int, j: int, buf: Any) -> int:
         buf[t] = rt[r, t]
     for t in range(i, j + 1):
         buf[t] = rt[r, i + j - t]
-    return L
+    return int(L)
 
 
 @_hot
@@ -675,12 +704,13 @@ def mat_intra(S: Any, r: int, i: int, j: int, p: int, rev: int, buf: Any) -> int
             for q in range(j - i + 1):
                 buf[at] = rt[r, j - q] if rev else rt[r, i + q]
                 at += 1
-    return L
+    return int(L)
 
 
 @_hot
-def _mat_repl(S: Any, r: int, i: int, j: int, src: int, si: int, sj: int, rev: int,
-              buf: Any) -> int:
+def _mat_repl(
+    S: Any, r: int, i: int, j: int, src: int, si: int, sj: int, rev: int, buf: Any
+) -> int:
     rt = S[0]
     L = S[1][r]
     at = 0
@@ -697,8 +727,19 @@ def _mat_repl(S: Any, r: int, i: int, j: int, src: int, si: int, sj: int, rev: i
 
 
 @_hot
-def mat_exchange(S: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int, rev1: int,
-                 rev2: int, buf1: Any, buf2: Any) -> Any:
+def mat_exchange(
+    S: Any,
+    a: int,
+    i1: int,
+    j1: int,
+    b: int,
+    i2: int,
+    j2: int,
+    rev1: int,
+    rev2: int,
+    buf1: Any,
+    buf2: Any,
+) -> Any:
     """Write both routes of :func:`ev_exchange` into ``buf1``, ``buf2``; return the lengths."""
     La = _mat_repl(S, a, i1, j1, b, i2, j2, rev2, buf1)
     Lb = _mat_repl(S, b, i2, j2, a, i1, j1, rev1, buf2)
@@ -721,7 +762,7 @@ def _elig_ok(P: Any, S: Any, a: int, i: int, j: int, b: int) -> bool:
         return True
     elig = P[3]
     rt = S[0]
-    for t in range(i, j + 1):
+    for t in range(i, j + 1):  # noqa: SIM110 (a compiled loop, no generator)
         if elig[b, rt[a, t]] == 0:
             return False
     return True
@@ -771,8 +812,18 @@ def _push_around(P: Any, S: Any, r: int, t: int, qa: Any, qin: Any, qs: Any) -> 
 
 
 @_hot
-def _apply(P: Any, S: Any, mv: Any, buf1: Any, buf2: Any, posb: Any, check_prec: bool,
-           qa: Any, qin: Any, qs: Any) -> bool:
+def _apply(
+    P: Any,
+    S: Any,
+    mv: Any,
+    buf1: Any,
+    buf2: Any,
+    posb: Any,
+    check_prec: bool,
+    qa: Any,
+    qin: Any,
+    qs: Any,
+) -> bool:
     # apply move mv = [typ, a, i1, j1, b, i2, j2, p/rev1, rev2]; typ 0 reverse, 1 intra,
     # 2 exchange. Returns False (nothing applied) if a precedence would break.
     typ = mv[0]
@@ -817,8 +868,22 @@ def _apply(P: Any, S: Any, mv: Any, buf1: Any, buf2: Any, posb: Any, check_prec:
 
 
 @_hot
-def _cand(P: Any, S: Any, best: Any, mv: Any, E: float, typ: int, a: int, i1: int, j1: int,
-          b: int, i2: int, j2: int, x7: int, x8: int) -> None:
+def _cand(
+    P: Any,
+    S: Any,
+    best: Any,
+    mv: Any,
+    E: float,
+    typ: int,
+    a: int,
+    i1: int,
+    j1: int,
+    b: int,
+    i2: int,
+    j2: int,
+    x7: int,
+    x8: int,
+) -> None:
     # record a candidate move if it beats best[0]
     if best[0] > E:
         best[0] = E
@@ -834,8 +899,9 @@ def _cand(P: Any, S: Any, best: Any, mv: Any, E: float, typ: int, a: int, i1: in
 
 
 @_hot
-def _try_exchange(P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int, b: int,
-                  i2: int, j2: int) -> None:
+def _try_exchange(
+    P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int
+) -> None:
     # exchange a[i1..j1] with b[i2..j2] in every orientation that matters
     if j1 >= i1 and not _elig_ok(P, S, a, i1, j1, b):
         return
@@ -850,8 +916,9 @@ def _try_exchange(P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int, 
 
 
 @_hot
-def _try_exchange2(P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int, b: int,
-                   i2: int, j2: int) -> None:
+def _try_exchange2(
+    P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int
+) -> None:
     # exchange a[i1..j1] with b[i2..j2], both reversed (the crossing 2-opt* of two paths)
     if j1 < i1 and j2 < i2:
         return
@@ -884,8 +951,8 @@ def _try_reverse(P: Any, S: Any, best: Any, mv: Any, a: int, i: int, j: int) -> 
 @_hot
 def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any) -> None:
     # scan the granular neighbourhood of goal u; best[0] holds the energy to beat
-    W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp = P
-    rt, ln, rof, pof, fw, bw, C, F, tp, tot, dirty = S
+    _W, _inv_s, _t0, _elig, neigh, snear, enear, _pp, _pl, _sp, _sl, ip, _fp = P
+    _rt, ln, rof, pof, _fw, _bw, _C, _F, _tp, _tot, _dirty = S
     m = ip[1]
     K = ip[2]
     a = rof[u]
@@ -966,8 +1033,19 @@ def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any) -> None:
 
 
 @_hot
-def _ls_core(P: Any, S: Any, qa: Any, qin: Any, qs: Any, buf1: Any, buf2: Any, posb: Any,
-             max_moves: int, best: Any, mv: Any) -> int:
+def _ls_core(
+    P: Any,
+    S: Any,
+    qa: Any,
+    qin: Any,
+    qs: Any,
+    buf1: Any,
+    buf2: Any,
+    posb: Any,
+    max_moves: int,
+    best: Any,
+    mv: Any,
+) -> int:
     ip = P[11]
     tol_rel = P[12][7]
     check_prec = ip[5] != 0
@@ -992,9 +1070,10 @@ def _ls_core(P: Any, S: Any, qa: Any, qin: Any, qs: Any, buf1: Any, buf2: Any, p
     return moves
 
 
-@njit(cache=True)
-def local_search(P: Any, S: Any, qa: Any, qin: Any, qs: Any, buf1: Any, buf2: Any,
-                 posb: Any, max_moves: int) -> int:
+@_jit
+def local_search(
+    P: Any, S: Any, qa: Any, qin: Any, qs: Any, buf1: Any, buf2: Any, posb: Any, max_moves: int
+) -> int:
     """Descend to a local optimum of the energy from the goals queued in ``qa``.
 
     ``qa`` (n,), ``qin`` (n,) uint8 and ``qs = [head, count]`` are the don't-look queue;
@@ -1023,16 +1102,17 @@ def local_search(P: Any, S: Any, qa: Any, qin: Any, qs: Any, buf1: Any, buf2: An
 
 
 @_hot
-def recreate(P: Any, S: Any, rng: Any, rem: Any, cnt: int, blink: float, qa: Any, qin: Any,
-             qs: Any) -> None:
+def recreate(
+    P: Any, S: Any, rng: Any, rem: Any, cnt: int, blink: float, qa: Any, qin: Any, qs: Any
+) -> None:
     """Insert the goals ``rem[:cnt]`` (not on any route) one by one at their cheapest place.
 
     "Cheapest" is by energy, so a long route is avoided under the makespan; ``blink`` skips
     each place with that probability (randomized insertion). Precedences are respected for a
     single robot. Inserted goals and their new neighbours are queued for local search.
     """
-    W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp = P
-    rt, ln, rof, pof, fw, bw, C, F, tp, tot, dirty = S
+    W, _inv_s, _t0, elig, _neigh, _snear, _enear, pp, pl, sp, sl, ip, _fp = P
+    rt, ln, rof, pof, _fw, _bw, C, _F, _tp, _tot, _dirty = S
     m = ip[1]
     has_prec = ip[5] != 0
     for t in range(cnt - 1, 0, -1):
@@ -1090,11 +1170,12 @@ def recreate(P: Any, S: Any, rng: Any, rem: Any, cnt: int, blink: float, qa: Any
 
 
 @_hot
-def _ruin(P: Any, S: Any, rng: Any, rem: Any, flags: Any, rflag: Any, buf: Any, qmax: int,
-          lmax: int) -> int:
+def _ruin(
+    P: Any, S: Any, rng: Any, rem: Any, flags: Any, rflag: Any, buf: Any, qmax: int, lmax: int
+) -> int:
     # remove strings of goals around a random seed goal (SISR-like); return how many
-    W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp = P
-    rt, ln, rof, pof, fw, bw, C, F, tp, tot, dirty = S
+    _W, _inv_s, _t0, _elig, neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, _fp = P
+    rt, ln, rof, pof, _fw, _bw, _C, _F, _tp, _tot, _dirty = S
     n = ip[0]
     m = ip[1]
     K = neigh.shape[1]
@@ -1152,11 +1233,12 @@ def _ruin(P: Any, S: Any, rng: Any, rem: Any, flags: Any, rflag: Any, buf: Any, 
 
 
 @_hot
-def _kick(P: Any, S: Any, rng: Any, buf: Any, posb: Any, qa: Any, qin: Any, qs: Any,
-          lmax: int) -> bool:
+def _kick(
+    P: Any, S: Any, rng: Any, buf: Any, posb: Any, qa: Any, qin: Any, qs: Any, lmax: int
+) -> bool:
     # segment exchange inside one route (the double bridge of a path: A B C D -> A C B D)
     n = P[11][0]
-    rt, ln, rof, pof = S[0], S[1], S[2], S[3]
+    ln, rof, pof = S[1], S[2], S[3]
     u = rng_int(rng, n)
     r = rof[u]
     L = ln[r] - 2
@@ -1218,9 +1300,20 @@ def _better(v: float, e: float, bv: float, be: float, tol: float) -> bool:
     return v <= bv + s and e < be - tol * (1.0 + abs(be))
 
 
-@njit(cache=True)
-def ils_run(P: Any, S: Any, rtc: Any, lnc: Any, rtb: Any, lnb: Any, rng: Any, n_iter: int,
-            T_start: float, T_end: float, vals: Any) -> int:
+@_jit
+def ils_run(
+    P: Any,
+    S: Any,
+    rtc: Any,
+    lnc: Any,
+    rtb: Any,
+    lnb: Any,
+    rng: Any,
+    n_iter: int,
+    T_start: float,
+    T_end: float,
+    vals: Any,
+) -> int:
     """Iterated local search with simulated-annealing acceptance, ``n_iter`` iterations.
 
     ``S`` is the working state and must equal the current solution ``(rtc, lnc)`` on entry;
@@ -1230,7 +1323,7 @@ def ils_run(P: Any, S: Any, rtc: Any, lnc: Any, rtb: Any, lnb: Any, rng: Any, n_
     :func:`local_search` and accepts by Metropolis at a temperature falling geometrically from
     ``T_start`` to ``T_end``. Returns the number of improvements of the best.
     """
-    W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp = P
+    _W, _inv_s, _t0, _elig, _neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, fp = P
     n = ip[0]
     tol = fp[7]
     qa = np.zeros(n, np.int64)
@@ -1282,9 +1375,18 @@ def ils_run(P: Any, S: Any, rtc: Any, lnc: Any, rtb: Any, lnb: Any, rng: Any, n_
     return improved
 
 
-@njit(cache=True)
-def anneal_run(P: Any, S: Any, rtb: Any, lnb: Any, rng: Any, n_iter: int, T_start: float,
-               T_end: float, vals: Any) -> int:
+@_jit
+def anneal_run(
+    P: Any,
+    S: Any,
+    rtb: Any,
+    lnb: Any,
+    rng: Any,
+    n_iter: int,
+    T_start: float,
+    T_end: float,
+    vals: Any,
+) -> int:
     """Plain simulated annealing with the spec's moves, ``n_iter`` proposals.
 
     Moves (chosen at random, guided by neighbour lists with probability 0.9): reverse a piece
@@ -1293,10 +1395,9 @@ def anneal_run(P: Any, S: Any, rtb: Any, lnb: Any, rng: Any, n_iter: int, T_star
     priced in O(1) against the energy and accepted by Metropolis. ``vals`` as in
     :func:`ils_run` (only the first three entries). Returns the number of best improvements.
     """
-    W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp = P
-    rt, ln, rof, pof, fw, bw, C, F, tp, tot, dirty = S
+    _W, _inv_s, _t0, _elig, neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, fp = P
+    rt, ln, rof, pof, _fw, _bw, _C, _F, _tp, _tot, _dirty = S
     n = ip[0]
-    m = ip[1]
     K = ip[2]
     tol = fp[7]
     check_prec = ip[5] != 0
@@ -1458,5 +1559,12 @@ def warmup() -> None:
     D = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
     for method in ("exact", "ils", "anneal"):
         for metric_ab in ((1.0, 0.0), (1.0, 1.0)):
-            solve_mtsp(D[:2, 2:], D[2:, 2:], method=method, alpha=metric_ab[0],
-                       beta=metric_ab[1], params=None, max_iterations=3)
+            solve_mtsp(
+                D[:2, 2:],
+                D[2:, 2:],
+                method=method,
+                alpha=metric_ab[0],
+                beta=metric_ab[1],
+                params=None,
+                max_iterations=3,
+            )

@@ -469,18 +469,18 @@ def _exact_mtsp(pb: _Problem) -> list[list[int]] | None:
         subsets[0] = mask
     routes: list[list[int]] = []
     for r in range(m):
-        nodes = [g for g in range(n) if (subsets[r] >> g) & 1]
-        if not nodes:
+        members = [g for g in range(n) if (subsets[r] >> g) & 1]
+        if not members:
             routes.append([])
             continue
-        idx = np.array(nodes)
+        idx = np.array(members)
         _, order = _best_open_path(
             np.ascontiguousarray(pb.S[r, idx]),
             np.ascontiguousarray(pb.D[np.ix_(idx, idx)]),
             np.ascontiguousarray(pb.tail[r, idx]),
-            np.zeros(len(nodes), np.int64),
+            np.zeros(len(members), np.int64),
         )
-        routes.append([nodes[q] for q in order])
+        routes.append([members[q] for q in order])
     return routes
 
 
@@ -575,15 +575,34 @@ def _build(
     full_check = bool(params.full_check)
     p_ruin = params.p_ruin if params.p_ruin is not None else (0.5 if m == 1 else 1.0)
     ip = np.array(
-        [n, m, k, int(sym), int(pb.elig.all()), int(bool(pb.pred) and m == 1),
-         int(full_check), params.ruin_length],
+        [
+            n,
+            m,
+            k,
+            int(sym),
+            int(pb.elig.all()),
+            int(bool(pb.pred) and m == 1),
+            int(full_check),
+            params.ruin_length,
+        ],
         np.int64,
     )
-    fp = np.array(
-        [ea, eb, a, b, params.blink, params.ruin_fraction, p_ruin, 1e-12], np.float64
+    fp = np.array([ea, eb, a, b, params.blink, params.ruin_fraction, p_ruin, 1e-12], np.float64)
+    P = (
+        W,
+        1.0 / pb.speeds,
+        pb.t0.astype(np.float64),
+        pb.elig.astype(np.uint8),
+        neigh,
+        snear,
+        enear,
+        pp,
+        pl,
+        sp,
+        sl,
+        ip,
+        fp,
     )
-    P = (W, 1.0 / pb.speeds, pb.t0.astype(np.float64), pb.elig.astype(np.uint8), neigh,
-         snear, enear, pp, pl, sp, sl, ip, fp)
     S = kern.make_state(m, n)
     return P, S, big
 
@@ -674,7 +693,7 @@ def _heuristic(
         if T0 <= 0.0:
             return 0.0
         if T1 <= 0.0:
-            return T0 * (1.0 - p)
+            return float(T0 * (1.0 - p))
         return float(T0 * (T1 / T0) ** p)
 
     def progress(it: int, el: float) -> float:
@@ -739,9 +758,7 @@ def _choose(pb: _Problem, method: str, time_limit: float | None, calibration: An
         return "ils"
     if method == "exact":
         if pb.n > MAX_EXACT_MTSP:
-            raise InputError(
-                f"exact MTSP search is limited to {MAX_EXACT_MTSP} goals, not {pb.n}"
-            )
+            raise InputError(f"exact MTSP search is limited to {MAX_EXACT_MTSP} goals, not {pb.n}")
         return "exact"
     if method != "auto":
         return method
@@ -847,13 +864,20 @@ def _solve(
         routes = _exact_mtsp(pb)
         if routes is not None:
             return _evaluate(
-                pb, routes, optimal=True, method="exact",
+                pb,
+                routes,
+                optimal=True,
+                method="exact",
                 seconds=time.perf_counter() - t_begin,
             )
         how = "ils"  # infeasible: still give the heuristic's best effort (value inf)
     routes, it = _heuristic(pb, prm, how, seed, tl, warm_start, t_begin=t_begin)
     return _evaluate(
-        pb, routes, optimal=pb.n == 0, method=how, iterations=it,
+        pb,
+        routes,
+        optimal=pb.n == 0,
+        method=how,
+        iterations=it,
         seconds=time.perf_counter() - t_begin,
     )
 
@@ -896,8 +920,16 @@ def solve_mtsp_closed(
         except KeyError as e:
             raise InputError(f"warm_start names node {e.args[0]}, not a goal of D") from None
     sol = solve_mtsp(
-        S, Dm[np.ix_(goals, goals)], tail=tail, metric=metric, method=method, seed=seed,
-        time_limit=time_limit, warm_start=ws, params=params, max_iterations=max_iterations,
+        S,
+        Dm[np.ix_(goals, goals)],
+        tail=tail,
+        metric=metric,
+        method=method,
+        seed=seed,
+        time_limit=time_limit,
+        warm_start=ws,
+        params=params,
+        max_iterations=max_iterations,
         calibration=calibration,
     )
     return _relabel(sol, goals)
@@ -918,8 +950,16 @@ def _relabel(sol: Solution, goals: npt.NDArray[np.int64]) -> Solution:
             finish[g] = by_end.finish[q]
         by_end = EndTable(tuple(costs), tuple(orders), tuple(finish))
     return Solution(
-        routes=routes, times=sol.times, travel=sol.travel, finish=sol.finish,
-        makespan=sol.makespan, total_travel=sol.total_travel, value=sol.value,
-        optimal=sol.optimal, method=sol.method, iterations=sol.iterations,
-        seconds=sol.seconds, by_end=by_end,
+        routes=routes,
+        times=sol.times,
+        travel=sol.travel,
+        finish=sol.finish,
+        makespan=sol.makespan,
+        total_travel=sol.total_travel,
+        value=sol.value,
+        optimal=sol.optimal,
+        method=sol.method,
+        iterations=sol.iterations,
+        seconds=sol.seconds,
+        by_end=by_end,
     )

@@ -113,7 +113,8 @@ def _exact_tsp(
             orders.append(None)
     total = costs + tail
     j = int(np.argmin(total))
-    best = list(orders[j]) if math.isfinite(total[j]) and orders[j] is not None else None
+    oj = orders[j]
+    best = list(oj) if oj is not None and math.isfinite(total[j]) else None
     table = EndTable(
         costs=tuple(float(c) for c in costs),
         orders=tuple(orders),
@@ -194,14 +195,22 @@ def solve_tsp(
         best, table = _exact_tsp(pb.S[0], pb.D, pb.tail[0], preds, speed, t0)
         if best is not None or n == 0:
             return _evaluate(
-                pb, [best or []], optimal=True, method="exact",
-                seconds=time.perf_counter() - t_begin, by_end=table,
+                pb,
+                [best or []],
+                optimal=True,
+                method="exact",
+                seconds=time.perf_counter() - t_begin,
+                by_end=table,
             )
         how = "ils"
     ws = None if warm_start is None else [list(warm_start)]
     routes, it = _heuristic(pb, prm, how, seed, tl, ws, t_begin=t_begin)
     return _evaluate(
-        pb, routes, optimal=n == 0, method=how, iterations=it,
+        pb,
+        routes,
+        optimal=n == 0,
+        method=how,
+        iterations=it,
         seconds=time.perf_counter() - t_begin,
     )
 
@@ -237,8 +246,15 @@ def solve_tsp_closed(
         except KeyError as e:
             raise InputError(f"warm_start names node {e.args[0]}, not a node of D") from None
     sol = solve_tsp(
-        Dm[depot, goals], Dm[np.ix_(goals, goals)], tail=Dm[goals, depot], method=method,
-        seed=seed, time_limit=time_limit, warm_start=ws, params=params,
-        max_iterations=max_iterations, calibration=calibration,
+        Dm[depot, goals],
+        Dm[np.ix_(goals, goals)],
+        tail=Dm[goals, depot],
+        method=method,
+        seed=seed,
+        time_limit=time_limit,
+        warm_start=ws,
+        params=params,
+        max_iterations=max_iterations,
+        calibration=calibration,
     )
     return _relabel(sol, goals)
