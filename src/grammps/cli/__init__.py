@@ -21,6 +21,7 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 COMMANDS: dict[str, tuple[str, str]] = {
     "compile": ("grammps.cli.compile_cmd", "print the plannable form of a mission"),
     "plan": ("grammps.cli.plan_cmd", "plan a mission on a scenario's costs"),
+    "run": ("grammps.cli.run_cmd", "run a whole mission in simulation"),
 }
 
 

@@ -341,7 +341,7 @@ class Simulation:
         self._collect_events()
         for r in self.robots:
             v = r.vehicle
-            self._tracks[r.name].append((t, v.x, v.y, v.heading))
+            self._tracks[r.name].append((t, *v.display_pose))
         if self.record_frames and t + 1e-9 >= self._next_frame:
             self._frame()
         for o in self.observers:
@@ -355,13 +355,22 @@ class Simulation:
         self.frames.append(
             Frame(
                 time=self.time,
-                poses={r.name: r.vehicle.pose for r in self.robots},
+                poses={r.name: r.vehicle.display_pose for r in self.robots},
                 states={r.name: r.state.value for r in self.robots},
                 routes={k: list(v) for k, v in self.base.routes.items()},
-                known=self.base.shared.raw.astype(bool),
+                known=self.discovered(),
                 reached=frozenset(str(x["goal"]) for x in self.base.reached),
+                paths=self.base.current_paths(),
             )
         )
+
+    def discovered(self) -> npt.NDArray[np.bool_]:
+        """The true obstacle cells some robot has seen (or knew from the prior), fine raster."""
+        seen = np.zeros(self.world.shape, dtype=bool)
+        for r in self.robots:
+            seen |= r.local == K.OBSTACLE
+        out: npt.NDArray[np.bool_] = seen & (self.truth != 0)
+        return out
 
     def _check_safety(self, t: float) -> None:
         w = self.world
@@ -479,6 +488,7 @@ class Simulation:
             resolution=self.world.resolution,
             polygons=[list(p) for p in self.world.polygons],
             known=base.shared.raw.astype(bool),
+            discovered=self.discovered(),
             prior=self.prior_coarse.copy(),
             map_resolution=self.params.map_resolution,
         )
@@ -497,7 +507,7 @@ class Simulation:
             tracks={k: np.array(v) for k, v in self._tracks.items()},
             routes={k: list(v) for k, v in base.routes.items()},
             paths=base.current_paths() if not completed else {},
-            final_poses={r.name: r.vehicle.pose for r in self.robots},
+            final_poses={r.name: r.vehicle.display_pose for r in self.robots},
             states={r.name: r.state.value for r in self.robots},
             frames=list(self.frames),
             timing=dict(self.timing),

@@ -234,9 +234,16 @@ class ArcNavigator:
         kappa = np.array([a.curvature for a in self._arcs])
         direc = np.array([a.direction for a in self._arcs])
         last = self._arcs[self._last]
-        turn = np.abs(kappa - last.curvature) * lengths + np.abs(_wrap(direc)) * 0.5
+        turn = np.abs(kappa - last.curvature) * lengths + np.abs(_wrap(direc - last.direction)) * 0.5
+        advice = score
         score = score + p.turn_weight * turn + p.blocked_weight * (lengths - free)
         score = score + np.where(reverse, p.reverse_penalty, 0.0)
+        if not (safe & ~reverse).any() and self._backing <= 0 and reverse.any():
+            # a three-point turn: back up turning the way the best forward arc wants to go
+            fwd = np.flatnonzero(~reverse)
+            want = float(kappa[fwd[int(np.argmin(advice[fwd]))]])
+            back_k = -math.copysign(1.0, want) * float(np.abs(kappa).max()) if abs(want) > 1e-9 else 0.0
+            score = score + np.where(reverse, 5.0 * np.abs(kappa - back_k) * lengths, 0.0)
         forward_ok = safe & ~reverse
         dt = self._dt(view)
         continuing = self._backing > 0 and bool(safe[self._backing_arc])

@@ -33,7 +33,8 @@ class WorldRecord:
 
     ``truth`` is the fine raster (``True`` = obstacle); ``polygons`` the outlines of the shapes;
     ``known`` the shared map's raw obstacle cells at ``map_resolution`` (what the robots
-    discovered, prior included); ``prior`` the shared cells known at the start.
+    told each other, prior included); ``discovered`` the true obstacle cells of the fine raster
+    that some robot has seen; ``prior`` the shared cells known at the start.
     """
 
     truth: BArr
@@ -41,6 +42,7 @@ class WorldRecord:
     resolution: float
     polygons: list[list[tuple[float, float]]]
     known: BArr
+    discovered: BArr
     prior: BArr
     map_resolution: float
 
@@ -54,7 +56,7 @@ class WorldRecord:
 
 @dataclass(frozen=True)
 class Frame:
-    """A snapshot for the animation."""
+    """A snapshot for the animation (``known``: the discovered obstacles, fine raster)."""
 
     time: float
     poses: dict[str, tuple[float, float, float]]
@@ -62,6 +64,7 @@ class Frame:
     routes: dict[str, list[str]]
     known: BArr
     reached: frozenset[str]
+    paths: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
 
 
 @dataclass

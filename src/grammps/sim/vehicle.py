@@ -4,7 +4,8 @@ Two kinds:
 
 * ``car``: non-holonomic (a bicycle model). It drives forward or backward along circular arcs
   whose curvature is bounded by ``1 / min_turn_radius``; it cannot turn on the spot.
-* ``omni``: holonomic. It drives straight in any direction, and faces where it drives.
+* ``omni``: holonomic. It drives straight in any direction without turning its body (its
+  ``heading`` stays put; ``course`` is the direction it drives in).
 
 Speeds change at most by ``accel`` per second (both kinds); an arc is integrated exactly.
 """
@@ -78,7 +79,7 @@ class Command:
     """What the navigator asks of the vehicle for the next step.
 
     ``speed`` (m/s, negative = backward for cars); ``curvature`` (1/m, > 0 turns left; cars);
-    ``direction`` (radians from the current heading; omni robots turn to it and drive straight).
+    ``direction`` (radians from the heading; omni robots drive that way without turning).
     """
 
     speed: float = 0.0
@@ -148,7 +149,7 @@ def make_arcs(
             a -= 2 * math.pi
         base = _arc_samples(0.0, lookahead, step, 1.0)
         s = base[:, 0]
-        samples = np.stack([s, s * math.cos(a), s * math.sin(a), np.full(s.shape, a)], axis=1)
+        samples = np.stack([s, s * math.cos(a), s * math.sin(a), np.zeros(s.shape)], axis=1)
         out.append(Arc(0.0, a, False, samples))
     return out
 
@@ -158,8 +159,8 @@ class Vehicle:
 
     >>> v = Vehicle(VehicleParams("omni", 1, 1, 1.0, accel=10.0), 0.0, 0.0, 0.0)
     >>> v.step(Command(1.0, 0.0, math.pi / 2), 1.0)
-    >>> round(v.x, 6), round(v.y, 6), round(v.heading, 6)
-    (0.0, 1.0, 1.570796)
+    >>> round(v.x, 6), round(v.y, 6), round(v.heading, 6), round(v.course, 6)
+    (0.0, 1.0, 0.0, 1.570796)
     """
 
     def __init__(self, params: VehicleParams, x: float, y: float, heading: float) -> None:
@@ -169,11 +170,17 @@ class Vehicle:
         self.heading = float(heading)
         self.speed = 0.0
         self.odometer = 0.0
+        self.course = self.heading
 
     @property
     def pose(self) -> tuple[float, float, float]:
         """``(x, y, heading)``."""
         return (self.x, self.y, self.heading)
+
+    @property
+    def display_pose(self) -> tuple[float, float, float]:
+        """``(x, y, angle)`` to draw: the heading of a car, the course of an omni robot."""
+        return (self.x, self.y, self.heading if self.params.kind == "car" else self.course)
 
     def footprint(self) -> list[tuple[float, float]]:
         """The body's corners, counter-clockwise."""
@@ -190,11 +197,12 @@ class Vehicle:
         target = max(-p.max_speed, min(p.max_speed, cmd.speed))
         if p.kind == "omni":
             target = max(0.0, target)
-            if cmd.direction:
-                # an omni robot changes direction at once; it keeps its speed only when the
-                # turn is gentle
-                self.heading = _wrap(self.heading + cmd.direction)
-                self.speed *= max(0.0, math.cos(cmd.direction))
+            course = _wrap(self.heading + cmd.direction)
+            if course != self.course:
+                # an omni robot changes direction at once, keeping the part of its speed along
+                # the new direction
+                self.speed *= max(0.0, math.cos(course - self.course))
+                self.course = course
         dv = p.accel * dt
         v0 = self.speed
         v1 = min(target, v0 + dv) if target > v0 else max(target, v0 - dv)
@@ -210,9 +218,10 @@ class Vehicle:
                 self.x += (math.sin(h1) - math.sin(self.heading)) / kappa
                 self.y -= (math.cos(h1) - math.cos(self.heading)) / kappa
                 self.heading = _wrap(h1)
+            self.course = self.heading if self.speed >= 0 else _wrap(self.heading + math.pi)
         else:
-            self.x += dist * math.cos(self.heading)
-            self.y += dist * math.sin(self.heading)
+            self.x += dist * math.cos(self.course)
+            self.y += dist * math.sin(self.course)
         self.odometer += abs(dist)
 
 
