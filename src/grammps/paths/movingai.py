@@ -107,18 +107,21 @@ class ScenProblem:
 
     @property
     def tolerance(self) -> float:
-        """The rounding error of the stated optimum: half a unit of its last digit.
+        """How far the stated optimum may be from the true one.
 
-        The files print optima with ``%g`` (at least 6 significant digits, trailing zeros
-        dropped: ``2`` means ``2.00000``) or with more digits; the precision is whichever of
-        the two is finer.
+        Measured on the files (``docs/paths.md``): optima are *truncated*, not rounded, to
+        their last printed digit — at least 6 significant digits (``%g`` drops trailing zeros:
+        ``2`` means ``2.00000``) — and the 8-decimal ones were summed with ``sqrt(2)`` taken as
+        ``1.414213562``, which is off by 4e-10 a diagonal move. So: one unit of the last
+        significant digit, or 1e-9 of the value, whichever is larger.
         """
         v = abs(self.expected)
         mant = self.expected_text.lower().split("e")[0].lstrip("+-")
         digits = len(mant.replace(".", "").lstrip("0")) or 1
         if v == 0:
-            return 0.5e-6
-        return 0.5 * 10.0 ** (math.floor(math.log10(v)) - max(digits, 6) + 1)
+            return 1e-5
+        unit = 10.0 ** (math.floor(math.log10(v)) - max(digits, 6) + 1)
+        return max(unit, 1e-9 * v)
 
 
 def read_scen(path: str | Path) -> list[ScenProblem]:

@@ -109,14 +109,13 @@ class GridCostProvider:
             x, y = float(xy[0]), float(xy[1])
         except (TypeError, ValueError, IndexError):
             raise InputError(f"{kind} {name!r}: position must be two numbers, got {xy!r}") from None
-        cell = self._grid.world_to_cell((x, y))
-        if not (math.isfinite(x) and math.isfinite(y)) or not self._grid.in_bounds(cell):
+        if not (math.isfinite(x) and math.isfinite(y) and self._grid.contains((x, y))):
             x0, x1, y0, y1 = self._grid.extent
             raise InputError(
                 f"{kind} {name!r} at ({x:g}, {y:g}) is off the map "
                 f"(x in [{x0:g}, {x1:g}), y in [{y0:g}, {y1:g}))"
             )
-        return cell
+        return self._grid.world_to_cell((x, y))
 
     def _robot(self, name: str) -> Cell:
         try:
