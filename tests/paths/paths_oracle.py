@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -47,7 +48,7 @@ def close(a: float, b: float, rel: float = 1e-9) -> bool:
 def path_cost(grid: GridMap, path: list[Cell]) -> float:
     """The cost of a path, raising AssertionError on a move the grid does not have."""
     total = 0.0
-    for a, b in zip(path, path[1:], strict=False):
+    for a, b in itertools.pairwise(path):
         options = dict(moves(grid, a))
         assert b in options, f"invalid move {a} -> {b}"
         total += options[b]

@@ -80,7 +80,7 @@ def test_costs_match_scipy_through_changes_and_moves(full: bool) -> None:
 
 
 def test_version_only_moves_when_costs_may_change() -> None:
-    grid, prov = make()
+    _grid, prov = make()
     v = prov.version
     prov.apply(Changes.empty())
     x, y = prov.robots["R1"]
