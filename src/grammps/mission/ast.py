@@ -59,9 +59,7 @@ class Span:
 
 
 @dataclass(frozen=True)
-class Robot:
-    """A robot name."""
-
+class _Name:
     name: str
     span: Span | None = field(default=None, compare=False, repr=False)
 
@@ -71,15 +69,13 @@ class Robot:
 
 
 @dataclass(frozen=True)
-class Goal:
+class Robot(_Name):
+    """A robot name."""
+
+
+@dataclass(frozen=True)
+class Goal(_Name):
     """A goal name."""
-
-    name: str
-    span: Span | None = field(default=None, compare=False, repr=False)
-
-    def __post_init__(self) -> None:
-        if not NAME_RE.match(self.name):
-            raise ValueError(f"not a valid name: {self.name!r}")
 
 
 @dataclass(frozen=True)
