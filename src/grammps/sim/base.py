@@ -133,6 +133,7 @@ class BaseStation:
         self._pending: list[Changes] = []
         self.map_cells_changed = 0
         self.planners: GoalPlanners | None = None
+        self.costs: MapCosts
         self.planner: MissionPlanner | None = None
         self.complete_time: float | None = None
 
@@ -148,6 +149,7 @@ class BaseStation:
         grid = GridMap(self.shared.costs, self.shared.origin, self.shared.resolution)
         self.planners = GoalPlanners(grid, self.goals)
         costs = MapCosts(self.planners, self.positions, self.speeds)
+        self.costs = costs
         self.planner = MissionPlanner(
             self.mission, self.robots, costs, self.metric, self.planner_params
         )
@@ -246,6 +248,7 @@ class BaseStation:
         assert self.planner is not None
         self._apply_pending()
         t0 = _time.perf_counter()
+        self.costs.refresh()
         self.planner.update_costs()
         plan = self.planner.plan()
         self.replans += 1

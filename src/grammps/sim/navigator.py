@@ -231,6 +231,10 @@ class ArcNavigator:
             self.chosen = None
             return STOP
         score = self._advice(view, poses)
+        if veh.kind == "car" and self._inside_turn(view, veh.turn_radius):
+            # the goal is inside a turning circle: no arc reaches it, and following the votes
+            # would orbit it; drive straight on until it is out
+            score = np.array([abs(a.curvature) * a.length for a in self._arcs])
         kappa = np.array([a.curvature for a in self._arcs])
         direc = np.array([a.direction for a in self._arcs])
         last = self._arcs[self._last]
@@ -272,6 +276,20 @@ class ArcNavigator:
                 self._backing_arc = i
             return Command(-min(v, 0.5 * veh.max_speed), arc.curvature, 0.0)
         return Command(v, arc.curvature, arc.direction)
+
+    @staticmethod
+    def _inside_turn(view: NavigatorView, radius: float) -> bool:
+        if view.goal is None:
+            return False
+        x, y, h = view.pose
+        gx, gy = view.goal
+        nx, ny = -math.sin(h), math.cos(h)
+        margin = 0.8
+        for side in (1.0, -1.0):
+            cx, cy = x + side * radius * nx, y + side * radius * ny
+            if math.hypot(gx - cx, gy - cy) < radius - margin:
+                return True
+        return False
 
     def _dt(self, view: NavigatorView) -> float:
         dt = view.time - self._t_last if self._t_last is not None else 0.0

@@ -91,6 +91,27 @@ class GoalPlanners:
         total = costs + np.hypot(cx - point[0], cy - point[1])
         return float(total.min())
 
+    def costs_from(self, goal: str, points: FArr) -> FArr:
+        """:meth:`cost_from` for an ``(k, 2)`` array of points, in one query."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        res = self.resolution
+        ox, oy = self.origin
+        r0 = np.floor((pts[:, 1] - oy) / res).astype(np.int64)
+        c0 = np.floor((pts[:, 0] - ox) / res).astype(np.int64)
+        off = np.array(_NEIGH, dtype=np.int64)
+        rr = r0[:, None] + off[None, :, 0]
+        cc = c0[:, None] + off[None, :, 1]
+        inside = (rr >= 0) & (rr < self.shape[0]) & (cc >= 0) & (cc < self.shape[1])
+        rc = np.clip(rr, 0, self.shape[0] - 1)
+        ccl = np.clip(cc, 0, self.shape[1] - 1)
+        d = self.planners[goal].costs_to_goal(np.stack([rc.ravel(), ccl.ravel()], axis=1))
+        d = d.reshape(rr.shape)
+        cx = ox + (ccl + 0.5) * res
+        cy = oy + (rc + 0.5) * res
+        total = np.where(inside, d + np.hypot(cx - pts[:, :1], cy - pts[:, 1:]), np.inf)
+        out: FArr = total.min(axis=1)
+        return out
+
     def path(self, goal: str, point: tuple[float, float]) -> list[tuple[float, float]]:
         """A cheapest path from a point to ``goal`` as world points (``[]``: none)."""
         p = self.planners[goal]
@@ -160,16 +181,40 @@ class MapCosts:
         self.planners = planners
         self.positions = positions
         self.speeds = speeds
+        self._rg: dict[tuple[str, str], float] | None = None
+        self._gg: dict[tuple[str, str], float] | None = None
+
+    def refresh(self) -> None:
+        """Fetch every cost afresh, one query per goal (call when robots moved or the map
+        changed; until then the costs are the ones fetched last)."""
+        robots = list(self.positions)
+        goals = list(self.planners.goals)
+        rpts = np.array([self.positions[r] for r in robots], dtype=np.float64).reshape(-1, 2)
+        gpts = np.array([self.planners.goals[g] for g in goals], dtype=np.float64).reshape(-1, 2)
+        rg: dict[tuple[str, str], float] = {}
+        gg: dict[tuple[str, str], float] = {}
+        for g in goals:
+            for r, v in zip(robots, self.planners.costs_from(g, rpts).tolist(), strict=True):
+                rg[(r, g)] = v
+            for a, v in zip(goals, self.planners.costs_from(g, gpts).tolist(), strict=True):
+                gg[(a, g)] = v
+        self._rg, self._gg = rg, gg
 
     def robot_to_goal(self, robot: str, goal: str) -> float:
         """Cost from the robot's current position to the goal (``inf``: unreachable)."""
-        return self.planners.cost_from(goal, self.positions[robot])
+        if self._rg is None:
+            self.refresh()
+        assert self._rg is not None
+        return self._rg[(robot, goal)]
 
     def goal_to_goal(self, a: str, b: str) -> float:
         """Cost from goal ``a`` to goal ``b``."""
         if a == b:
             return 0.0
-        return self.planners.cost_from(b, self.planners.goals[a])
+        if self._gg is None:
+            self.refresh()
+        assert self._gg is not None
+        return self._gg[(a, b)]
 
     def speed(self, robot: str) -> float:
         """The robot's speed."""

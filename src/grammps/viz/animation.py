@@ -1,8 +1,13 @@
-"""An animated GIF of a run, frame by frame from the recorded snapshots."""
+"""An animated GIF of a run, frame by frame from the recorded snapshots.
+
+The static parts (the true world) are drawn once; each frame updates the discovered obstacles,
+the driven paths, the plans, the goals and the robots.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -13,13 +18,22 @@ import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from grammps.sim.result import RunResult  # noqa: E402
-from grammps.viz.figures import plot_frame  # noqa: E402
+from grammps.viz.figures import (  # noqa: E402
+    _SEEN,
+    _color,
+    _draw_goals,
+    _draw_world,
+    _plan_lines,
+    _robot_patch,
+    _sensor_wedge,
+    _single,
+)
 
 __all__ = ["save_animation"]
 
 
-def save_animation(result: RunResult, path: str | Path, *, max_frames: int = 90, fps: float = 8.0,
-                   width: float = 6.4, dpi: int = 72) -> Path:  # fmt: skip
+def save_animation(result: RunResult, path: str | Path, *, max_frames: int = 60, fps: float = 6.0,
+                   width: float = 8.0, dpi: int = 75) -> Path:  # fmt: skip
     """Write the run as an animated GIF (at most ``max_frames`` frames; the last one holds)."""
     frames = result.frames
     if not frames:
@@ -29,19 +43,53 @@ def save_animation(result: RunResult, path: str | Path, *, max_frames: int = 90,
     if chosen[-1] is not frames[-1]:
         chosen.append(frames[-1])
     x0, x1, y0, y1 = result.world.extent
-    height = max(3.0, width * (y1 - y0) / (x1 - x0) + 0.5)
+    height = max(3.0, width * (y1 - y0) / (x1 - x0) + 0.3)
     fig, ax = plt.subplots(figsize=(width, height), dpi=dpi)
+    _draw_world(ax, result, np.zeros_like(result.world.truth))
+    seen_img = ax.images[-1]
+    ax.tick_params(labelsize=7)
+    colors = {r.name: _color(i) for i, r in enumerate(result.robots)}
+    tracks = {
+        name: ax.plot([], [], color=colors[name], linewidth=1.8, zorder=3)[0]
+        for name in result.tracks
+    }
+    fig.tight_layout()
+    unreach_ev = [(float(e.get("time", 0)), str(e["goal"]), e["event"]) for e in result.events
+                  if e.get("event") in ("unreachable", "reachable_again")]  # fmt: skip
     images: list[Image.Image] = []
+    transient: list[Any] = []
     for fr in chosen:
-        ax.clear()
-        plot_frame(result, fr, ax)
-        fig.tight_layout()
+        for a in transient:
+            a.remove()
+        transient = []
+        seen_img.set_data(np.where(fr.known, 1.0, np.nan))
+        seen_img.set_cmap(_single(_SEEN))
+        for name, line in tracks.items():
+            tr = result.tracks[name]
+            part = tr[tr[:, 0] <= fr.time + 1e-9]
+            line.set_data(part[:, 1], part[:, 2])
+        transient += _plan_lines(ax, fr.routes, fr.paths, result.goals, colors)
+        unreachable: set[str] = set()
+        for t, g, kind in unreach_ev:
+            if t <= fr.time:
+                if kind == "unreachable":
+                    unreachable.add(g)
+                else:
+                    unreachable.discard(g)
+        transient += _draw_goals(ax, result.goals, set(fr.reached), unreachable, 1.0)
+        for rec in result.robots:
+            pose = fr.poses[rec.name]
+            failed = fr.states.get(rec.name) == "failed"
+            if not failed:
+                transient.append(_sensor_wedge(rec, pose, colors[rec.name], ax))
+            transient += _robot_patch(rec, pose, colors[rec.name], failed, ax)
+        ax.set_title(f"{result.scenario}   t = {fr.time:4.0f} s   goals reached: {len(fr.reached)}",
+                     fontsize=10)  # fmt: skip
         fig.canvas.draw()
         rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
-        images.append(Image.fromarray(rgba[..., :3]).convert("P", palette=Image.Palette.ADAPTIVE))
+        images.append(Image.fromarray(rgba[..., :3]).quantize(colors=64, method=Image.Quantize.MEDIANCUT))
     plt.close(fig)
     durations = [int(1000 / fps)] * len(images)
-    durations[-1] = 2500
-    images[0].save(path, save_all=True, append_images=images[1:], duration=durations, loop=0,
-                   optimize=False)  # fmt: skip
+    durations[-1] = 3000
+    images[0].save(path, save_all=True, append_images=images[1:], duration=durations, loop=0)
     return Path(path)
