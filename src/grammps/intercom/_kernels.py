@@ -96,9 +96,7 @@ def regrow_reference(raw: U8Arr, grow: float, caution: float, caution_cost: floa
     rr, cc = np.mgrid[0:rows, 0:cols]
     best = np.full((rows, cols), np.inf)
     for r, c in obst.tolist():
-        best = np.minimum(best, np.hypot(rr - r, cc - c))
-    reach = math.floor(grow + caution)
-    best[best > reach] = np.inf  # the kernel looks only this far
+        best = np.minimum(best, np.sqrt((rr - r) ** 2 + (cc - c) ** 2))
     out = np.where(best <= grow, np.inf, out)
     if caution > 0:
         zone = (best > grow) & (best < grow + caution)
