@@ -868,6 +868,36 @@ def _apply(
 
 
 @_hot
+def _prec_move_ok(P: Any, S: Any, typ: int, i: int, j: int, p: int, rev: int) -> bool:
+    # single route: does reversing i..j (typ 0) or moving i..j after p (typ 1, reversed if rev)
+    # keep every precedence? O(piece length x degree), no materialization.
+    pp, pl, sp, sl = P[7], P[8], P[9], P[10]
+    rt, pof = S[0], S[3]
+    ok = True
+    flip = typ == 0 or rev != 0
+    lo = 0
+    hi = -1
+    check_pred = False
+    if typ == 1:
+        if p < i:
+            lo, hi, check_pred = p + 1, i - 1, True  # the piece jumps before rt[p+1 .. i-1]
+        else:
+            lo, hi = j + 1, p  # the piece jumps after rt[j+1 .. p]
+    for t in range(i, j + 1):
+        x = rt[0, t]
+        for q in range(sp[x], sp[x + 1]):
+            k = pof[sl[q]]
+            if (flip and i <= k <= j) or (not check_pred and lo <= k <= hi):
+                ok = False
+        if check_pred:
+            for q in range(pp[x], pp[x + 1]):
+                k = pof[pl[q]]
+                if lo <= k <= hi:
+                    ok = False
+    return ok
+
+
+@_hot
 def _cand(
     P: Any,
     S: Any,
@@ -884,8 +914,8 @@ def _cand(
     x7: int,
     x8: int,
 ) -> None:
-    # record a candidate move if it beats best[0]
-    if best[0] > E:
+    # record a candidate move if it beats best[0] (and keeps every precedence)
+    if best[0] > E and (P[11][5] == 0 or typ == 2 or _prec_move_ok(P, S, typ, i1, j1, x7, x8)):
         best[0] = E
         mv[0] = typ
         mv[1] = a
@@ -1321,7 +1351,8 @@ def ils_run(
     iterations since the best improved, restart-after] is read and updated. Each iteration
     perturbs (ruin-and-recreate with probability ``fp[6]``, else a segment exchange), runs
     :func:`local_search` and accepts by Metropolis at a temperature falling geometrically from
-    ``T_start`` to ``T_end``. Returns the number of improvements of the best.
+    ``T_start`` (first iteration) towards ``T_end`` (reached after the last). Returns the
+    number of improvements of the best.
     """
     _W, _inv_s, _t0, _elig, _neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, fp = P
     n = ip[0]
@@ -1337,6 +1368,8 @@ def ils_run(
     rflag = np.zeros(ip[1], np.uint8)
     lmax = ip[7]
     qmax = int(fp[5] * n) + 1
+    if qmax < min(n // 2, 8):
+        qmax = min(n // 2, 8)  # small instances: ruins of up to half the goals
     if qmax > n:
         qmax = n
     if qmax < 1:
@@ -1344,8 +1377,8 @@ def ils_run(
     big_moves = 50 * (n + 10)
     improved = 0
     for it in range(n_iter):
-        if n_iter > 1 and T_start > 0.0 and T_end > 0.0:
-            T = T_start * (T_end / T_start) ** (it / (n_iter - 1))
+        if T_start > 0.0 and T_end > 0.0:
+            T = T_start * (T_end / T_start) ** (it / n_iter)
         else:
             T = T_start
         if rng_float(rng) < fp[6] or not _kick(P, S, rng, buf1, posb, qa, qin, qs, lmax):
@@ -1411,8 +1444,8 @@ def anneal_run(
     improved = 0
     E0 = energy(P, S)
     for it in range(n_iter):
-        if n_iter > 1 and T_start > 0.0 and T_end > 0.0:
-            T = T_start * (T_end / T_start) ** (it / (n_iter - 1))
+        if T_start > 0.0 and T_end > 0.0:
+            T = T_start * (T_end / T_start) ** (it / n_iter)
         else:
             T = T_start
         u = rng_int(rng, n)

@@ -81,17 +81,17 @@ class SearchParams:
         when a time limit is given, else an automatic budget that grows with ``n``.
     patience
         Stop after this many iterations without improving the best. ``None``: automatic
-        (``max(100, 4 * n)``); ``0``: never (run to the time limit or iteration cap).
+        (``max(500, 5 * n)``); ``0``: never (run to the time limit or iteration cap).
     neighbours
         Length of the neighbour lists of the granular local search.
     t_start, t_end
         Annealing temperatures at the start and the end of the run, in units of the average
-        leg's energy.
+        leg's energy (``t_start=None``: 0.3 for the ILS, 1.0 for plain annealing).
     p_ruin
         Probability of a ruin-and-recreate kick (else a segment exchange inside a route).
         ``None``: 0.5 for one robot, 1.0 for several.
     ruin_fraction, ruin_length
-        At most ``ruin_fraction * n + 1`` goals are removed per kick, in strings of at most
+        At most ``max(ruin_fraction * n + 1, min(n / 2, 8))`` goals are removed per kick, in strings of at most
         ``ruin_length`` (also the longest segment of an exchange kick).
     blink
         Probability of skipping an insertion place when recreating.
@@ -108,7 +108,7 @@ class SearchParams:
     max_iterations: int | None = None
     patience: int | None = None
     neighbours: int = 10
-    t_start: float = 0.3
+    t_start: float | None = None
     t_end: float = 0.01
     p_ruin: float | None = None
     ruin_fraction: float = 0.15
@@ -127,9 +127,10 @@ class SearchParams:
             raise InputError("SearchParams.neighbours must be a positive integer")
         if not isinstance(self.ruin_length, int) or self.ruin_length < 1:
             raise InputError("SearchParams.ruin_length must be a positive integer")
-        if not (math.isfinite(self.t_start) and math.isfinite(self.t_end)):
+        t_start = 0.0 if self.t_start is None else self.t_start
+        if not (math.isfinite(t_start) and math.isfinite(self.t_end)):
             raise InputError("SearchParams temperatures must be finite")
-        if self.t_start < 0 or self.t_end < 0:
+        if t_start < 0 or self.t_end < 0:
             raise InputError("SearchParams temperatures must be >= 0")
         for name in ("p_ruin", "blink"):
             v = getattr(self, name)
@@ -177,7 +178,8 @@ class Solution:
     value
         The metric: ``alpha * makespan + beta * total_travel`` (``inf`` if infeasible).
     optimal
-        True only when the exact search proved this value optimal.
+        True only when the exact search proved this value optimal (for ``inf``: that no
+        finite plan exists; the routes are then the heuristic's best effort).
     method
         ``"exact"``, ``"ils"`` or ``"anneal"``.
     iterations, seconds
@@ -500,11 +502,11 @@ def _seed_state(seed: int) -> npt.NDArray[np.uint64]:
 def _auto_iterations(n: int, m: int, method: str) -> int:
     if method == "anneal":
         return 2000 * (n + m) + 20000
-    return 20 * n + 200
+    return 50 * n + 1000
 
 
 def _auto_patience(n: int) -> int:
-    return max(100, 4 * n)
+    return max(500, 5 * n)
 
 
 def _build(
@@ -607,6 +609,23 @@ def _build(
     return P, S, big
 
 
+def _check_warm(pb: _Problem, warm: Sequence[Sequence[int]] | None) -> None:
+    """Raise :class:`InputError` unless ``warm`` lists each goal at most once, one route/robot."""
+    if warm is None:
+        return
+    m, n = pb.m, pb.n
+    if len(warm) != m:
+        raise InputError(f"warm_start must list one route per robot ({m}), not {len(warm)}")
+    seen: set[int] = set()
+    for seq in warm:
+        for g in seq:
+            if not (isinstance(g, int | np.integer) and 0 <= g < n):
+                raise InputError(f"warm_start names goal {g!r}, not an index in 0..{n - 1}")
+            if int(g) in seen:
+                raise InputError(f"warm_start visits goal {int(g)} twice")
+            seen.add(int(g))
+
+
 def _place(pb: _Problem, S: Any, warm: Sequence[Sequence[int]]) -> list[int]:
     """Copy a warm start into the state; return the goals it leaves out."""
     m, n = pb.m, pb.n
@@ -685,7 +704,8 @@ def _heuristic(
     # temperature scale: the energy of an average leg
     legs = float(np.sum(S[6] * P[1])) / max(n + int(np.sum(S[1] > 2)), 1)
     unit = (P[12][0] + P[12][1]) * max(legs, 1e-12)
-    T0 = params.t_start * unit
+    t_start = params.t_start if params.t_start is not None else (1.0 if method == "anneal" else 0.3)
+    T0 = t_start * unit
     T1 = params.t_end * unit if params.t_end > 0 else 0.0
 
     def temp(p: float) -> float:
@@ -715,8 +735,10 @@ def _heuristic(
             break
         if patience and vals[3] >= patience:
             break
-        if per_it > 0:
-            target = 0.05 if time_limit is None else min(0.05, max(time_limit - el, 0) / 3 + 1e-4)
+        if time_limit is None:
+            chunk = max_it - it if max_it is not None else 1 << 30  # deterministic: no timing
+        elif per_it > 0:
+            target = min(0.05, max(time_limit - el, 0) / 3 + 1e-4)
             chunk = max(1, int(target / per_it))
         if max_it is not None:
             chunk = min(chunk, max_it - it)
@@ -847,6 +869,7 @@ def solve_mtsp(
     prm = params if params is not None else SearchParams()
     if max_iterations is not None:
         prm = SearchParams(**{**prm.__dict__, "max_iterations": max_iterations})
+    _check_warm(pb, warm_start)
     how = _choose(pb, method, tl, calibration)
     return _solve(pb, how, prm, seed, tl, warm_start, t_begin)
 
@@ -860,6 +883,7 @@ def _solve(
     warm_start: Sequence[Sequence[int]] | None,
     t_begin: float,
 ) -> Solution:
+    proved = False
     if how == "exact":
         routes = _exact_mtsp(pb)
         if routes is not None:
@@ -870,13 +894,15 @@ def _solve(
                 method="exact",
                 seconds=time.perf_counter() - t_begin,
             )
-        how = "ils"  # infeasible: still give the heuristic's best effort (value inf)
+        # proved infeasible: still return the heuristic's best effort (value inf)
+        proved = True
+        how = "ils"
     routes, it = _heuristic(pb, prm, how, seed, tl, warm_start, t_begin=t_begin)
     return _evaluate(
         pb,
         routes,
-        optimal=pb.n == 0,
-        method=how,
+        optimal=proved or pb.n == 0,
+        method="exact" if proved else how,
         iterations=it,
         seconds=time.perf_counter() - t_begin,
     )

@@ -21,7 +21,7 @@ Example
 >>> sol.order, sol.value
 ((0, 1, 2), 6.0)
 >>> sol.by_end.costs  # best path cost ending at each goal
-(inf, 13.0, 6.0)
+(13.0, 13.0, 6.0)
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ from grammps.planner.mtsp import (
     SearchParams,
     Solution,
     _as_metric,
+    _check_warm,
     _choose,
     _evaluate,
     _heuristic,
@@ -99,6 +100,8 @@ def _exact_tsp(
     t0: float,
 ) -> tuple[list[int] | None, EndTable]:
     n = start.shape[0]
+    if n == 0:
+        return [], EndTable((), (), ())
     pm = np.array([sum(1 << i for i in ps) for ps in preds], np.int64)
     dp = K.hk_open(start, D, pm)
     full = (1 << n) - 1
@@ -186,11 +189,15 @@ def solve_tsp(
     prm = params if params is not None else SearchParams()
     if max_iterations is not None:
         prm = SearchParams(**{**prm.__dict__, "max_iterations": max_iterations})
+    ws = None if warm_start is None else [list(warm_start)]
+    _check_warm(pb, ws)
     if method == "exact" and n > MAX_EXACT_TSP:
         raise InputError(f"exact TSP search is limited to {MAX_EXACT_TSP} goals, not {n}")
     how = "exact" if method == "exact" else _choose(pb, method, tl, calibration)
     if how == "exact" and n > MAX_EXACT_TSP:
         how = "ils"
+    proved = False
+    table = None
     if how == "exact":
         best, table = _exact_tsp(pb.S[0], pb.D, pb.tail[0], preds, speed, t0)
         if best is not None or n == 0:
@@ -202,16 +209,17 @@ def solve_tsp(
                 seconds=time.perf_counter() - t_begin,
                 by_end=table,
             )
-        how = "ils"
-    ws = None if warm_start is None else [list(warm_start)]
-    routes, it = _heuristic(pb, prm, how, seed, tl, ws, t_begin=t_begin)
+        # proved infeasible: still return the heuristic's best effort (value inf)
+        proved = True
+    routes, it = _heuristic(pb, prm, "ils" if proved else how, seed, tl, ws, t_begin=t_begin)
     return _evaluate(
         pb,
         routes,
-        optimal=n == 0,
-        method=how,
+        optimal=proved or n == 0,
+        method="exact" if proved else how,
         iterations=it,
         seconds=time.perf_counter() - t_begin,
+        by_end=table,
     )
 
 
