@@ -1,0 +1,94 @@
+"""Every shipped scenario runs to its end: goals reached once each, nothing hit, nobody too
+close, and the events the scenario is about are in the log."""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+
+import pytest
+
+from grammps.sim.loop import Simulation
+from grammps.sim.result import RunResult
+from grammps.sim.scenario import SimScenario, shipped_scenarios
+
+#: scenario -> (completed, unreachable goals, events that must be there)
+EXPECT = {
+    "one-car": (True, [], {"reorder"}),
+    "two-cars": (True, [], {"trade"}),
+    "five-omni": (True, [], {"goal_reached"}),
+    "takeover": (True, [], {"robot_failed", "takeover", "scheduled_failure"}),
+    "walled-goal": (False, ["G3"], {"unreachable"}),
+}
+
+
+@cache
+def _run(name: str) -> RunResult:
+    sc = SimScenario.load(shipped_scenarios()[name])
+    return Simulation(sc, record_frames=False).run()
+
+
+def test_every_shipped_scenario_is_checked() -> None:
+    assert set(EXPECT) == set(shipped_scenarios())
+
+
+@pytest.mark.parametrize("name", sorted(EXPECT))
+def test_shipped_scenario(name: str) -> None:
+    completed, unreachable, needed = EXPECT[name]
+    res = _run(name)
+    s = res.summary
+    sc = SimScenario.load(shipped_scenarios()[name])
+    assert s["completed"] is completed, s
+    assert s["unreachable"] == unreachable
+    reached = [g["goal"] for g in s["goals_reached"]]
+    assert sorted(reached) == sorted(set(sc.goal_names) - set(unreachable)), "each goal once"
+    assert s["collisions"] == 0
+    assert s["too_close"] == 0
+    kinds = {e["event"] for e in res.events}
+    assert needed <= kinds, kinds
+    assert s["mission_time"] < sc.sim.max_time
+    json.dumps(res.events, allow_nan=False)
+    json.dumps(s, allow_nan=False)
+    # the spec's run summary fields
+    for key in ("scenario", "completed", "mission_time", "goals_reached", "distance",
+                "failed_robots", "unreachable", "replans"):  # fmt: skip
+        assert key in s
+
+
+def test_takeover_goes_to_the_other_robot() -> None:
+    res = _run("takeover")
+    take = [e for e in res.events if e["event"] == "takeover"]
+    assert take and all(e["from"] == "R1" and e["to"] == "R2" for e in take)
+    assert res.summary["failed_robots"] == ["R1"]
+    by = {g["goal"]: g["robot"] for g in res.summary["goals_reached"]}
+    assert by["G1"] == "R1" and {by[g] for g in take[0:1] for g in [g["goal"]]} == {"R2"}
+
+
+def test_five_robots_share_the_work() -> None:
+    res = _run("five-omni")
+    robots = {g["robot"] for g in res.summary["goals_reached"]}
+    assert len(robots) == 5
+    assert res.sim_time / res.wall_time > 5  # far faster than real time, even cold
+
+
+def test_crossing_robots_stop_and_wait() -> None:
+    sc = SimScenario.model_validate({
+        "name": "crossing", "world": {"size": [30, 20]},
+        "robots": [
+            {"name": "R1", "position": [3, 10], "kind": "omni", "speed": 1.0},
+            {"name": "R2", "position": [16, 3], "heading": 90, "kind": "omni", "speed": 1.0},
+        ],
+        "goals": [{"name": "G1", "position": [27, 10]}, {"name": "G2", "position": [16, 17]}],
+        "mission": "R1(G1) & R2(G2)",
+    })  # fmt: skip
+    sim = Simulation(sc, record_frames=False)
+    res = sim.run()
+    assert res.completed
+    kinds = [e["event"] for e in res.events]
+    assert "stop" in kinds and "resume" in kinds
+    stop = next(e for e in res.events if e["event"] == "stop")
+    assert stop["robot"] == "R2" and stop["for"] == "R1"
+    assert res.summary["too_close"] == 0 and res.summary["collisions"] == 0
+    # nothing of either robot is left on the shared map (the world is empty but for its walls)
+    inner = sim.base.shared.raw[1:-1, 1:-1]
+    assert not inner.any()
