@@ -91,7 +91,13 @@ def test_exact_matches_brute_force(
     prec = random_dag(rng, n, n_prec)
     speed, t0 = 0.5 + rng.random(), rng.random() * 3
     sol = solve_tsp(
-        start, D, tail=tail, precedence=prec, speed=speed, t0=t0, method="exact",
+        start,
+        D,
+        tail=tail,
+        precedence=prec,
+        speed=speed,
+        t0=t0,
+        method="exact",
         metric="weighted:1,2",
     )
     best, per_end = brute_force(start, D, tail, prec)
@@ -126,7 +132,13 @@ def test_exact_matches_brute_force(
 @pytest.mark.parametrize("method", ["ils", "anneal"])
 @pytest.mark.parametrize(("seed", "n", "asym", "p_inf", "dup", "n_prec", "use_tail"), CASES)
 def test_heuristic_reaches_exact_optimum(
-    method: str, seed: int, n: int, asym: bool, p_inf: float, dup: bool, n_prec: int,
+    method: str,
+    seed: int,
+    n: int,
+    asym: bool,
+    p_inf: float,
+    dup: bool,
+    n_prec: int,
     use_tail: bool,
 ) -> None:
     rng = np.random.default_rng(100 + seed)
@@ -199,8 +211,12 @@ def test_unreachable_goal_is_infeasible_not_an_error() -> None:
 
 def test_auto_uses_the_calibration() -> None:
     cal = Calibration(
-        exact=(("tsp", 1, 6, 1e-4), ("tsp", 1, 12, 1e-2)), heuristic=((1, 8, 1e-3),),
-        heur_a=1e-3, heur_b=0.0, heur_m=0.0, tsp_crossover=7,
+        exact=(("tsp", 1, 6, 1e-4), ("tsp", 1, 12, 1e-2)),
+        heuristic=((1, 8, 1e-3),),
+        heur_a=1e-3,
+        heur_b=0.0,
+        heur_m=0.0,
+        tsp_crossover=7,
     )
     rng = np.random.default_rng(10)
     start, D = random_instance(rng, 7)

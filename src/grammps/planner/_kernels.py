@@ -1424,13 +1424,15 @@ def anneal_run(
 
     Moves (chosen at random, guided by neighbour lists with probability 0.9): reverse a piece
     of a route (2-opt), transport a piece within its route (or-opt), swap pieces of two routes,
-    transplant a piece into another route (and tail exchange, a swap of suffixes). Each move is
+    transplant a piece into another route, also a random one so that idle robots get goals
+    (and tail exchange, a swap of suffixes). Each move is
     priced in O(1) against the energy and accepted by Metropolis. ``vals`` as in
     :func:`ils_run` (only the first three entries). Returns the number of best improvements.
     """
     _W, _inv_s, _t0, _elig, neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, fp = P
     rt, ln, rof, pof, _fw, _bw, _C, _F, _tp, _tot, _dirty = S
     n = ip[0]
+    m = ip[1]
     K = ip[2]
     tol = fp[7]
     check_prec = ip[5] != 0
@@ -1462,6 +1464,13 @@ def anneal_run(
         la = ln[a] - 2
         mv[0] = -1
         typ = rng_int(rng, 4)
+        if m > 1 and rng_float(rng) < 0.1:
+            # transplant into a random robot's route at a random place (reaches idle robots)
+            b = rng_int(rng, m - 1)
+            if b >= a:
+                b += 1
+            k = rng_int(rng, ln[b] - 1)
+            typ = 0
         ll = 1 + rng_int(rng, 3)
         rev = rng_int(rng, 2)
         Enew = np.inf

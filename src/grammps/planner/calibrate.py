@@ -134,7 +134,8 @@ class Calibration:
         n_last, t_last = rows[-1]
         growth = base
         if len(rows) >= 2 and rows[-2][1] > 0:
-            growth = max(base, t_last / rows[-2][1])
+            n_prev, t_prev = rows[-2]
+            growth = max(base, (t_last / t_prev) ** (1.0 / (n_last - n_prev)))
         return t_last * growth ** (n - n_last)
 
     def exact_seconds(self, n: int, m: int = 1, weighted: bool = False) -> float:
