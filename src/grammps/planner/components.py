@@ -4,9 +4,12 @@ Dispatch is on the problem's structure, not on the component's kind label (a com
 changes shape as goals are reached and robots fail):
 
 * one slot: the best of its robots (a lookup per robot);
-* anything small enough: exact branch and bound (:func:`grammps.planner.flat.solve_exact`);
-* beyond that: the TSP / MTSP solvers (exact dynamic programming below their calibrated
-  switch size, annealing above it), warm-started from the previous solution when replanning.
+* one robot, or several without precedences: the TSP / MTSP solvers (exact dynamic
+  programming below their calibrated switch size, heuristics above it), warm-started from the
+  previous solution when replanning;
+* several robots with precedences between their visits, or a release time that makes a robot
+  wait (only inside a sequence): exact branch and bound
+  (:func:`grammps.planner.flat.solve_exact`) within the time limit.
 """
 
 from __future__ import annotations
@@ -15,13 +18,18 @@ import math
 import time
 from collections.abc import Sequence
 
+import numpy as np
+
 from grammps.mission.metric import Metric
 from grammps.planner.flat import FlatProblem, SearchTimeout, evaluate, solve_exact
+from grammps.planner.mtsp import solve_mtsp
+from grammps.planner.tsp import solve_tsp
 
 __all__ = ["EXACT_BNB_SLOTS", "solve"]
 
-#: flat problems up to this many slots are solved by branch and bound
-EXACT_BNB_SLOTS = 7
+#: flat problems up to this many slots are solved by branch and bound; TSP and MTSP shapes
+#: beyond it go to their dynamic programs / heuristics
+EXACT_BNB_SLOTS = 2
 
 
 def _single(p: FlatProblem, metric: Metric) -> tuple[list[list[int]], bool] | None:
@@ -39,6 +47,20 @@ def _single(p: FlatProblem, metric: Metric) -> tuple[list[list[int]], bool] | No
     return routes, True
 
 
+def _matrices(p: FlatProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Slot-level cost matrices: robot entry -> slot ``(m, n)`` and slot -> slot ``(n, n)``."""
+    g = np.asarray(p.slot_goal, dtype=np.int64)
+    S = np.empty((p.n_robots, len(g)))
+    for r in range(p.n_robots):
+        e = p.entry_pos[r]
+        S[r] = p.start_cost[r, g] if e < 0 else p.goal_cost[e, g]
+        if e >= 0:
+            S[r, g == e] = 0.0
+    D = p.goal_cost[np.ix_(g, g)].copy()
+    D[g[:, None] == g[None, :]] = 0.0
+    return S, D
+
+
 def solve(
     p: FlatProblem,
     metric: Metric,
@@ -54,25 +76,63 @@ def solve(
     n = len(p.slot_goal)
     if n == 1:
         return _single(p, metric)
+    robots = sorted({r for rs in p.slot_robots for r in rs})
+    # A release later than a robot's clock makes its first visit wait: only the exact search
+    # models that; the TSP/MTSP solvers see it as a heuristic (not proved optimal).
+    release_binds = any(p.release > p.entry_clock[r] for r in robots)
     deadline = time.perf_counter() + time_limit
-    if n <= EXACT_BNB_SLOTS or not _has_tsp_solvers():
-        ub = math.inf
-        if warm_start is not None:
-            ev = evaluate(p, warm_start, metric)
-            if ev is not None:
-                ub = ev.cost * (1 + 1e-12) + 1e-12
-        try:
-            fs = solve_exact(p, metric, upper_bound=ub, deadline=deadline)
-        except SearchTimeout as t:
-            fs = t.incumbent
-            if fs is None and warm_start is not None and math.isfinite(ub):
-                return [list(rt) for rt in warm_start], False
-            return None if fs is None else (fs.routes, False)
-        if fs is None and math.isfinite(ub) and warm_start is not None:
-            return [list(rt) for rt in warm_start], True
-        return None if fs is None else (fs.routes, True)
-    raise NotImplementedError  # pragma: no cover - replaced when the TSP solvers land
+    if n <= EXACT_BNB_SLOTS or release_binds or (p.prec and len(robots) > 1):
+        return _branch_and_bound(p, metric, time_limit, warm_start)
+    S, D = _matrices(p)
+    if len(robots) == 1:
+        r = robots[0]
+        warm = None if warm_start is None else list(warm_start[r])
+        sol = solve_tsp(
+            S[r], D, precedence=p.prec, speed=float(p.speed[r]), t0=p.entry_clock[r],
+            metric=metric, seed=seed, time_limit=time_limit, warm_start=warm,
+        )  # fmt: skip
+        routes: list[list[int]] = [[] for _ in range(p.n_robots)]
+        routes[r] = list(sol.routes[0])
+    else:
+        eligible = np.zeros((p.n_robots, n), dtype=bool)
+        for j, rs in enumerate(p.slot_robots):
+            eligible[rs, j] = True
+        sol = solve_mtsp(
+            S, D, speeds=p.speed, t0=np.asarray(p.entry_clock), eligible=eligible,
+            metric=metric, seed=seed, time_limit=time_limit, warm_start=warm_start,
+        )  # fmt: skip
+        routes = [list(rt) for rt in sol.routes]
+    # The timeline is the judge: a route that breaks a precedence or has an unreachable leg is
+    # not a solution, whatever the solver says (and an "infeasible" answer from a heuristic is
+    # not a proof): the exact search decides then, within the time left.
+    if sol.feasible and evaluate(p, routes, metric) is not None:
+        return routes, sol.optimal and not release_binds
+    if sol.optimal and not sol.feasible:
+        return None  # the exact search proved there is no feasible route
+    left = max(1e-3, deadline - time.perf_counter())
+    return _branch_and_bound(p, metric, left, warm_start)
 
 
-def _has_tsp_solvers() -> bool:
-    return False
+def _branch_and_bound(
+    p: FlatProblem,
+    metric: Metric,
+    time_limit: float,
+    warm_start: Sequence[Sequence[int]] | None,
+) -> tuple[list[list[int]], bool] | None:
+    deadline = time.perf_counter() + time_limit
+    ub = math.inf
+    if warm_start is not None:
+        ev = evaluate(p, warm_start, metric)
+        if ev is not None:
+            ub = ev.cost * (1 + 1e-12) + 1e-12
+    try:
+        fs = solve_exact(p, metric, upper_bound=ub, deadline=deadline)
+    except SearchTimeout as t:
+        if t.incumbent is not None:
+            return t.incumbent.routes, False
+        if warm_start is not None and math.isfinite(ub):
+            return [list(rt) for rt in warm_start], False
+        return None
+    if fs is None and math.isfinite(ub) and warm_start is not None:
+        return [list(rt) for rt in warm_start], True  # nothing beats the warm start
+    return None if fs is None else (fs.routes, True)
