@@ -27,7 +27,7 @@ from grammps.sim.scenario import SimScenario, resolve_scenario, shipped_scenario
 __all__ = ["DEFAULT_SCENARIO", "add_arguments", "run", "write_outputs"]
 
 #: the scenario ``grammps run`` runs when none is named
-DEFAULT_SCENARIO = "two-cars"
+DEFAULT_SCENARIO = "five-omni"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -47,6 +47,8 @@ class NavigatorView:
     votes
         The path planner's cost for each arc of the navigator's arc set (``inf``: no way), or
         None when no advice has come.
+    goal_tolerance
+        How close to the goal counts as there.
     """
 
     time: float
@@ -57,6 +59,7 @@ class NavigatorView:
     resolution: float
     goal: tuple[float, float] | None
     votes: FArr | None
+    goal_tolerance: float = 1.0
 
 
 @runtime_checkable
@@ -142,6 +145,7 @@ class ArcNavigator:
         self._backing = 0.0  # metres of backing up still to do
         self._backing_arc = -1
         self._t_last: float | None = None
+        self._blocked_since: float | None = None
 
     @property
     def arcs(self) -> list[Arc]:
@@ -208,7 +212,9 @@ class ArcNavigator:
             ).any()
         ):
             # backing up: only into space seen free (the sensor does not look back)
-            seen = np.where(view.local_map == K.FREE, 0, K.OBSTACLE).astype(np.int8)
+            stuck = self._blocked_since is not None and view.time - self._blocked_since > 3.0
+            # after a while stuck, unknown space is good enough (obstacles still are not)
+            seen = view.local_map if stuck else np.where(view.local_map == K.FREE, 0, K.OBSTACLE).astype(np.int8)
             back = K.arcs_free(
                 seen, K.OBSTACLE, ox, oy, view.resolution, poses[reverse],
                 veh.half_length + p.margin, veh.half_width + p.margin,
@@ -229,7 +235,10 @@ class ArcNavigator:
         self.vetoed = int((~safe).sum())
         if not safe.any():
             self.chosen = None
+            if self._blocked_since is None:
+                self._blocked_since = view.time
             return STOP
+        self._blocked_since = None
         score = self._advice(view, poses)
         if veh.kind == "car" and self._inside_turn(view, veh.turn_radius):
             # the goal is inside a turning circle: no arc reaches it, and following the votes
@@ -267,6 +276,8 @@ class ArcNavigator:
         arc = self._arcs[i]
         clear = free[i] - p.stop_distance
         v = veh.max_speed * min(1.0, max(0.15, clear / p.slow_distance))
+        # never faster than it can stop within the clear part of the arc
+        v = min(v, max(0.25, math.sqrt(2.0 * veh.accel * max(0.0, clear))))
         if view.goal is not None:
             d_goal = math.dist(view.pose[:2], view.goal)
             v = min(v, max(0.3 * veh.max_speed, d_goal / 2.0))
@@ -284,7 +295,7 @@ class ArcNavigator:
         x, y, h = view.pose
         gx, gy = view.goal
         nx, ny = -math.sin(h), math.cos(h)
-        margin = 0.8
+        margin = view.goal_tolerance
         for side in (1.0, -1.0):
             cx, cy = x + side * radius * nx, y + side * radius * ny
             if math.hypot(gx - cx, gy - cy) < radius - margin:

@@ -133,9 +133,10 @@ class GoalPlanners:
         """Votes for the arcs of a robot at ``pose`` heading for ``goal``.
 
         ``samples`` is ``(arcs, k, 3)``: ``s, dx, dy`` in the robot frame. An arc's vote is the
-        best ``D(p) + 0.2 s`` over its sample points ``p`` at distance ``s`` along it, where
-        ``D`` is the cost to the goal: the arc that gets closest to the goal, soonest
-        (``inf``: every sample is cut off from the goal).
+        best ``D(p) + 0.2 s`` over the sample points ``p`` of its far half (at distance ``s``
+        along it), where ``D`` is the cost to the goal, and any sample within a cell of the goal
+        counts with ``D`` its distance to it: the arc that gets closest to the goal, soonest
+        (``inf``: the far half is cut off from the goal).
         """
         p = self.planners[goal]
         x, y, h = pose
@@ -154,8 +155,13 @@ class GoalPlanners:
         d = np.where(inside, d, np.inf)
         gx, gy = self.goals[goal]
         near = np.hypot(wx - gx, wy - gy)
+        s_along = samples[..., 0]
+        # the far half of each arc tells the arcs apart (near the robot they all look alike);
+        # a sample at the goal counts wherever it is
+        far = s_along >= 0.5 * s_along.max(axis=1, keepdims=True)
+        d = np.where(far, d, np.inf)
         d = np.minimum(d, np.where(near < res, near, np.inf))
-        vote: FArr = (d + 0.2 * samples[..., 0]).min(axis=1)
+        vote: FArr = (d + 0.2 * s_along).min(axis=1)
         return vote
 
 

@@ -261,6 +261,7 @@ class Robot:
             view = NavigatorView(
                 t, self.vehicle.pose, self.vehicle.speed, self.local, self.origin,
                 self.resolution, self.goal_positions[self.goal], self.votes,
+                self.goal_tolerance[self.goal],
             )  # fmt: skip
             self.command = self.navigator.tick(view)
             blocked = self.command.speed == 0.0
@@ -273,11 +274,20 @@ class Robot:
                 self._clear_self(t)
             self.still_since = None
         self.vehicle.step(self.command, dt)
+        self._mark_body_free()
         if abs(self.vehicle.speed) < 0.05 and self.still_since is None:
             self.still_since = t
         self.timing["navigator"] += _time.perf_counter() - t0
         self._check_arrival(t)
         self._publish_pose(t)
+
+    def _mark_body_free(self) -> None:
+        """The cells under the body are free (the robot is there): what was unknown is known."""
+        cells = cells_in_polygon(self.vehicle.footprint(), self.local.shape, self.origin, self.resolution)
+        if cells.shape[0]:
+            r, c = cells[:, 0], cells[:, 1]
+            sub = self.local[r, c]
+            self.local[r, c] = np.where(sub == K.UNKNOWN, K.FREE, sub)
 
     def _clear_self(self, t: float) -> None:
         poly = [[float(a), float(b)] for a, b in self.vehicle.footprint()]

@@ -20,3 +20,5 @@ goals:
   - {name: G4, position: [44, 5]}
   - {name: G5, position: [22, 5]}
 mission: "R1(G1 & G2 & G3 & G4 & G5)"
+sim:
+  goal_tolerance: 2.0

@@ -21,3 +21,5 @@ goals:
 mission: "(R1 | R2)(G1 & G2 & G3 & G4)"
 events:
   - {type: fail, robot: R1, on_goal: G1}
+sim:
+  goal_tolerance: 2.0

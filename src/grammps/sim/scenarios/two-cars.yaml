@@ -1,25 +1,29 @@
 name: two-cars
 description: >
-  Two cars share one map and a pool of goals, "(R1 | R2)(G1 & ... & G7)". The first split assumes
-  an empty world; a long wall neither car knows about makes some goals dear for one car and
-  cheap for the other, and the mission planner trades them (the paper's figures 4 and 5).
+  Two cars share one map and a pool of goals, "(R1 | R2)(G1 & ... & G8)". The first split assumes
+  an empty world and gives G7, ten metres from R1, to R1; R1 finds the long wall between them,
+  and the mission planner trades G7 to R2, which then drives on the map R1 made (the paper's
+  figures 4 and 5).
 seed: 2
 world:
   size: [80, 50]
   obstacles:
-    - {type: rect, center: [40, 25], size: [56, 2]}
-    - {type: rect, center: [22, 36], size: [2, 8]}
-    - {type: circle, center: [55, 10], radius: 3}
+    - {type: rect, center: [41, 25], size: [70, 2]}
+    - {type: rect, center: [38, 38], size: [2, 8]}
+    - {type: circle, center: [45, 12], radius: 3}
   clutter: {count: 14, radius: [0.6, 1.3], clearance: 5}
 robots:
-  - {name: R1, position: [5, 10], heading: 0, kind: car, speed: 2.5}
-  - {name: R2, position: [5, 42], heading: 0, kind: car, speed: 2.5}
+  - {name: R1, position: [20, 17], heading: 90, kind: car, speed: 2.5}
+  - {name: R2, position: [62, 44], heading: 180, kind: car, speed: 2.5}
 goals:
-  - {name: G1, position: [24, 12]}
-  - {name: G2, position: [42, 6]}
-  - {name: G3, position: [62, 29]}
-  - {name: G4, position: [74, 12]}
+  - {name: G1, position: [33, 9]}
+  - {name: G2, position: [57, 7]}
+  - {name: G3, position: [72, 14]}
+  - {name: G4, position: [48, 38]}
   - {name: G5, position: [30, 43]}
-  - {name: G6, position: [50, 36]}
-  - {name: G7, position: [40, 29]}
-mission: "(R1 | R2)(G1 & G2 & G3 & G4 & G5 & G6 & G7)"
+  - {name: G6, position: [12, 38]}
+  - {name: G7, position: [20, 31]}
+  - {name: G8, position: [75, 35]}
+mission: "(R1 | R2)(G1 & G2 & G3 & G4 & G5 & G6 & G7 & G8)"
+sim:
+  goal_tolerance: 2.0

@@ -22,3 +22,5 @@ goals:
   - {name: G3, position: [50, 26]}
   - {name: G4, position: [64, 8]}
 mission: "(R1 | R2)(G1 & G2 & G3 & G4)"
+sim:
+  goal_tolerance: 2.0
