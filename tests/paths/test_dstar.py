@@ -199,7 +199,7 @@ def run_sequence(grid: GridMap, goal: tuple[int, int], ops: list[tuple], full: b
 
 
 @pytest.mark.parametrize("full", [False, True], ids=["focused", "full_field"])
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=scenarios())
 def test_sequences_match_scipy(full: bool, case: tuple) -> None:
     grid, goal, ops = case
@@ -298,3 +298,12 @@ def test_focus_only_changes_work_not_answers() -> None:
 def test_memory_is_reported() -> None:
     p = DStarLite(GridMap(np.ones((100, 100))), (0, 0))
     assert 100 * 100 * 24 < p.nbytes < 102 * 102 * 60
+
+
+def test_path_prefix() -> None:
+    p = DStarLite(GridMap(np.ones((1, 10))), (0, 9))
+    assert p.path_from((0, 0), max_cells=3) == [(0, 0), (0, 1), (0, 2)]
+    assert p.path_from((0, 7), max_cells=30) == [(0, 7), (0, 8), (0, 9)]
+    assert p.path_from((0, 8), max_cells=2) == [(0, 8), (0, 9)]
+    with pytest.raises(ValueError, match="max_cells"):
+        p.path_from((0, 0), max_cells=0)

@@ -16,7 +16,9 @@ from grammps.paths.provider import GridCostProvider
 INF = math.inf
 
 
-def make(full: bool = False, focus_radius: float = 0.0) -> tuple[GridMap, GridCostProvider]:
+def make(
+    full: bool = False, focus_robots: bool = False, focus_radius: float = 0.0
+) -> tuple[GridMap, GridCostProvider]:
     rng = np.random.default_rng(11)
     costs = rng.choice([1.0, 1.0, 2.0], size=(30, 40))
     costs[rng.random((30, 40)) < 0.2] = INF
@@ -27,7 +29,13 @@ def make(full: bool = False, focus_radius: float = 0.0) -> tuple[GridMap, GridCo
     goals = {"G1": pts[0], "G2": pts[1], "G3": pts[2]}
     robots = {"R1": pts[3], "R2": pts[4]}
     prov = GridCostProvider(
-        grid, goals, robots, {"R2": 2.0}, full_field=full, focus_radius=focus_radius
+        grid,
+        goals,
+        robots,
+        {"R2": 2.0},
+        full_field=full,
+        focus_robots=focus_robots,
+        focus_radius=focus_radius,
     )
     return grid, prov
 
@@ -53,9 +61,9 @@ def check(grid: GridMap, prov: GridCostProvider) -> None:
             assert close(prov.goal_to_goal(a, g), want[(a, g)])
 
 
-@pytest.mark.parametrize("full", [False, True])
-def test_costs_match_scipy_through_changes_and_moves(full: bool) -> None:
-    grid, prov = make(full, focus_radius=2.0)
+@pytest.mark.parametrize(("full", "focus_robots"), [(False, False), (False, True), (True, False)])
+def test_costs_match_scipy_through_changes_and_moves(full: bool, focus_robots: bool) -> None:
+    grid, prov = make(full, focus_robots, focus_radius=2.0)
     assert isinstance(prov, TravelCosts)
     assert prov.speed("R1") == 1.0 and prov.speed("R2") == 2.0
     check(grid, prov)

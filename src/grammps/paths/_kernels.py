@@ -20,7 +20,8 @@ D* Lite state (one set of arrays per goal planner):
                    than the number of cells; kernels return :data:`NEED_ROOM` before running out);
 ``ist``            int64 state: see the ``I_*`` indexes;
 ``fst``            float64 state: ``[km, heuristic scale]``;
-``anc, arad``      focus anchors (flat indexes) and their radii, in cost units. The heuristic
+``anc, arad``      focus anchors (``(k, 2)`` padded row and column) and their radii, in cost
+                   units. The heuristic
                    of a cell is ``min_a max(0, octile(a, cell) * scale - arad[a])``, 0 without
                    anchors (then the search is a Dijkstra).
 """
@@ -48,6 +49,8 @@ __all__ = [
     "arc_fan",
     "compute",
     "directions",
+    "fan_average",
+    "fan_mask",
     "focus_shift",
     "fresh_field",
     "rekey",
@@ -210,10 +213,8 @@ def _h(s: int, w: int, anc: IArr, arad: FArr, scale: float) -> float:
     c = s - r * w
     best = INF
     for i in range(na):
-        a = anc[i]
-        ar = a // w
-        dr = abs(r - ar)
-        dc = abs(c - (a - ar * w))
+        dr = abs(r - anc[i, 0])
+        dc = abs(c - anc[i, 1])
         d = (dr + SQRT2M1 * dc) if dr > dc else (dc + SQRT2M1 * dr)
         d = d * scale - arad[i]
         if d < best:
@@ -593,7 +594,7 @@ def rekey(
 
 
 @_jit
-def focus_shift(w: int, old: IArr, orad: FArr, new: IArr, nrad: FArr, scale: float) -> float:
+def focus_shift(old: IArr, orad: FArr, new: IArr, nrad: FArr, scale: float) -> float:
     """The smallest ``d`` with ``h_old(s) <= h_new(s) + d`` for every cell ``s``.
 
     With ``b`` a new anchor of radius ``R``: ``h_old(s) <= h_b(s) + min_a max(0,
@@ -608,15 +609,10 @@ def focus_shift(w: int, old: IArr, orad: FArr, new: IArr, nrad: FArr, scale: flo
         return INF
     worst = 0.0
     for j in range(new.shape[0]):
-        b = new[j]
-        br = b // w
-        bc = b - br * w
         best = INF
         for i in range(old.shape[0]):
-            a = old[i]
-            ar = a // w
-            dr = abs(br - ar)
-            dc = abs(bc - (a - ar * w))
+            dr = abs(new[j, 0] - old[i, 0])
+            dc = abs(new[j, 1] - old[i, 1])
             d = (dr + SQRT2M1 * dc) if dr > dc else (dc + SQRT2M1 * dr)
             d = d * scale - orad[i] + nrad[j]
             if d < 0.0:
@@ -642,9 +638,10 @@ def trace_path(
 ) -> int:
     """Follow the best move ``argmin_t c(s, t) + g(t)`` from ``start`` to ``goal``.
 
-    Writes the flat cells into ``out`` and returns their number, or -1 when there is no path
-    (or ``out`` is too short). Valid when ``start`` is settled: every cell of the descent then
-    is too, so the path has cost ``g[start]``.
+    Writes the flat cells into ``out`` and returns their number; -1 when there is no path,
+    -2 when ``out`` filled up first (it then holds the path's beginning). Valid when
+    ``start`` is settled: every cell of the descent then is too, so the path has cost
+    ``g[start]``.
     """
     s = start
     n = 0
@@ -668,8 +665,10 @@ def trace_path(
             if v < best:
                 best = v
                 bt = t
-        if bt < 0 or n >= lim:
+        if bt < 0:
             return -1
+        if n >= lim:
+            return -2
         s = bt
         out[n] = s
         n += 1
@@ -883,3 +882,45 @@ def arc_fan(
         m += k
         starts[i + 1] = m
     return m
+
+
+@_jit
+def fan_mask(rr: IArr, cc: IArr, starts: IArr, costs: FArr, counted: U8Arr, vetoed: U8Arr) -> None:
+    """Which arc cells count towards an arc's vote, and which arcs are vetoed.
+
+    ``costs`` is the ``(rows, cols)`` map. An arc's leading cells that are not traversable
+    (obstacle or off the map: the robot stands in a grown obstacle) are skipped; after its
+    first traversable cell, any cell that is not traversable vetoes the arc, as does never
+    reaching one.
+    """
+    rows = costs.shape[0]
+    cols = costs.shape[1]
+    for i in range(starts.shape[0] - 1):
+        out = True
+        veto = False
+        for j in range(starts[i], starts[i + 1]):
+            r = rr[j]
+            c = cc[j]
+            trav = 0 <= r < rows and 0 <= c < cols and costs[r, c] != INF
+            if out:
+                if trav:
+                    out = False
+                    counted[j] = 1
+            elif trav:
+                counted[j] = 1
+            else:
+                veto = True
+        vetoed[i] = 1 if (veto or out) else 0
+
+
+@_jit
+def fan_average(starts: IArr, counted: U8Arr, lengths: FArr, g: FArr, avg: FArr) -> None:
+    """Length-weighted mean of ``g`` over each arc's counted cells (``inf`` if any is)."""
+    for i in range(starts.shape[0] - 1):
+        num = 0.0
+        den = 0.0
+        for j in range(starts[i], starts[i + 1]):
+            if counted[j]:
+                num += lengths[j] * g[j]
+                den += lengths[j]
+        avg[i] = num / den if den > 0.0 else INF

@@ -42,8 +42,9 @@ IArr = npt.NDArray[np.int64]
 
 #: the heuristic is scaled down by this much so that rounding never makes it inconsistent
 _H_SHRINK = 1e-12
-#: re-key the whole queue (instead of raising ``km``) when it costs fewer key evaluations
-_REKEY_WORK = 1 << 18
+#: re-key the whole queue (instead of raising ``km``) only when that is this cheap: raising
+#: ``km`` is D* Lite's own way, and measured faster on the navigation benchmark
+_REKEY_WORK = 1 << 10
 _INITIAL_HEAP = 1024
 
 
@@ -138,7 +139,7 @@ class DStarLite:
         self._ist[K.I_W] = self._w
         self._fst = np.array([0.0, grid.resolution * (1.0 - _H_SHRINK)])
         self._off, self._offr, self._offc, self._wst = K.directions(self._w, grid.resolution)
-        self._anc: IArr = np.zeros(0, dtype=np.int64)
+        self._anc: IArr = np.zeros((0, 2), dtype=np.int64)
         self._arad: FArr = np.zeros(0)
         self._focused = False
         self._focus: tuple[IArr, FArr] = (self._anc, self._arad)
@@ -207,7 +208,7 @@ class DStarLite:
     def focus(self) -> list[tuple[Cell, float]]:
         """The focus anchors, as ``(cell, radius)``."""
         anc, rad = self._focus
-        return [(self._cell(int(a)), float(r)) for a, r in zip(anc, rad, strict=True)]
+        return [((int(a[0]) - 1, int(a[1]) - 1), float(r)) for a, r in zip(anc, rad, strict=True)]
 
     @property
     def stats(self) -> PlannerStats:
@@ -336,16 +337,22 @@ class DStarLite:
         out: FArr = self._g[flats]
         return out
 
-    def path_from(self, cell: Cell) -> list[Cell]:
+    def path_from(self, cell: Cell, max_cells: int | None = None) -> list[Cell]:
         """A cheapest path ``[cell, ..., goal]`` (8-connected moves), ``[]`` when none.
 
-        Its cost is exactly :meth:`cost_to_goal` of ``cell``.
+        Its cost is exactly :meth:`cost_to_goal` of ``cell``. With ``max_cells`` only the
+        path's first cells (a robot needs its next move, not the whole way).
         """
         f = self._flat(cell)
         self._settle(np.array([f], dtype=np.int64))
         if not math.isfinite(self._g[f]):
             return []
-        out = np.empty(self._rows * self._cols, dtype=np.int64)
+        limit = self._rows * self._cols
+        if max_cells is not None:
+            if max_cells < 1:
+                raise ValueError(f"max_cells must be >= 1, got {max_cells}")
+            limit = min(limit, int(max_cells))
+        out = np.empty(limit, dtype=np.int64)
         n = K.trace_path(
             self._cost,
             self._g,
@@ -357,7 +364,9 @@ class DStarLite:
             int(self._ist[K.I_GOAL]),
             out,
         )
-        if n < 0:  # pragma: no cover - would mean the settled invariant is broken
+        if n == -2:
+            n = limit
+        elif n < 0:  # pragma: no cover - would mean the settled invariant is broken
             raise RuntimeError("D* Lite: no descent from a settled cell")
         r, c = np.divmod(out[:n], self._w)
         return list(zip((r - 1).tolist(), (c - 1).tolist(), strict=True))
@@ -441,8 +450,9 @@ class DStarLite:
         the robots move; it only affects how much work queries take, never their answers. In
         full-field mode the focus is recorded but not used.
         """
-        anc = self._flats(cells)
-        rad = np.broadcast_to(np.asarray(radius, dtype=np.float64), anc.shape).copy()
+        flats = self._flats(cells)
+        anc = np.stack(np.divmod(flats, self._w), axis=1).astype(np.int64)
+        rad = np.broadcast_to(np.asarray(radius, dtype=np.float64), flats.shape).copy()
         if (rad < 0).any() or not np.isfinite(rad).all():
             raise ValueError("focus radii must be finite and >= 0")
         self._focused = True
@@ -451,10 +461,10 @@ class DStarLite:
             return
         if np.array_equal(anc, self._anc) and np.array_equal(rad, self._arad):
             return
-        shift = K.focus_shift(self._w, self._anc, self._arad, anc, rad, self._fst[1])
+        shift = K.focus_shift(self._anc, self._arad, anc, rad, self._fst[1])
         self._anc, self._arad = anc, rad
         size = int(self._ist[K.I_SIZE])
-        if math.isinf(shift) or size * max(1, anc.size) <= _REKEY_WORK:
+        if math.isinf(shift) or size * max(1, len(anc)) <= _REKEY_WORK:
             self._fst[0] = 0.0
             K.rekey(
                 self._g,

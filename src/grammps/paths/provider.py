@@ -10,6 +10,15 @@ All costs one planner owes are settled in one search and kept until something ch
 (:attr:`GridCostProvider.version` tells when): the mission planner may ask for them in any
 order and as often as it likes.
 
+The planners are focused (they search only as far as the costs asked for need) but, by
+default, without a heuristic: a goal's planner owes costs to every robot and every other goal,
+all around it, so its search is a Dijkstra ball bounded by the farthest of them, and repairs
+stop at that bound. Pointing the heuristic at the robots (``focus_robots=True``) pays off when
+there are few robots and the goals are close to each other; on the mission benchmark
+(``benchmarks/bench_paths_provider.py``: 6 goals, 3 robots sensing and moving on a 512 x 512
+map, a cost table every 10 steps and a vote vector per robot and step) no heuristic took
+0.78 s, robots as anchors 1.06 s, robots and goals 1.60 s, and full-field planners 1.21 s.
+
 A robot on an obstacle cell (the map grew around it, or it was pushed into caution it could
 not see) still gets a cost: it escapes in a straight line to the nearest traversable cell
 (centre to centre, charged as free terrain) and goes on from there — of the traversable cells
@@ -51,9 +60,11 @@ class GridCostProvider:
         Robot name -> speed (``> 0``, cost units per time unit); missing robots get 1.0.
     full_field
         Passed to every planner (see :mod:`grammps.paths.dstar`).
+    focus_robots
+        Point every planner's heuristic at the robots (see above; off by default).
     focus_radius
-        Each planner keeps the cells within this distance (world units) of every robot cheap
-        to settle — set it to the vote arcs' length when the planners also give votes.
+        With ``focus_robots``: the cells within this distance (world units) of every robot are
+        cheap to settle too — the vote arcs' length when the planners also give votes.
 
     Positions off the map, unknown names and speeds that are not positive raise
     :class:`~grammps.errors.InputError`.
@@ -67,12 +78,14 @@ class GridCostProvider:
         speeds: Mapping[str, float] | None = None,
         *,
         full_field: bool = False,
+        focus_robots: bool = False,
         focus_radius: float = 0.0,
     ) -> None:
         if not (math.isfinite(focus_radius) and focus_radius >= 0):
             raise ValueError("focus_radius must be finite and >= 0")
         self._grid = grid
         self._costs = grid.costs.copy()
+        self._focus_robots = bool(focus_robots)
         self._focus_radius = float(focus_radius)
         self._goal_cells: dict[str, Cell] = {}
         self._goal_pos: dict[str, Point] = {}
@@ -230,14 +243,9 @@ class GridCostProvider:
     # ------------------------------------------------------------------ internals
 
     def _refocus(self) -> None:
-        robots = sorted(set(self._robot_cells.values()))
-        for name, p in self._planners.items():
-            others = sorted({c for g, c in self._goal_cells.items() if g != name} - set(robots))
-            cells = robots + others
-            if not cells:
-                continue
-            radii = [self._focus_radius] * len(robots) + [0.0] * len(others)
-            p.set_focus(cells, radii)
+        robots = sorted(set(self._robot_cells.values())) if self._focus_robots else []
+        for p in self._planners.values():
+            p.set_focus(robots, self._focus_radius)
 
     def _escape_of(self, cell: Cell) -> list[tuple[Cell, float]]:
         """``(cell, extra cost)`` options to leave ``cell``: itself when traversable."""

@@ -105,33 +105,20 @@ def _votes(
 ) -> FArr:
     rr, cc, ln, starts = _fan_cells(x, y, thetas, kappas, length, grid)
     n = thetas.shape[0]
-    on = (rr >= 0) & (rr < grid.rows) & (cc >= 0) & (cc < grid.cols)
-    trav = np.zeros(rr.shape, dtype=bool)
-    trav[on] = np.isfinite(grid.costs[rr[on], cc[on]])
-    counted = np.zeros(rr.shape, dtype=bool)
-    vetoed = np.zeros(n, dtype=bool)
-    for i in range(n):
-        a, b = int(starts[i]), int(starts[i + 1])
-        t = trav[a:b]
-        first = int(np.argmax(t)) if t.any() else b - a
-        if first == b - a or not t[first:].all():
-            vetoed[i] = True
-        else:
-            counted[a + first : b] = True
+    counted = np.zeros(rr.shape, dtype=np.uint8)
+    veto_u8 = np.zeros(n, dtype=np.uint8)
+    K.fan_mask(rr, cc, starts, grid.costs, counted, veto_u8)
+    vetoed = veto_u8.astype(bool)
     g = np.full(rr.shape, math.inf)
-    if counted.any():
-        cells = np.stack([rr[counted], cc[counted]], axis=1)
-        uniq, inverse = np.unique(cells, axis=0, return_inverse=True)
-        g[counted] = planner.costs_to_goal(uniq)[inverse.reshape(-1)]
-    avg = np.full(n, math.nan)
-    for i in range(n):
-        if vetoed[i]:
-            continue
-        a, b = int(starts[i]), int(starts[i + 1])
-        m = counted[a:b]
-        w = ln[a:b][m]
-        gi = g[a:b][m]
-        avg[i] = math.inf if np.isinf(gi).any() else float(np.dot(w, gi) / w.sum())
+    use = counted.astype(bool)
+    if use.any():
+        flat = rr[use] * grid.cols + cc[use]
+        uniq, inverse = np.unique(flat, return_inverse=True)
+        cells = np.stack([uniq // grid.cols, uniq % grid.cols], axis=1)
+        g[use] = planner.costs_to_goal(cells)[inverse.reshape(-1)]
+    avg = np.empty(n)
+    K.fan_average(starts, counted, ln, g, avg)
+    avg[vetoed] = math.nan
     out = np.full(n, math.nan)
     live = ~vetoed
     out[live & np.isinf(avg)] = -1.0
