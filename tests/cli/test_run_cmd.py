@@ -13,7 +13,9 @@ from grammps.cli.run_cmd import DEFAULT_SCENARIO
 from grammps.sim.scenario import shipped_scenarios
 
 
-def test_run_a_shipped_scenario_writes_everything(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_run_a_shipped_scenario_writes_everything(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "out"
     assert main(["run", "takeover", "--out", str(out), "--seed", "3"]) == 0
     for name in ("final.png", "run.gif", "events.jsonl", "summary.json"):
@@ -27,14 +29,18 @@ def test_run_a_shipped_scenario_writes_everything(tmp_path: Path, capsys: pytest
     assert "wrote" in captured.err
 
 
-def test_json_and_exit_1_when_not_completed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_json_and_exit_1_when_not_completed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     status = main(["run", "walled-goal", "--json", "--no-files", "--fast"])
     assert status == 1
     summary = json.loads(capsys.readouterr().out)
     assert summary["completed"] is False and summary["unreachable"] == ["G3"]
 
 
-def test_default_scenario_and_default_output_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_default_scenario_and_default_output_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     assert DEFAULT_SCENARIO in shipped_scenarios()
     monkeypatch.chdir(tmp_path)
     sc = yaml.safe_load(shipped_scenarios()["one-car"].read_text())
@@ -50,15 +56,19 @@ def test_default_scenario_and_default_output_folder(tmp_path: Path, monkeypatch:
         (["run", "missing.yaml"], "no scenario file"),
     ],
 )
-def test_bad_input_exits_2(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
+def test_bad_input_exits_2(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(argv) == 2
     assert message in capsys.readouterr().err
 
 
 def test_invalid_scenario_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     p = tmp_path / "bad.yaml"
-    p.write_text("name: bad\nworld: {size: [10, 10]}\nrobots: [{name: R1, position: [1, 1], kind: tank}]\n"
-                 "mission: R1(G1)\n")  # fmt: skip
+    p.write_text(
+        "name: bad\nworld: {size: [10, 10]}\nrobots: [{name: R1, position: [1, 1], kind: tank}]\n"
+        "mission: R1(G1)\n"
+    )
     assert main(["run", str(p)]) == 2
     err = capsys.readouterr().err
     assert "bad.yaml" in err and "robots.0.kind" in err and "Traceback" not in err

@@ -19,7 +19,9 @@ def test_incremental_growth_equals_recomputation(seed: int, grow: float, caution
     stamp = np.zeros(raw.size, dtype=np.int64)
     out = np.zeros(raw.size, dtype=np.int64)
     for tag in range(1, 8):
-        cells = np.stack([rng.integers(0, 30, 12), rng.integers(0, 25, 12)], axis=1).astype(np.int64)
+        cells = np.stack([rng.integers(0, 30, 12), rng.integers(0, 25, 12)], axis=1).astype(
+            np.int64
+        )
         raw[cells[:, 0], cells[:, 1]] = rng.integers(0, 2, 12).astype(np.uint8)
         before = costs.copy()
         n = K.regrow(raw, costs, cells, grow, caution, 3.0, stamp, tag, out)

@@ -11,7 +11,9 @@ from grammps.intercom.messages import ClearFootprint, MapUpdate
 
 
 def _shared() -> SharedMap:
-    return SharedMap((10, 12), (0.0, 0.0), 1.0, ["R1", "R2"], grow=1.0, caution=1.0, caution_cost=3.0)
+    return SharedMap(
+        (10, 12), (0.0, 0.0), 1.0, ["R1", "R2"], grow=1.0, caution=1.0, caution_cost=3.0
+    )
 
 
 def test_reduce_resolution_any_fine_obstacle_makes_an_obstacle() -> None:
@@ -62,7 +64,12 @@ def test_every_receiver_of_the_same_messages_holds_the_same_map() -> None:
     a, b = _shared(), _shared()
     for i in range(30):
         cells = rng.integers(0, 10, (5, 2)).tolist()
-        msg = MapUpdate("R1" if i % 2 else "R2", float(i), cells=cells, obstacle=rng.random(5).round().astype(bool).tolist())
+        msg = MapUpdate(
+            "R1" if i % 2 else "R2",
+            float(i),
+            cells=cells,
+            obstacle=rng.random(5).round().astype(bool).tolist(),
+        )
         a.apply(msg)
         b.apply(msg)
     assert np.array_equal(a.costs, b.costs)
@@ -82,7 +89,11 @@ def test_publisher_sends_only_changes() -> None:
 
 
 def test_cells_in_polygon() -> None:
-    cells = cells_in_polygon([[1.0, 1.0], [3.0, 1.0], [3.0, 2.0], [1.0, 2.0]], (5, 5), (0.0, 0.0), 1.0)
+    cells = cells_in_polygon(
+        [[1.0, 1.0], [3.0, 1.0], [3.0, 2.0], [1.0, 2.0]], (5, 5), (0.0, 0.0), 1.0
+    )
     assert sorted(map(tuple, cells.tolist())) == [(1, 1), (1, 2)]
-    wider = cells_in_polygon([[1.0, 1.0], [3.0, 1.0], [3.0, 2.0], [1.0, 2.0]], (5, 5), (0.0, 0.0), 1.0, 0.6)
+    wider = cells_in_polygon(
+        [[1.0, 1.0], [3.0, 1.0], [3.0, 2.0], [1.0, 2.0]], (5, 5), (0.0, 0.0), 1.0, 0.6
+    )
     assert len(wider) > 2

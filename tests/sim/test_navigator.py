@@ -16,8 +16,15 @@ CAR = VehicleParams("car", 2.0, 4.0, 2.0, turn_radius=5.0)
 OMNI = VehicleParams("omni", 0.8, 0.8, 1.5, accel=1.5)
 
 
-def _view(nav: ArcNavigator, local: np.ndarray, pose: tuple[float, float, float], goal: tuple[float, float] | None,
-          votes: np.ndarray | None = None, speed: float = 0.0, t: float = 0.0) -> NavigatorView:  # fmt: skip
+def _view(
+    nav: ArcNavigator,
+    local: np.ndarray,
+    pose: tuple[float, float, float],
+    goal: tuple[float, float] | None,
+    votes: np.ndarray | None = None,
+    speed: float = 0.0,
+    t: float = 0.0,
+) -> NavigatorView:
     return NavigatorView(t, pose, speed, local, (0.0, 0.0), 0.25, goal, votes)
 
 
@@ -100,7 +107,7 @@ def test_params_validate() -> None:
 
 
 class StraightToGoal:
-    """A user's navigator: heads straight for the goal, ignores the votes, stops before obstacles."""
+    """A user's navigator: straight for the goal, ignoring the votes, stopping before obstacles."""
 
     def __init__(self) -> None:
         self.ticks = 0
@@ -130,12 +137,15 @@ class StraightToGoal:
 def test_a_users_navigator_runs_a_mission(tmp_path: object) -> None:
     from grammps.sim.loop import Simulation
 
-    sc = SimScenario.model_validate({
-        "name": "mine", "world": {"size": [30, 20]},
-        "robots": [{"name": "R1", "position": [3, 3], "kind": "omni", "speed": 1.5}],
-        "goals": [{"name": "G1", "position": [25, 15]}, {"name": "G2", "position": [25, 4]}],
-        "mission": "R1(G1 & G2)",
-    })  # fmt: skip
+    sc = SimScenario.model_validate(
+        {
+            "name": "mine",
+            "world": {"size": [30, 20]},
+            "robots": [{"name": "R1", "position": [3, 3], "kind": "omni", "speed": 1.5}],
+            "goals": [{"name": "G1", "position": [25, 15]}, {"name": "G2", "position": [25, 4]}],
+            "mission": "R1(G1 & G2)",
+        }
+    )
     navs: list[StraightToGoal] = []
 
     def factory(spec: object) -> LocalNavigator:

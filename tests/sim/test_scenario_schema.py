@@ -36,7 +36,9 @@ def test_defaults(tmp_path: Path) -> None:
     r = sc.robots[0]
     assert r.kind == "car" and r.body == (2.0, 4.0)
     assert r.sensor_range == 8.0 and r.sensor_fov == 120.0  # the paper's cars
-    omni = SimScenario.load(_write(tmp_path, _with(robots=[{"name": "R1", "position": [2, 2], "kind": "omni"}])))
+    omni = SimScenario.load(
+        _write(tmp_path, _with(robots=[{"name": "R1", "position": [2, 2], "kind": "omni"}]))
+    )
     assert omni.robots[0].sensor_fov == 360.0
     assert sc.prior_spec.known == "none"
     assert sc.base_dir == str(tmp_path.resolve())
@@ -48,7 +50,10 @@ def test_defaults(tmp_path: Path) -> None:
         ({"robots": [{"name": "R1", "position": [2, 2], "kind": "tank"}]}, "robots.0.kind"),
         ({"robots": [{"name": "R1", "position": [30, 2]}]}, "outside the world"),
         ({"world": {"obstacles": []}}, "size"),
-        ({"world": {"size": [20, 10], "obstacles": [{"type": "circle", "center": [1, 1]}]}}, "radius"),
+        (
+            {"world": {"size": [20, 10], "obstacles": [{"type": "circle", "center": [1, 1]}]}},
+            "radius",
+        ),
         ({"world": {"size": [20, 10], "obstacles": [{"type": "blob"}]}}, "world.obstacles.0"),
         ({"events": [{"type": "fail", "robot": "R9", "at": 3}]}, "unknown robot"),
         ({"events": [{"type": "fail", "robot": "R1", "at": 3, "on_goal": "G1"}]}, "exactly one"),
@@ -56,10 +61,20 @@ def test_defaults(tmp_path: Path) -> None:
         ({"sim": {"map_resolution": 0.3}}, "whole multiple"),
         ({"sim": {"dt": 1.0, "path_period": 0.5}}, "rates must be ordered"),
         ({"mission": None}, "needs a 'mission'"),
-        ({"prior": {"known": "none", "obstacles": [{"type": "circle", "center": [1, 1], "radius": 1}]}}, "known: shapes"),
+        (
+            {
+                "prior": {
+                    "known": "none",
+                    "obstacles": [{"type": "circle", "center": [1, 1], "radius": 1}],
+                }
+            },
+            "known: shapes",
+        ),
     ],
 )
-def test_bad_scenarios_name_the_field(tmp_path: Path, changes: dict[str, object], message: str) -> None:
+def test_bad_scenarios_name_the_field(
+    tmp_path: Path, changes: dict[str, object], message: str
+) -> None:
     with pytest.raises(InputError) as exc:
         SimScenario.load(_write(tmp_path, _with(**changes)))
     assert message in str(exc.value)

@@ -46,12 +46,16 @@ class KernelContract:
         state = np.zeros(truth.shape, dtype=np.int8)
         dirty = type(self).perceive(truth, rects, state, 6.0, 5.0, 0.4, fov, 4.0, 0.0, 0.0, 0.25, 4)
         ref = np.zeros(truth.shape, dtype=np.int8)
-        ref_dirty = K.perceive_reference(truth, rects, ref, 6.0, 5.0, 0.4, fov, 4.0, 0.0, 0.0, 0.25, 4)
+        ref_dirty = K.perceive_reference(
+            truth, rects, ref, 6.0, 5.0, 0.4, fov, 4.0, 0.0, 0.0, 0.25, 4
+        )
         assert np.array_equal(state, ref)
         assert dirty == ref_dirty
         # what is seen as an obstacle is an obstacle (of the world, or the other robot)
         rr, cc = np.nonzero(state == K.OBSTACLE)
-        assert all(truth[r, c] or abs(cc_ * 0.25 - 8) < 1.5 for r, c, cc_ in zip(rr, cc, cc, strict=True))
+        assert all(
+            truth[r, c] or abs(cc_ * 0.25 - 8) < 1.5 for r, c, cc_ in zip(rr, cc, cc, strict=True)
+        )
         # nothing is seen free that is an obstacle
         assert not (truth[state == K.FREE] != 0).any()
         # nothing beyond the range
@@ -62,8 +66,9 @@ class KernelContract:
     def test_perceive_respects_field_of_view(self) -> None:
         truth = np.zeros((40, 40), dtype=np.uint8)
         state = np.zeros(truth.shape, dtype=np.int8)
-        type(self).perceive(truth, np.zeros((0, 5)), state, 5.0, 5.0, 0.0, math.radians(60), 3.0,
-                            0.0, 0.0, 0.25, 2)  # fmt: skip
+        type(self).perceive(
+            truth, np.zeros((0, 5)), state, 5.0, 5.0, 0.0, math.radians(60), 3.0, 0.0, 0.0, 0.25, 2
+        )
         ys, xs = np.nonzero(state)
         dx, dy = (xs + 0.5) * 0.25 - 5.0, (ys + 0.5) * 0.25 - 5.0
         far = np.hypot(dx, dy) > 1.0
@@ -78,7 +83,9 @@ class KernelContract:
         for x in np.linspace(2.0, 8.0, 13):
             for y in np.linspace(2.0, 8.0, 13):
                 got = type(self).blocked(grid, 2, 0.0, 0.0, 0.25, x, y, heading, 1.0, 0.5)
-                want = K.footprint_blocked_reference(grid, 2, 0.0, 0.0, 0.25, x, y, heading, 1.0, 0.5)
+                want = K.footprint_blocked_reference(
+                    grid, 2, 0.0, 0.0, 0.25, x, y, heading, 1.0, 0.5
+                )
                 assert got == want, (x, y)
         # off the grid is blocked; far from the obstacle is free
         assert type(self).blocked(grid, 2, 0.0, 0.0, 0.25, 0.3, 5.0, 0.0, 1.0, 0.5)

@@ -31,11 +31,14 @@ def _scenario(tmp_path: Path, **world: object) -> SimScenario:
 
 
 def test_shapes_are_rasterized(tmp_path: Path) -> None:
-    sc = _scenario(tmp_path, obstacles=[
-        {"type": "circle", "center": [5, 5], "radius": 1},
-        {"type": "rect", "center": [10, 5], "size": [2, 4], "angle": 90},
-        {"type": "polygon", "points": [[14, 2], [16, 2], [15, 4]]},
-    ])  # fmt: skip
+    sc = _scenario(
+        tmp_path,
+        obstacles=[
+            {"type": "circle", "center": [5, 5], "radius": 1},
+            {"type": "rect", "center": [10, 5], "size": [2, 4], "angle": 90},
+            {"type": "polygon", "points": [[14, 2], [16, 2], [15, 4]]},
+        ],
+    )
     w = build_world(sc)
     assert w.shape == (40, 80) and w.resolution == 0.25
     assert w.blocked(5, 5) and not w.blocked(5, 6.3)

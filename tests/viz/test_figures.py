@@ -9,29 +9,34 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-from PIL import Image  # noqa: E402
+import matplotlib.pyplot as plt
+from PIL import Image
 
-from grammps.sim.loop import Simulation  # noqa: E402
-from grammps.sim.result import RunResult  # noqa: E402
-from grammps.sim.scenario import SimScenario  # noqa: E402
-from grammps.viz import plot_frame, plot_run, save_animation, save_figure  # noqa: E402
+from grammps.sim.loop import Simulation
+from grammps.sim.result import RunResult
+from grammps.sim.scenario import SimScenario
+from grammps.viz import plot_frame, plot_run, save_animation, save_figure
 
 
 @cache
 def _result() -> RunResult:
-    sc = SimScenario.model_validate({
-        "name": "tiny", "world": {"size": [30, 20], "obstacles": [
-            {"type": "rect", "center": [15, 10], "size": [2, 10]}]},
-        "robots": [
-            {"name": "R1", "position": [3, 10], "kind": "car", "speed": 2.0},
-            {"name": "R2", "position": [3, 3], "kind": "omni", "speed": 1.5},
-        ],
-        "goals": [{"name": "G1", "position": [26, 10]}, {"name": "G2", "position": [26, 3]}],
-        "mission": "(R1 | R2)(G1 & G2)",
-        "events": [{"type": "fail", "robot": "R2", "at": 6.0}],
-        "sim": {"frame_period": 1.0},
-    })  # fmt: skip
+    sc = SimScenario.model_validate(
+        {
+            "name": "tiny",
+            "world": {
+                "size": [30, 20],
+                "obstacles": [{"type": "rect", "center": [15, 10], "size": [2, 10]}],
+            },
+            "robots": [
+                {"name": "R1", "position": [3, 10], "kind": "car", "speed": 2.0},
+                {"name": "R2", "position": [3, 3], "kind": "omni", "speed": 1.5},
+            ],
+            "goals": [{"name": "G1", "position": [26, 10]}, {"name": "G2", "position": [26, 3]}],
+            "mission": "(R1 | R2)(G1 & G2)",
+            "events": [{"type": "fail", "robot": "R2", "at": 6.0}],
+            "sim": {"frame_period": 1.0},
+        }
+    )
     return Simulation(sc).run()
 
 

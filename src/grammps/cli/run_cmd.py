@@ -38,15 +38,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="SCENARIO",
         help=f"a scenario file, or the name of a shipped scenario (default: {DEFAULT_SCENARIO})",
     )
-    parser.add_argument("--out", metavar="DIR", help="where to write the figures and logs "
-                        "(default: ./grammps-out)")  # fmt: skip
+    parser.add_argument(
+        "--out", metavar="DIR", help="where to write the figures and logs (default: ./grammps-out)"
+    )
     parser.add_argument("--json", action="store_true", help="print the run summary as JSON")
     parser.add_argument("--seed", type=int, help="seed (random clutter, annealing)")
     parser.add_argument("--no-gif", action="store_true", help="do not render the animation")
     parser.add_argument("--no-files", action="store_true", help="write no files at all")
     parser.add_argument("--list", action="store_true", help="list the shipped scenarios and exit")
-    parser.add_argument("--fast", action="store_true",
-                        help="coarser time steps and shorter plans (quick checks)")  # fmt: skip
+    parser.add_argument(
+        "--fast", action="store_true", help="coarser time steps and shorter plans (quick checks)"
+    )
 
 
 class _ProgressObserver(NullObserver):
@@ -84,7 +86,11 @@ def write_outputs(result: RunResult, out: Path, *, gif: bool = True) -> dict[str
     from grammps.viz import save_animation, save_figure
 
     out.mkdir(parents=True, exist_ok=True)
-    files = {"summary": out / "summary.json", "events": out / "events.jsonl", "figure": out / "final.png"}
+    files = {
+        "summary": out / "summary.json",
+        "events": out / "events.jsonl",
+        "figure": out / "final.png",
+    }
     files["summary"].write_text(json.dumps(result.summary, indent=2) + "\n", encoding="utf-8")
     with files["events"].open("w", encoding="utf-8") as fh:
         for e in result.events:
@@ -103,14 +109,17 @@ def _table(result: RunResult) -> Table:
     t.add_column("distance (m)", justify="right")
     t.add_column("state")
     for rec in result.robots:
-        goals = [f"{g['goal']}@{g['time']:.0f}s" for g in s["goals_reached"] if g["robot"] == rec.name]
+        goals = [
+            f"{g['goal']}@{g['time']:.0f}s" for g in s["goals_reached"] if g["robot"] == rec.name
+        ]
         state = "failed" if rec.name in s["failed_robots"] else result.states.get(rec.name, "")
         t.add_row(rec.name, " ".join(goals) or "-", f"{s['distance'][rec.name]:.1f}", state)
     counts = s.get("event_counts", {})
     t.caption = (
         f"mission time {s['mission_time']:.1f} s · {s['replans']} plans · "
         f"reorders {counts.get('reorder', 0)} · trades {counts.get('trade', 0)} · "
-        f"takeovers {counts.get('takeover', 0)} · unreachable: {', '.join(s['unreachable']) or 'none'} · "
+        f"takeovers {counts.get('takeover', 0)} · "
+        f"unreachable: {', '.join(s['unreachable']) or 'none'} · "
         f"collisions {s['collisions']} · {s['sim_time'] / max(s['wall_time'], 1e-9):.0f}x real time"
     )
     return t
@@ -139,12 +148,17 @@ def run(args: argparse.Namespace) -> int:
         transient=False,
     )
     task = progress.add_task(scenario.name, total=None, sim_time="    0.0")
-    sim = Simulation(scenario, observers=[_ProgressObserver(progress, task)], record_frames=not args.no_files)
+    sim = Simulation(
+        scenario, observers=[_ProgressObserver(progress, task)], record_frames=not args.no_files
+    )
     with progress:
         result = sim.run()
-        progress.update(task, completed=len(result.summary["goals_reached"]),
-                        total=max(1, len(result.summary["goals_reached"])),
-                        sim_time=f"{result.sim_time:7.1f}")  # fmt: skip
+        progress.update(
+            task,
+            completed=len(result.summary["goals_reached"]),
+            total=max(1, len(result.summary["goals_reached"])),
+            sim_time=f"{result.sim_time:7.1f}",
+        )
     if not args.no_files:
         out = Path(args.out) if args.out else Path("grammps-out")
         t0 = time.perf_counter()

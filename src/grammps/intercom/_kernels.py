@@ -60,7 +60,7 @@ def regrow(
     rows = raw.shape[0]
     cols = raw.shape[1]
     reach = grow + caution
-    w = int(math.floor(reach))
+    w = math.floor(reach)
     n = 0
     for i in range(cells.shape[0]):
         r0 = cells[i, 0]

@@ -106,7 +106,8 @@ class ClearFootprint(Message):
 class Pose(Message):
     """Position sharing: a robot's pose and state.
 
-    ``moving`` is false while the robot stands still (stopped, waiting, idle, failed).
+    ``moving`` is false while the robot stands still (stopped, waiting, idle, failed);
+    ``length`` and ``width`` are its body, ``radius`` the circle around it.
     """
 
     type_name: ClassVar[str] = "pose"
@@ -117,6 +118,8 @@ class Pose(Message):
     moving: bool = False
     priority: int = 0
     radius: float = 0.0
+    length: float = 0.0
+    width: float = 0.0
 
 
 @dataclass(frozen=True)

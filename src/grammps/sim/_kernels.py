@@ -98,14 +98,14 @@ def perceive(
     cols = truth.shape[1]
     bcols = (cols + factor - 1) // factor
     full = fov >= 2.0 * math.pi - 1e-9
-    n_rays = int(math.ceil(fov * max_range / (0.7 * res))) + 1
+    n_rays = math.ceil(fov * max_range / (0.7 * res)) + 1
     if n_rays < 2:
         n_rays = 2
     step = 0.5 * res
-    n_steps = int(math.ceil(max_range / step))
+    n_steps = math.ceil(max_range / step)
     n_dirty = 0
-    r0 = int(math.floor((y - oy) / res))
-    c0 = int(math.floor((x - ox) / res))
+    r0 = math.floor((y - oy) / res)
+    c0 = math.floor((x - ox) / res)
     for i in range(n_rays):
         if full:
             a = heading + 2.0 * math.pi * i / n_rays
@@ -121,8 +121,8 @@ def perceive(
                 t = max_range
             px = x + t * ca
             py = y + t * sa
-            r = int(math.floor((py - oy) / res))
-            c = int(math.floor((px - ox) / res))
+            r = math.floor((py - oy) / res)
+            c = math.floor((px - ox) / res)
             if r == pr and c == pc:
                 continue
             pr = r
@@ -234,10 +234,10 @@ def footprint_blocked(
     hw = half_width + 0.5 * res
     ex = abs(c) * hl + abs(s) * hw
     ey = abs(s) * hl + abs(c) * hw
-    c0 = int(math.floor((x - ex - ox) / res))
-    c1 = int(math.floor((x + ex - ox) / res))
-    r0 = int(math.floor((y - ey - oy) / res))
-    r1 = int(math.floor((y + ey - oy) / res))
+    c0 = math.floor((x - ex - ox) / res)
+    c1 = math.floor((x + ex - ox) / res)
+    r0 = math.floor((y - ey - oy) / res)
+    r1 = math.floor((y + ey - oy) / res)
     for r in range(r0, r1 + 1):
         cy = oy + (r + 0.5) * res - y
         for cc in range(c0, c1 + 1):

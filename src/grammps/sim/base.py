@@ -51,8 +51,9 @@ def route_changes(
     ``trade``: a goal moved from one working robot to another; ``takeover``: a failed robot's
     goal went to another; ``reorder``: a robot keeps goals but visits them in another order.
 
-    >>> route_changes({"R1": ["G1", "G2"], "R2": []}, {"R1": ["G2", "G1"], "R2": []}, set(), 0.0)
-    [{'event': 'reorder', 'time': 0.0, 'robot': 'R1', 'before': ['G1', 'G2'], 'after': ['G2', 'G1']}]
+    >>> ev = route_changes({"R1": ["G1", "G2"]}, {"R1": ["G2", "G1"]}, set(), 0.0)
+    >>> ev[0]["event"], ev[0]["after"]
+    ('reorder', ['G2', 'G1'])
     """
     events: list[dict[str, object]] = []
     owner = {g: r for r, rt in before.items() for g in rt}
@@ -271,8 +272,8 @@ class BaseStation:
         for e in self.planner.unreachable_events(plan):
             self._emit({**e.to_dict(), "time": t})
         if self.replans > 1:
-            for e in route_changes(self.routes, routes, self.failed, t):
-                self._emit(e)
+            for change in route_changes(self.routes, routes, self.failed, t):
+                self._emit(change)
         self.routes = routes
         if self.planner.finished and self.complete_time is None:
             self.complete_time = t

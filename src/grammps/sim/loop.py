@@ -201,9 +201,14 @@ class Simulation:
         specs = [sc.robots[i] for i in order]
         grow = max(s.body[0] for s in specs) / 2
         shared = SharedMap(
-            cshape, self.world.origin, p.map_resolution, robot_names,
-            grow=grow, caution=p.caution, caution_cost=p.caution_cost,
-        )  # fmt: skip
+            cshape,
+            self.world.origin,
+            p.map_resolution,
+            robot_names,
+            grow=grow,
+            caution=p.caution,
+            caution_cost=p.caution_cost,
+        )
         blocks = np.arange(cshape[0] * cshape[1], dtype=np.int64)
         cells, obst = reduce_resolution(prior_fine, blocks, f)
         prior_coarse = np.zeros(cshape, dtype=bool)
@@ -220,10 +225,20 @@ class Simulation:
             vp = _vehicle_params(spec)
             veh = Vehicle(vp, spec.position[0], spec.position[1], math.radians(spec.heading))
             robot = Robot(
-                spec.name, prio, veh, Sensor(spec.sensor_range, math.radians(spec.sensor_fov)),
-                self.navigator_factory(spec), self.transport, prior_fine, self.world.origin,
-                self.world.resolution, f, stop_distance, goals, tol,
-            )  # fmt: skip
+                spec.name,
+                prio,
+                veh,
+                Sensor(spec.sensor_range, math.radians(spec.sensor_fov)),
+                self.navigator_factory(spec),
+                self.transport,
+                prior_fine,
+                self.world.origin,
+                self.world.resolution,
+                f,
+                stop_distance,
+                goals,
+                tol,
+            )
             self.robots.append(robot)
             self._tracks[spec.name] = [(0.0, veh.x, veh.y, veh.heading)]
         by_name = {r.name: r for r in self.robots}
@@ -238,10 +253,17 @@ class Simulation:
                 self._obstacle_events.append(ev)
         self._obstacle_events.sort(key=lambda e: e.at)
         self.base = BaseStation(
-            mission, sc.mission, [s.name for s in specs], {s.name: s.speed for s in specs}, goals,
-            {s.name: (float(s.position[0]), float(s.position[1])) for s in specs}, self.transport,
-            shared, metric, PlannerParams(time_limit=p.plan_time_limit, seed=sc.seed),
-        )  # fmt: skip
+            mission,
+            sc.mission,
+            [s.name for s in specs],
+            {s.name: s.speed for s in specs},
+            goals,
+            {s.name: (float(s.position[0]), float(s.position[1])) for s in specs},
+            self.transport,
+            shared,
+            metric,
+            PlannerParams(time_limit=p.plan_time_limit, seed=sc.seed),
+        )
         self.transport.setup()
         try:
             self.base.setup()
@@ -257,8 +279,13 @@ class Simulation:
         self._next_frame = 0.0
         self._idle_since: float | None = None
         self.status = SimStatus.RUNNING
-        self.timing = {"setup": _time.perf_counter() - t0, "perception": 0.0, "navigator": 0.0,
-                       "path planners": 0.0, "mission planner": 0.0}  # fmt: skip
+        self.timing = {
+            "setup": _time.perf_counter() - t0,
+            "perception": 0.0,
+            "navigator": 0.0,
+            "path planners": 0.0,
+            "mission planner": 0.0,
+        }
         self._collect_events()
         self._frame()
         for o in self.observers:
@@ -376,9 +403,18 @@ class Simulation:
         w = self.world
         for r in self.robots:
             v = r.vehicle
-            if K.footprint_blocked(self.truth, 1, w.origin[0], w.origin[1], 0.0 + w.resolution,
-                                   v.x, v.y, v.heading, v.params.half_length - 0.5 * w.resolution,
-                                   v.params.half_width - 0.5 * w.resolution):  # fmt: skip
+            if K.footprint_blocked(
+                self.truth,
+                1,
+                w.origin[0],
+                w.origin[1],
+                0.0 + w.resolution,
+                v.x,
+                v.y,
+                v.heading,
+                v.params.half_length - 0.5 * w.resolution,
+                v.params.half_width - 0.5 * w.resolution,
+            ):
                 self.collisions += 1
                 if self.collisions <= 20:
                     self._log(

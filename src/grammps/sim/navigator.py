@@ -10,7 +10,7 @@ advise from wherever the robot is.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -49,6 +49,9 @@ class NavigatorView:
         None when no advice has come.
     goal_tolerance
         How close to the goal counts as there.
+    others
+        The other robots' bodies as shared over the Intercom, rows ``x, y, heading,
+        half_length, half_width``: obstacles too, wherever the sensor looks.
     """
 
     time: float
@@ -60,6 +63,7 @@ class NavigatorView:
     goal: tuple[float, float] | None
     votes: FArr | None
     goal_tolerance: float = 1.0
+    others: FArr | None = None
 
 
 @runtime_checkable
@@ -102,6 +106,9 @@ class ArcNavigatorParams:
     backup_distance
         Once a car starts backing up it keeps going this far (metres) before looking forward
         again (default: one vehicle length), so it does not rock back and forth.
+    stuck_time
+        A vehicle that has a goal but has not moved half a metre in this many seconds squeezes
+        through with a thin margin for as long.
     """
 
     lookahead: float | None = None
@@ -112,12 +119,19 @@ class ArcNavigatorParams:
     blocked_weight: float = 1.0
     reverse_penalty: float = 20.0
     backup_distance: float | None = None
+    stuck_time: float = 5.0
 
     def __post_init__(self) -> None:
         if self.lookahead is not None and not self.lookahead > 0:
             raise ValueError("lookahead must be > 0")
-        for name in ("margin", "stop_distance", "slow_distance", "turn_weight", "blocked_weight",
-                     "reverse_penalty"):  # fmt: skip
+        for name in (
+            "margin",
+            "stop_distance",
+            "slow_distance",
+            "turn_weight",
+            "blocked_weight",
+            "reverse_penalty",
+        ):
             v = getattr(self, name)
             if not (v >= 0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be >= 0")
@@ -146,6 +160,8 @@ class ArcNavigator:
         self._backing_arc = -1
         self._t_last: float | None = None
         self._blocked_since: float | None = None
+        self._history: list[tuple[float, float, float]] = []
+        self._tight_until = -math.inf
 
     @property
     def arcs(self) -> list[Arc]:
@@ -174,7 +190,7 @@ class ArcNavigator:
         x, y, h = pose
         c, s = math.cos(h), math.sin(h)
         loc = self._local
-        out = np.empty(loc.shape[:2] + (3,))
+        out = np.empty((*loc.shape[:2], 3))
         out[..., 0] = x + c * loc[..., 1] - s * loc[..., 2]
         out[..., 1] = y + s * loc[..., 1] + c * loc[..., 2]
         out[..., 2] = h + loc[..., 3]
@@ -189,12 +205,21 @@ class ArcNavigator:
             self.chosen = None
             return STOP
         p = self.params
+        margin = self._margin(view)
+        if view.others is not None and view.others.shape[0]:
+            view = replace(view, local_map=_with_bodies(view, view.others))
         poses = self._poses(view.pose)
         ox, oy = view.origin
         free_n = K.arcs_free(
-            view.local_map, K.OBSTACLE, ox, oy, view.resolution, poses,
-            veh.half_length + p.margin, veh.half_width + p.margin,
-        )  # fmt: skip
+            view.local_map,
+            K.OBSTACLE,
+            ox,
+            oy,
+            view.resolution,
+            poses,
+            veh.half_length + margin,
+            veh.half_width + margin,
+        )
         lengths = np.array([a.length for a in self._arcs])
         free = np.array(
             [
@@ -214,11 +239,21 @@ class ArcNavigator:
             # backing up: only into space seen free (the sensor does not look back)
             stuck = self._blocked_since is not None and view.time - self._blocked_since > 3.0
             # after a while stuck, unknown space is good enough (obstacles still are not)
-            seen = view.local_map if stuck else np.where(view.local_map == K.FREE, 0, K.OBSTACLE).astype(np.int8)
+            seen = (
+                view.local_map
+                if stuck
+                else np.where(view.local_map == K.FREE, 0, K.OBSTACLE).astype(np.int8)
+            )
             back = K.arcs_free(
-                seen, K.OBSTACLE, ox, oy, view.resolution, poses[reverse],
-                veh.half_length + p.margin, veh.half_width + p.margin,
-            )  # fmt: skip
+                seen,
+                K.OBSTACLE,
+                ox,
+                oy,
+                view.resolution,
+                poses[reverse],
+                veh.half_length + margin,
+                veh.half_width + margin,
+            )
             idx = np.flatnonzero(reverse)
             for j, k in zip(idx.tolist(), back.tolist(), strict=True):
                 a = self._arcs[j]
@@ -247,7 +282,9 @@ class ArcNavigator:
         kappa = np.array([a.curvature for a in self._arcs])
         direc = np.array([a.direction for a in self._arcs])
         last = self._arcs[self._last]
-        turn = np.abs(kappa - last.curvature) * lengths + np.abs(_wrap(direc - last.direction)) * 0.5
+        turn = (
+            np.abs(kappa - last.curvature) * lengths + np.abs(_wrap(direc - last.direction)) * 0.5
+        )
         advice = score
         score = score + p.turn_weight * turn + p.blocked_weight * (lengths - free)
         score = score + np.where(reverse, p.reverse_penalty, 0.0)
@@ -255,7 +292,9 @@ class ArcNavigator:
             # a three-point turn: back up turning the way the best forward arc wants to go
             fwd = np.flatnonzero(~reverse)
             want = float(kappa[fwd[int(np.argmin(advice[fwd]))]])
-            back_k = -math.copysign(1.0, want) * float(np.abs(kappa).max()) if abs(want) > 1e-9 else 0.0
+            back_k = (
+                -math.copysign(1.0, want) * float(np.abs(kappa).max()) if abs(want) > 1e-9 else 0.0
+            )
             score = score + np.where(reverse, 5.0 * np.abs(kappa - back_k) * lengths, 0.0)
         forward_ok = safe & ~reverse
         dt = self._dt(view)
@@ -302,6 +341,24 @@ class ArcNavigator:
                 return True
         return False
 
+    def _margin(self, view: NavigatorView) -> float:
+        """The clearance margin: the normal one, or a thin one for a while after the vehicle
+        has made no headway for ``stuck_time`` seconds (a squeeze between rocks)."""
+        p = self.params
+        x, y = view.pose[0], view.pose[1]
+        hist = self._history
+        hist.append((view.time, x, y))
+        while hist and hist[0][0] < view.time - p.stuck_time:
+            hist.pop(0)
+        if view.time < self._tight_until:
+            return min(p.margin, 0.05)
+        span = hist[-1][0] - hist[0][0]
+        if span >= p.stuck_time - 1e-9 and max(math.hypot(a - x, b - y) for _, a, b in hist) < 0.5:
+            self._tight_until = view.time + p.stuck_time
+            hist.clear()
+            return min(p.margin, 0.05)
+        return p.margin
+
     def _dt(self, view: NavigatorView) -> float:
         dt = view.time - self._t_last if self._t_last is not None else 0.0
         self._t_last = view.time
@@ -318,6 +375,29 @@ class ArcNavigator:
         d = np.hypot(poses[..., 0] - gx, poses[..., 1] - gy).min(axis=1)
         out: FArr = d - d.min()
         return out
+
+
+def _with_bodies(view: NavigatorView, bodies: FArr) -> I8Arr:
+    """A copy of the view's map with the other robots' bodies marked as obstacles."""
+    local = view.local_map.copy()
+    rows, cols = local.shape
+    ox, oy = view.origin
+    res = view.resolution
+    for x, y, h, hl, hw in bodies.tolist():
+        r0 = max(0, math.floor((y - hl - hw - oy) / res))
+        r1 = min(rows, math.ceil((y + hl + hw - oy) / res) + 1)
+        c0 = max(0, math.floor((x - hl - hw - ox) / res))
+        c1 = min(cols, math.ceil((x + hl + hw - ox) / res) + 1)
+        if r0 >= r1 or c0 >= c1:
+            continue
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        px = ox + (cc + 0.5) * res - x
+        py = oy + (rr + 0.5) * res - y
+        lx = math.cos(h) * px + math.sin(h) * py
+        ly = -math.sin(h) * px + math.cos(h) * py
+        inside = (np.abs(lx) <= hl + res / 2) & (np.abs(ly) <= hw + res / 2)
+        local[r0:r1, c0:c1][inside] = K.OBSTACLE
+    return local
 
 
 def _wrap(a: FArr) -> FArr:

@@ -213,10 +213,22 @@ class Robot:
         v = self.vehicle
         self._tag += 1
         n = K.perceive(
-            truth, bodies, self.local, v.x, v.y, v.heading, self.sensor.fov, self.sensor.range,
-            self.origin[0], self.origin[1], self.resolution, self.factor, self._stamp, self._tag,
+            truth,
+            bodies,
+            self.local,
+            v.x,
+            v.y,
+            v.heading,
+            self.sensor.fov,
+            self.sensor.range,
+            self.origin[0],
+            self.origin[1],
+            self.resolution,
+            self.factor,
+            self._stamp,
+            self._tag,
             self._dirty,
-        )  # fmt: skip
+        )
         if n:
             upd = self.publisher.update(self.local == K.OBSTACLE, self._dirty[:n].copy(), t)
             if upd is not None:
@@ -259,10 +271,17 @@ class Robot:
             self.state = RobotState.DRIVING if self.goal is not None else RobotState.IDLE
         if self.state in (RobotState.DRIVING, RobotState.BLOCKED) and self.goal is not None:
             view = NavigatorView(
-                t, self.vehicle.pose, self.vehicle.speed, self.local, self.origin,
-                self.resolution, self.goal_positions[self.goal], self.votes,
+                t,
+                self.vehicle.pose,
+                self.vehicle.speed,
+                self.local,
+                self.origin,
+                self.resolution,
+                self.goal_positions[self.goal],
+                self.votes,
                 self.goal_tolerance[self.goal],
-            )  # fmt: skip
+                self._near_bodies(),
+            )
             self.command = self.navigator.tick(view)
             blocked = self.command.speed == 0.0
             self.state = RobotState.BLOCKED if blocked else RobotState.DRIVING
@@ -281,9 +300,23 @@ class Robot:
         self._check_arrival(t)
         self._publish_pose(t)
 
+    def _near_bodies(self) -> FArr:
+        """The other robots' bodies from their shared poses (rows ``x, y, heading, hl, hw``),
+        those within reach of this robot's arcs."""
+        v = self.vehicle
+        reach = 3.0 * v.params.length + 3.0 * v.params.max_speed
+        rows = [
+            (p.x, p.y, p.heading, p.length / 2, p.width / 2)
+            for p in self.others.values()
+            if math.hypot(p.x - v.x, p.y - v.y) < reach + p.radius
+        ]
+        return np.array(rows, dtype=np.float64).reshape(-1, 5)
+
     def _mark_body_free(self) -> None:
         """The cells under the body are free (the robot is there): what was unknown is known."""
-        cells = cells_in_polygon(self.vehicle.footprint(), self.local.shape, self.origin, self.resolution)
+        cells = cells_in_polygon(
+            self.vehicle.footprint(), self.local.shape, self.origin, self.resolution
+        )
         if cells.shape[0]:
             r, c = cells[:, 0], cells[:, 1]
             sub = self.local[r, c]
@@ -315,12 +348,22 @@ class Robot:
     def _pose_message(self, t: float) -> Pose:
         v = self.vehicle
         moving = self.state is not RobotState.FAILED and (
-            abs(v.speed) > 0.05 or self.state in (RobotState.DRIVING, RobotState.BLOCKED)
+            # a blocked robot is not moving: whoever waits for it may go (else both would wait)
+            abs(v.speed) > 0.05 or self.state is RobotState.DRIVING
         )
         return Pose(
-            self.name, t, x=v.x, y=v.y, heading=v.heading, speed=v.speed, moving=moving,
-            priority=self.priority, radius=v.params.radius,
-        )  # fmt: skip
+            self.name,
+            t,
+            x=v.x,
+            y=v.y,
+            heading=v.heading,
+            speed=v.speed,
+            moving=moving,
+            priority=self.priority,
+            radius=v.params.radius,
+            length=v.params.length,
+            width=v.params.width,
+        )
 
     def _publish_pose(self, t: float) -> None:
         self.transport.publish("pose", self._pose_message(t))

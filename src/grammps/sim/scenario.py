@@ -229,7 +229,7 @@ class SimRobotSpec(RobotSpec):
     width: float | None = Field(None, gt=0, allow_inf_nan=False)
     length: float | None = Field(None, gt=0, allow_inf_nan=False)
     min_turn_radius: float | None = Field(None, gt=0, allow_inf_nan=False)
-    sensor: SensorSpec = Field(default_factory=SensorSpec)
+    sensor: SensorSpec = Field(default_factory=lambda: SensorSpec.model_validate({}))
     priority: int | None = None
 
     @property
@@ -362,7 +362,7 @@ class SimScenario(Scenario):
     robots: list[SimRobotSpec] = Field(min_length=1)  # type: ignore[assignment]
     goals: list[SimGoalSpec] = Field(default_factory=list)  # type: ignore[assignment]
     events: list[EventSpec] = Field(default_factory=list)
-    sim: SimParams = Field(default_factory=SimParams)
+    sim: SimParams = Field(default_factory=lambda: SimParams.model_validate({}))
     #: the folder of the scenario file (map files are relative to it); set by :meth:`load`
     base_dir: str | None = None
 
@@ -385,11 +385,11 @@ class SimScenario(Scenario):
             )
         if self.world.size is not None:
             (ox, oy), (w, h) = self.world.origin, self.world.size
-            for kind, items in (("robots", self.robots), ("goals", self.goals)):
-                for i, it in enumerate(items):
-                    x, y = it.position
-                    if not (ox < x < ox + w and oy < y < oy + h):
-                        raise ValueError(f"{kind}.{i} ({it.name}) is outside the world")
+            places = [("robots", i, r.name, r.position) for i, r in enumerate(self.robots)]
+            places += [("goals", i, g.name, g.position) for i, g in enumerate(self.goals)]
+            for kind, i, name, (x, y) in places:
+                if not (ox < x < ox + w and oy < y < oy + h):
+                    raise ValueError(f"{kind}.{i} ({name}) is outside the world")
         return self
 
     @property

@@ -252,7 +252,8 @@ def build_world(scenario: SimScenario) -> World:
         for it in items:
             if world.blocked(*it.position):
                 raise InputError(
-                    f"{scenario.name}: {kind} {it.name} at {list(it.position)} is inside an obstacle"
+                    f"{scenario.name}: {kind} {it.name} at {list(it.position)} "
+                    "is inside an obstacle"
                 )
     return world
 

@@ -13,12 +13,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from PIL import Image  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from PIL import Image
 
-from grammps.sim.result import RunResult  # noqa: E402
-from grammps.viz.figures import (  # noqa: E402
+from grammps.sim.result import RunResult
+from grammps.viz.figures import (
     _SEEN,
     _color,
     _draw_goals,
@@ -32,8 +32,15 @@ from grammps.viz.figures import (  # noqa: E402
 __all__ = ["save_animation"]
 
 
-def save_animation(result: RunResult, path: str | Path, *, max_frames: int = 60, fps: float = 6.0,
-                   width: float = 8.0, dpi: int = 75) -> Path:  # fmt: skip
+def save_animation(
+    result: RunResult,
+    path: str | Path,
+    *,
+    max_frames: int = 60,
+    fps: float = 6.0,
+    width: float = 8.0,
+    dpi: int = 75,
+) -> Path:
     """Write the run as an animated GIF (at most ``max_frames`` frames; the last one holds)."""
     frames = result.frames
     if not frames:
@@ -54,8 +61,11 @@ def save_animation(result: RunResult, path: str | Path, *, max_frames: int = 60,
         for name in result.tracks
     }
     fig.tight_layout()
-    unreach_ev = [(float(e.get("time", 0)), str(e["goal"]), e["event"]) for e in result.events
-                  if e.get("event") in ("unreachable", "reachable_again")]  # fmt: skip
+    unreach_ev = [
+        (float(e.get("time", 0)), str(e["goal"]), e["event"])
+        for e in result.events
+        if e.get("event") in ("unreachable", "reachable_again")
+    ]
     images: list[Image.Image] = []
     transient: list[Any] = []
     for fr in chosen:
@@ -83,11 +93,15 @@ def save_animation(result: RunResult, path: str | Path, *, max_frames: int = 60,
             if not failed:
                 transient.append(_sensor_wedge(rec, pose, colors[rec.name], ax))
             transient += _robot_patch(rec, pose, colors[rec.name], failed, ax)
-        ax.set_title(f"{result.scenario}   t = {fr.time:4.0f} s   goals reached: {len(fr.reached)}",
-                     fontsize=10)  # fmt: skip
+        ax.set_title(
+            f"{result.scenario}   t = {fr.time:4.0f} s   goals reached: {len(fr.reached)}",
+            fontsize=10,
+        )
         fig.canvas.draw()
         rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
-        images.append(Image.fromarray(rgba[..., :3]).quantize(colors=64, method=Image.Quantize.MEDIANCUT))
+        images.append(
+            Image.fromarray(rgba[..., :3]).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+        )
     plt.close(fig)
     durations = [int(1000 / fps)] * len(images)
     durations[-1] = 3000

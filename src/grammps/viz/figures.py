@@ -18,19 +18,30 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Circle, Polygon, Wedge  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Polygon, Wedge
 
-from grammps.sim.result import Frame, RobotRecord, RunResult  # noqa: E402
+from grammps.sim.result import Frame, RobotRecord, RunResult
 
 __all__ = ["ROBOT_COLORS", "plot_frame", "plot_run", "save_figure"]
 
 #: one colour per robot, in team order
-ROBOT_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
-                "#17becf", "#bcbd22", "#7f7f7f"]  # fmt: skip
+ROBOT_COLORS = [
+    "#1f77b4",
+    "#d62728",
+    "#2ca02c",
+    "#9467bd",
+    "#ff7f0e",
+    "#8c564b",
+    "#e377c2",
+    "#17becf",
+    "#bcbd22",
+    "#7f7f7f",
+]
 
 _TRUTH = "#d9d9d9"
 _SEEN = "#262626"
@@ -44,11 +55,27 @@ def _draw_world(ax: Axes, result: RunResult, discovered: np.ndarray[Any, Any]) -
     w = result.world
     ext = w.extent
     truth = np.where(w.truth, 1.0, np.nan)
-    ax.imshow(truth, origin="lower", extent=ext, cmap=_single(_TRUTH), vmin=0, vmax=1,
-              interpolation="nearest", zorder=0)  # fmt: skip
+    ax.imshow(
+        truth,
+        origin="lower",
+        extent=ext,
+        cmap=_single(_TRUTH),
+        vmin=0,
+        vmax=1,
+        interpolation="nearest",
+        zorder=0,
+    )
     seen = np.where(discovered, 1.0, np.nan)
-    ax.imshow(seen, origin="lower", extent=ext, cmap=_single(_SEEN), vmin=0, vmax=1,
-              interpolation="nearest", zorder=1)  # fmt: skip
+    ax.imshow(
+        seen,
+        origin="lower",
+        extent=ext,
+        cmap=_single(_SEEN),
+        vmin=0,
+        vmax=1,
+        interpolation="nearest",
+        zorder=1,
+    )
     ax.set_xlim(ext[0], ext[1])
     ax.set_ylim(ext[2], ext[3])
     ax.set_aspect("equal")
@@ -60,8 +87,14 @@ def _single(color: str) -> Any:
     return ListedColormap([color])
 
 
-def _robot_patch(rec: RobotRecord, pose: tuple[float, float, float], color: str, failed: bool,
-                 ax: Axes, zorder: int = 6) -> list[Any]:  # fmt: skip
+def _robot_patch(
+    rec: RobotRecord,
+    pose: tuple[float, float, float],
+    color: str,
+    failed: bool,
+    ax: Axes,
+    zorder: int = 6,
+) -> list[Any]:
     x, y, h = pose
     artists: list[Any] = []
     c, s = math.cos(h), math.sin(h)
@@ -69,93 +102,191 @@ def _robot_patch(rec: RobotRecord, pose: tuple[float, float, float], color: str,
         hl, hw = rec.length / 2, rec.width / 2
         body = [(-hl, -hw), (hl * 0.55, -hw), (hl, 0.0), (hl * 0.55, hw), (-hl, hw)]
         pts = [(x + c * dx - s * dy, y + s * dx + c * dy) for dx, dy in body]
-        artists.append(ax.add_patch(Polygon(pts, closed=True, facecolor=color, edgecolor="black",
-                                            linewidth=0.8, zorder=zorder)))  # fmt: skip
+        artists.append(
+            ax.add_patch(
+                Polygon(
+                    pts,
+                    closed=True,
+                    facecolor=color,
+                    edgecolor="black",
+                    linewidth=0.8,
+                    zorder=zorder,
+                )
+            )
+        )
     else:
         r = max(rec.length, rec.width) / 2
-        artists.append(ax.add_patch(Circle((x, y), r, facecolor=color, edgecolor="black",
-                                           linewidth=0.8, zorder=zorder)))  # fmt: skip
-        artists.append(ax.plot([x, x + 1.4 * r * c], [y, y + 1.4 * r * s], color="black",
-                               linewidth=1.0, zorder=zorder + 1)[0])  # fmt: skip
+        artists.append(
+            ax.add_patch(
+                Circle((x, y), r, facecolor=color, edgecolor="black", linewidth=0.8, zorder=zorder)
+            )
+        )
+        artists.append(
+            ax.plot(
+                [x, x + 1.4 * r * c],
+                [y, y + 1.4 * r * s],
+                color="black",
+                linewidth=1.0,
+                zorder=zorder + 1,
+            )[0]
+        )
     if failed:
         r = max(rec.length, rec.width) * 0.7
         for a in (math.pi / 4, -math.pi / 4):
             dx, dy = r * math.cos(a), r * math.sin(a)
-            artists.append(ax.plot([x - dx, x + dx], [y - dy, y + dy], color="black",
-                                   linewidth=2.0, zorder=zorder + 2)[0])  # fmt: skip
+            artists.append(
+                ax.plot(
+                    [x - dx, x + dx],
+                    [y - dy, y + dy],
+                    color="black",
+                    linewidth=2.0,
+                    zorder=zorder + 2,
+                )[0]
+            )
     return artists
 
 
 def _sensor_wedge(rec: RobotRecord, pose: tuple[float, float, float], color: str, ax: Axes) -> Any:
     x, y, h = pose
+    patch: Any
     if rec.sensor_fov >= 359.9:
         patch = Circle((x, y), rec.sensor_range, facecolor=color, alpha=0.08, edgecolor="none")
     else:
         d = math.degrees(h)
-        patch = Wedge((x, y), rec.sensor_range, d - rec.sensor_fov / 2, d + rec.sensor_fov / 2,
-                      facecolor=color, alpha=0.10, edgecolor="none")  # fmt: skip
+        patch = Wedge(
+            (x, y),
+            rec.sensor_range,
+            d - rec.sensor_fov / 2,
+            d + rec.sensor_fov / 2,
+            facecolor=color,
+            alpha=0.10,
+            edgecolor="none",
+        )
     patch.set_zorder(2)
     return ax.add_patch(patch)
 
 
-def _goal_status(result: RunResult, reached: frozenset[str] | None = None) -> tuple[set[str], set[str]]:
+def _goal_status(
+    result: RunResult, reached: frozenset[str] | None = None
+) -> tuple[set[str], set[str]]:
     if reached is None:
         reached = frozenset(str(g["goal"]) for g in result.summary.get("goals_reached", []))
-    unreachable = set(result.summary.get("unreachable", [])) if reached is None or True else set()
+    unreachable = set(result.summary.get("unreachable", [])) if True else set()
     return set(reached), unreachable
 
 
-def _draw_goals(ax: Axes, goals: Mapping[str, tuple[float, float]], reached: set[str],
-                unreachable: set[str], size: float) -> list[Any]:  # fmt: skip
+def _draw_goals(
+    ax: Axes,
+    goals: Mapping[str, tuple[float, float]],
+    reached: set[str],
+    unreachable: set[str],
+    size: float,
+) -> list[Any]:
     artists: list[Any] = []
     for name, (x, y) in goals.items():
         if name in unreachable:
-            artists.append(ax.plot(x, y, marker="X", markersize=10, color="#d62728",
-                                   markeredgecolor="black", zorder=7, linestyle="none")[0])  # fmt: skip
+            artists.append(
+                ax.plot(
+                    x,
+                    y,
+                    marker="X",
+                    markersize=10,
+                    color="#d62728",
+                    markeredgecolor="black",
+                    zorder=7,
+                    linestyle="none",
+                )[0]
+            )
         else:
             face = "#ffd700" if name in reached else "white"
-            artists.append(ax.plot(x, y, marker="*", markersize=15, markerfacecolor=face,
-                                   markeredgecolor="black", zorder=7, linestyle="none")[0])  # fmt: skip
-        artists.append(ax.annotate(name, (x, y), xytext=(5, 5), textcoords="offset points",
-                                   fontsize=9, fontweight="bold", zorder=8,
-                                   bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none",
-                                         "alpha": 0.7}))  # fmt: skip
+            artists.append(
+                ax.plot(
+                    x,
+                    y,
+                    marker="*",
+                    markersize=15,
+                    markerfacecolor=face,
+                    markeredgecolor="black",
+                    zorder=7,
+                    linestyle="none",
+                )[0]
+            )
+        artists.append(
+            ax.annotate(
+                name,
+                (x, y),
+                xytext=(5, 5),
+                textcoords="offset points",
+                fontsize=9,
+                fontweight="bold",
+                zorder=8,
+                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.7},
+            )
+        )
     return artists
 
 
-def _plan_lines(ax: Axes, routes: Mapping[str, Sequence[str]], paths: Mapping[str, Sequence[tuple[float, float]]],
-                goals: Mapping[str, tuple[float, float]], colors: Mapping[str, str]) -> list[Any]:  # fmt: skip
+def _plan_lines(
+    ax: Axes,
+    routes: Mapping[str, Sequence[str]],
+    paths: Mapping[str, Sequence[tuple[float, float]]],
+    goals: Mapping[str, tuple[float, float]],
+    colors: Mapping[str, str],
+) -> list[Any]:
     artists: list[Any] = []
     for r, route in routes.items():
         col = colors.get(r, "black")
         path = list(paths.get(r, []))
         if path:
             xs, ys = zip(*path, strict=True)
-            artists.append(ax.plot(xs, ys, linestyle=(0, (4, 2)), color=col, linewidth=1.4,
-                                   alpha=0.9, zorder=4)[0])  # fmt: skip
+            artists.append(
+                ax.plot(
+                    xs, ys, linestyle=(0, (4, 2)), color=col, linewidth=1.4, alpha=0.9, zorder=4
+                )[0]
+            )
         rest = [goals[g] for g in route if g in goals]
         if len(rest) >= 2:
             xs, ys = zip(*rest, strict=True)
-            artists.append(ax.plot(xs, ys, linestyle=(0, (1, 2)), color=col, linewidth=1.2,
-                                   alpha=0.8, zorder=4)[0])  # fmt: skip
+            artists.append(
+                ax.plot(
+                    xs, ys, linestyle=(0, (1, 2)), color=col, linewidth=1.2, alpha=0.8, zorder=4
+                )[0]
+            )
     return artists
 
 
-def plot_run(result: RunResult, ax: Axes | None = None, *, title: str | None = None,
-             sensors: bool = True) -> Axes:  # fmt: skip
+def plot_run(
+    result: RunResult, ax: Axes | None = None, *, title: str | None = None, sensors: bool = True
+) -> Axes:
     """Draw the whole run on ``ax`` (a new figure when None); returns the axes."""
     if ax is None:
-        w, h = result.world.extent[1] - result.world.extent[0], result.world.extent[3] - result.world.extent[2]
+        w, h = (
+            result.world.extent[1] - result.world.extent[0],
+            result.world.extent[3] - result.world.extent[2],
+        )
         width = 9.0
         _, ax = plt.subplots(figsize=(width, max(3.5, width * h / w * 0.95 + 0.9)))
     colors = {r.name: _color(i) for i, r in enumerate(result.robots)}
     _draw_world(ax, result, result.world.discovered)
     for name, tr in result.tracks.items():
         if len(tr):
-            ax.plot(tr[:, 1], tr[:, 2], color=colors[name], linewidth=2.0, zorder=3,
-                    solid_capstyle="round")  # fmt: skip
-            ax.plot(tr[0, 1], tr[0, 2], marker="o", markersize=6, color=colors[name],
-                    markeredgecolor="black", zorder=5)  # fmt: skip
+            ax.plot(
+                tr[:, 1],
+                tr[:, 2],
+                color=colors[name],
+                linewidth=2.0,
+                zorder=3,
+                solid_capstyle="round",
+            )
+            ax.plot(
+                tr[0, 1],
+                tr[0, 2],
+                marker="o",
+                markersize=6,
+                color=colors[name],
+                markeredgecolor="black",
+                zorder=5,
+            )
     _plan_lines(ax, result.routes, result.paths, result.goals, colors)
     reached, unreachable = _goal_status(result)
     _draw_goals(ax, result.goals, reached, unreachable, 1.0)
@@ -165,26 +296,60 @@ def plot_run(result: RunResult, ax: Axes | None = None, *, title: str | None = N
         if sensors and rec.name not in failed:
             _sensor_wedge(rec, pose, colors[rec.name], ax)
         _robot_patch(rec, pose, colors[rec.name], rec.name in failed, ax)
-    handles = [Line2D([], [], color=colors[r.name], linewidth=2.0,
-                      label=f"{r.name} ({r.kind}{', failed' if r.name in failed else ''})")
-               for r in result.robots]  # fmt: skip
+    handles = [
+        Line2D(
+            [],
+            [],
+            color=colors[r.name],
+            linewidth=2.0,
+            label=f"{r.name} ({r.kind}{', failed' if r.name in failed else ''})",
+        )
+        for r in result.robots
+    ]
     handles += [
         Line2D([], [], color="gray", linestyle=(0, (4, 2)), label="current plan"),
         Line2D([], [], marker="s", color=_SEEN, linestyle="none", label="discovered obstacle"),
         Line2D([], [], marker="s", color=_TRUTH, linestyle="none", label="undiscovered obstacle"),
-        Line2D([], [], marker="*", markersize=12, markerfacecolor="#ffd700", markeredgecolor="black",
-               linestyle="none", label="goal reached"),  # fmt: skip
+        Line2D(
+            [],
+            [],
+            marker="*",
+            markersize=12,
+            markerfacecolor="#ffd700",
+            markeredgecolor="black",
+            linestyle="none",
+            label="goal reached",
+        ),
     ]
     if unreachable:
-        handles.append(Line2D([], [], marker="X", color="#d62728", markeredgecolor="black",
-                              linestyle="none", label="unreachable goal"))  # fmt: skip
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=4,
-              fontsize=8, frameon=False)  # fmt: skip
+        handles.append(
+            Line2D(
+                [],
+                [],
+                marker="X",
+                color="#d62728",
+                markeredgecolor="black",
+                linestyle="none",
+                label="unreachable goal",
+            )
+        )
+    ax.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.08),
+        ncol=4,
+        fontsize=8,
+        frameon=False,
+    )
     s = result.summary
     n_goals = len(s.get("goals_reached", []))
     status = "completed" if s.get("completed") else "not completed"
-    ax.set_title(title or f"{result.scenario}: {status} at t = {s.get('mission_time', 0):.0f} s, "
-                 f"{n_goals} visits, {s.get('replans', 0)} plans", fontsize=11)  # fmt: skip
+    ax.set_title(
+        title
+        or f"{result.scenario}: {status} at t = {s.get('mission_time', 0):.0f} s, "
+        f"{n_goals} visits, {s.get('replans', 0)} plans",
+        fontsize=11,
+    )
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.tick_params(labelsize=8)
@@ -202,10 +367,16 @@ def plot_frame(result: RunResult, frame: Frame, ax: Axes | None = None) -> Axes:
         if len(part):
             ax.plot(part[:, 1], part[:, 2], color=colors[name], linewidth=1.8, zorder=3)
     _plan_lines(ax, frame.routes, frame.paths, result.goals, colors)
-    unreachable = {str(e["goal"]) for e in result.events
-                   if e.get("event") == "unreachable" and float(e.get("time", 0)) <= frame.time}
-    back = {str(e["goal"]) for e in result.events
-            if e.get("event") == "reachable_again" and float(e.get("time", 0)) <= frame.time}  # fmt: skip
+    unreachable = {
+        str(e["goal"])
+        for e in result.events
+        if e.get("event") == "unreachable" and float(e.get("time", 0)) <= frame.time
+    }
+    back = {
+        str(e["goal"])
+        for e in result.events
+        if e.get("event") == "reachable_again" and float(e.get("time", 0)) <= frame.time
+    }
     _draw_goals(ax, result.goals, set(frame.reached), unreachable - back, 1.0)
     for rec in result.robots:
         pose = frame.poses[rec.name]
@@ -213,8 +384,10 @@ def plot_frame(result: RunResult, frame: Frame, ax: Axes | None = None) -> Axes:
         if not failed:
             _sensor_wedge(rec, pose, colors[rec.name], ax)
         _robot_patch(rec, pose, colors[rec.name], failed, ax)
-    ax.set_title(f"{result.scenario}   t = {frame.time:5.0f} s   goals reached: {len(frame.reached)}",
-                 fontsize=10)  # fmt: skip
+    ax.set_title(
+        f"{result.scenario}   t = {frame.time:5.0f} s   goals reached: {len(frame.reached)}",
+        fontsize=10,
+    )
     ax.tick_params(labelsize=7)
     return ax
 
@@ -222,8 +395,9 @@ def plot_frame(result: RunResult, frame: Frame, ax: Axes | None = None) -> Axes:
 def save_figure(result: RunResult, path: str | Path, *, dpi: int = 150) -> Path:
     """Draw the run and save it (PNG, PDF or SVG by the suffix)."""
     ax = plot_run(result)
-    fig = ax.figure
+    fig = ax.get_figure()
+    assert isinstance(fig, Figure)
     fig.tight_layout()
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
-    plt.close(fig)  # type: ignore[arg-type]
+    plt.close(fig)
     return Path(path)

@@ -8,7 +8,7 @@ seed: 2
 world:
   size: [80, 50]
   obstacles:
-    - {type: rect, center: [41, 25], size: [70, 2]}
+    - {type: rect, center: [40, 25], size: [58, 2]}
     - {type: rect, center: [38, 38], size: [2, 8]}
     - {type: circle, center: [45, 12], radius: 3}
   clutter: {count: 14, radius: [0.6, 1.3], clearance: 5}
