@@ -27,6 +27,13 @@ from grammps.planner.mtsp import (
     solve_mtsp_closed,
 )
 
+
+@pytest.fixture(scope="module", autouse=True)
+def _compiled_kernels() -> None:
+    """Compile once per machine (parallel workers wait for each other, then load the cache)."""
+    _kernels.warmup()
+
+
 # ---------------------------------------------------------------------------------------------
 # brute force
 

@@ -316,18 +316,51 @@ def partition_lex(F: Any, T: Any, mode: int) -> Any:
     return gM[full], gS[full], choice
 
 
-@_jit
+@_hot
 def _pareto_sweep(
-    cm: Any, cs: Any, ca: Any, cp: Any, cnt: int, oM: Any, oS: Any, oA: Any, oP: Any, at: int
+    cm: Any,
+    cs: Any,
+    ca: Any,
+    cp: Any,
+    cnt: int,
+    oM: Any,
+    oS: Any,
+    oA: Any,
+    oP: Any,
+    at: int,
+    idx: Any,
+    tmp: Any,
 ) -> int:
-    # keep the non-dominated (M, S) of the cnt candidates; append at `at`; return new end
-    if cnt == 0:
-        return at
-    o1 = np.argsort(cs[:cnt], kind="mergesort")
-    o2 = np.argsort(cm[:cnt][o1], kind="mergesort")
+    # keep the non-dominated (M, S) of the cnt candidates; append at `at`; return the new end.
+    # Bottom-up merge sort of idx by (M, S) in the scratch arrays idx, tmp (>= cnt long).
+    for t in range(cnt):
+        idx[t] = t
+    width = 1
+    src = idx
+    dst = tmp
+    while width < cnt:
+        for lo in range(0, cnt, 2 * width):
+            mid = min(lo + width, cnt)
+            hi = min(lo + 2 * width, cnt)
+            x = lo
+            y = mid
+            for q in range(lo, hi):
+                take_x = y >= hi
+                if x < mid and y < hi:
+                    ax = src[x]
+                    ay = src[y]
+                    take_x = cm[ax] < cm[ay] or (cm[ax] == cm[ay] and cs[ax] <= cs[ay])
+                if x < mid and take_x:
+                    dst[q] = src[x]
+                    x += 1
+                else:
+                    dst[q] = src[y]
+                    y += 1
+        src, dst = dst, src
+        width *= 2
     best_s = np.inf
     for t in range(cnt):
-        q = o1[o2[t]]
+        q = src[t]
         if cs[q] < best_s:
             best_s = cs[q]
             oM[at] = cm[q]
@@ -336,6 +369,22 @@ def _pareto_sweep(
             oP[at] = cp[q]
             at += 1
     return at
+
+
+@_jit
+def _grow_f(a: Any, used: int, cap: int) -> Any:
+    b = np.empty(cap)
+    for t in range(used):
+        b[t] = a[t]
+    return b
+
+
+@_jit
+def _grow_i(a: Any, used: int, cap: int) -> Any:
+    b = np.empty(cap, np.int64)
+    for t in range(used):
+        b[t] = a[t]
+    return b
 
 
 @_jit
@@ -370,6 +419,8 @@ def partition_pareto(F: Any, T: Any, alpha: float, beta: float) -> Any:
     cs = np.empty(ccap)
     ca = np.empty(ccap, np.int64)
     cp = np.empty(ccap, np.int64)
+    ci = np.empty(ccap, np.int64)
+    ct = np.empty(ccap, np.int64)
     for k in range(1, m):
         lo = full if k == m - 1 else 0
         for mask in range(size):
@@ -385,15 +436,12 @@ def partition_pareto(F: Any, T: Any, alpha: float, beta: float) -> Any:
                     for q in range(off[k - 1, rest], off[k - 1, rest + 1]):
                         if cnt == ccap:
                             ccap *= 2
-                            cm2 = np.empty(ccap)
-                            cs2 = np.empty(ccap)
-                            ca2 = np.empty(ccap, np.int64)
-                            cp2 = np.empty(ccap, np.int64)
-                            cm2[:cnt] = cm[:cnt]
-                            cs2[:cnt] = cs[:cnt]
-                            ca2[:cnt] = ca[:cnt]
-                            cp2[:cnt] = cp[:cnt]
-                            cm, cs, ca, cp = cm2, cs2, ca2, cp2
+                            cm = _grow_f(cm, cnt, ccap)
+                            cs = _grow_f(cs, cnt, ccap)
+                            ca = _grow_i(ca, cnt, ccap)
+                            cp = _grow_i(cp, cnt, ccap)
+                            ci = np.empty(ccap, np.int64)
+                            ct = np.empty(ccap, np.int64)
                         pm = LM[q]
                         cm[cnt] = pm if pm > f else f
                         cs[cnt] = LS[q] + T[k, A]
@@ -405,16 +453,11 @@ def partition_pareto(F: Any, T: Any, alpha: float, beta: float) -> Any:
                 A = (A - 1) & mask
             if at + cnt > cap:
                 cap = 2 * (at + cnt) + 16
-                LM2 = np.empty(cap)
-                LS2 = np.empty(cap)
-                LA2 = np.empty(cap, np.int64)
-                LP2 = np.empty(cap, np.int64)
-                LM2[:at] = LM[:at]
-                LS2[:at] = LS[:at]
-                LA2[:at] = LA[:at]
-                LP2[:at] = LP[:at]
-                LM, LS, LA, LP = LM2, LS2, LA2, LP2
-            at = _pareto_sweep(cm, cs, ca, cp, cnt, LM, LS, LA, LP, at)
+                LM = _grow_f(LM, at, cap)
+                LS = _grow_f(LS, at, cap)
+                LA = _grow_i(LA, at, cap)
+                LP = _grow_i(LP, at, cap)
+            at = _pareto_sweep(cm, cs, ca, cp, cnt, LM, LS, LA, LP, at, ci, ct)
         off[k, size] = at
     subsets = np.zeros(m, np.int64)
     best = np.inf
@@ -929,58 +972,83 @@ def _cand(
 
 
 @_hot
-def _try_exchange(
-    P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int
+def _price(
+    P: Any,
+    S: Any,
+    best: Any,
+    mv: Any,
+    typ: int,
+    a: int,
+    i1: int,
+    j1: int,
+    b: int,
+    i2: int,
+    j2: int,
 ) -> None:
-    # exchange a[i1..j1] with b[i2..j2] in every orientation that matters
-    if j1 >= i1 and not _elig_ok(P, S, a, i1, j1, b):
+    # price one listed candidate (see _try_node) in every orientation that matters
+    ln = S[1]
+    ok = True
+    n1 = 1
+    n2 = 1
+    if typ == 0:
+        ok = i1 >= 1 and j1 <= ln[a] - 2 and j1 > i1
+    elif typ == 1:
+        ok = 0 <= i2 <= ln[a] - 2 and not (i1 - 1 <= i2 <= j1)
+        n1 = 2 if j1 > i1 else 1
+    else:
+        ok = not (j1 < i1 and j2 < i2)
+        if ok and j1 >= i1:
+            ok = _elig_ok(P, S, a, i1, j1, b)
+        if ok and j2 >= i2:
+            ok = _elig_ok(P, S, b, i2, j2, a)
+        if typ == 2:
+            n1 = 2 if j1 > i1 else 1
+            n2 = 2 if j2 > i2 else 1
+    if not ok:
         return
-    if j2 >= i2 and not _elig_ok(P, S, b, i2, j2, a):
-        return
-    r1 = 2 if j1 > i1 else 1
-    r2 = 2 if j2 > i2 else 1
-    for x in range(r1):
-        for y in range(r2):
-            Ca, Cb = ev_exchange(P, S, a, i1, j1, b, i2, j2, x, y)
-            _cand(P, S, best, mv, _energy2(P, S, a, Ca, b, Cb), 2, a, i1, j1, b, i2, j2, x, y)
+    for x in range(n1):
+        for y in range(n2):
+            Cb = 0.0
+            bb = -1
+            kind = typ
+            x7 = x
+            x8 = y
+            if typ == 0:
+                Ca = ev_reverse(P, S, a, i1, j1)
+                x7 = 0
+            elif typ == 1:
+                Ca = ev_intra(P, S, a, i1, j1, i2, x)
+                x7 = i2
+                x8 = x
+            else:
+                if typ == 3:
+                    x7 = 1
+                    x8 = 1
+                kind = 2
+                bb = b
+                Ca, Cb = ev_exchange(P, S, a, i1, j1, b, i2, j2, x7, x8)
+            E = _energy2(P, S, a, Ca, bb, Cb)
+            _cand(P, S, best, mv, E, kind, a, i1, j1, bb, i2, j2, x7, x8)
 
 
 @_hot
-def _try_exchange2(
-    P: Any, S: Any, best: Any, mv: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int
-) -> None:
-    # exchange a[i1..j1] with b[i2..j2], both reversed (the crossing 2-opt* of two paths)
-    if j1 < i1 and j2 < i2:
-        return
-    if j1 >= i1 and not _elig_ok(P, S, a, i1, j1, b):
-        return
-    if j2 >= i2 and not _elig_ok(P, S, b, i2, j2, a):
-        return
-    Ca, Cb = ev_exchange(P, S, a, i1, j1, b, i2, j2, 1, 1)
-    _cand(P, S, best, mv, _energy2(P, S, a, Ca, b, Cb), 2, a, i1, j1, b, i2, j2, 1, 1)
+def _add(cb: Any, cnt: int, typ: int, a: int, i1: int, j1: int, b: int, i2: int, j2: int) -> int:
+    cb[cnt, 0] = typ
+    cb[cnt, 1] = a
+    cb[cnt, 2] = i1
+    cb[cnt, 3] = j1
+    cb[cnt, 4] = b
+    cb[cnt, 5] = i2
+    cb[cnt, 6] = j2
+    return cnt + 1
 
 
 @_hot
-def _try_intra(P: Any, S: Any, best: Any, mv: Any, a: int, i: int, j: int, p: int) -> None:
-    L = S[1][a]
-    if p < 0 or p > L - 2 or (i - 1 <= p <= j):
-        return
-    for x in range(2 if j > i else 1):
-        Ca = ev_intra(P, S, a, i, j, p, x)
-        _cand(P, S, best, mv, _energy2(P, S, a, Ca, -1, 0.0), 1, a, i, j, -1, 0, 0, p, x)
-
-
-@_hot
-def _try_reverse(P: Any, S: Any, best: Any, mv: Any, a: int, i: int, j: int) -> None:
-    if i < 1 or j > S[1][a] - 2 or j <= i:
-        return
-    Ca = ev_reverse(P, S, a, i, j)
-    _cand(P, S, best, mv, _energy2(P, S, a, Ca, -1, 0.0), 0, a, i, j, -1, 0, 0, 0, 0)
-
-
-@_hot
-def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any) -> None:
-    # scan the granular neighbourhood of goal u; best[0] holds the energy to beat
+def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any, cb: Any) -> None:
+    # scan the granular neighbourhood of goal u; best[0] holds the energy to beat. The
+    # candidate moves are listed in cb first (typ 0 reverse a[i1..j1]; 1 move a[i1..j1] after
+    # position i2; 2 exchange a[i1..j1] with b[i2..j2]; 3 the same, both pieces reversed) and
+    # priced in one loop: one call site per move kind keeps the compiled code small.
     _W, _inv_s, _t0, _elig, neigh, snear, enear, _pp, _pl, _sp, _sl, ip, _fp = P
     _rt, ln, rof, pof, _fw, _bw, _C, _F, _tp, _tot, _dirty = S
     m = ip[1]
@@ -989,55 +1057,52 @@ def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any) -> None:
     i = pof[u]
     La = ln[a]
     last = La - 2
+    c = 0
     # u first / last of its own route
-    _try_reverse(P, S, best, mv, a, 1, i)
-    _try_reverse(P, S, best, mv, a, i, last)
+    c = _add(cb, c, 0, a, 1, i, -1, 0, 0)
+    c = _add(cb, c, 0, a, i, last, -1, 0, 0)
     for t in range(K):
         v = neigh[u, t]
         b = rof[v]
         k = pof[v]
         if a == b:
             if i < k:
-                _try_reverse(P, S, best, mv, a, i + 1, k)
-                _try_reverse(P, S, best, mv, a, i, k - 1)
+                c = _add(cb, c, 0, a, i + 1, k, -1, 0, 0)
+                c = _add(cb, c, 0, a, i, k - 1, -1, 0, 0)
             else:
-                _try_reverse(P, S, best, mv, a, k + 1, i)
-                _try_reverse(P, S, best, mv, a, k, i - 1)
-            for ln_ in range(1, 4):
-                for side in range(2 if ln_ > 1 else 1):
-                    si = i if side == 0 else i - ln_ + 1
-                    sj = si + ln_ - 1
-                    if si < 1 or sj > last:
-                        continue
-                    _try_intra(P, S, best, mv, a, si, sj, k)
-                    _try_intra(P, S, best, mv, a, si, sj, k - 1)
-        else:
-            Lb = ln[b]
-            for ln_ in range(1, 4):
-                for side in range(2 if ln_ > 1 else 1):
-                    si = i if side == 0 else i - ln_ + 1
-                    sj = si + ln_ - 1
-                    if si < 1 or sj > last:
-                        continue
-                    # transplant after v / before v
-                    _try_exchange(P, S, best, mv, a, si, sj, b, k + 1, k)
-                    _try_exchange(P, S, best, mv, a, si, sj, b, k, k - 1)
-                    if ln_ <= 2:
-                        # swap with the piece just after v / just before v
-                        for l2 in range(1, 3):
-                            if k + l2 <= Lb - 2:
-                                _try_exchange(P, S, best, mv, a, si, sj, b, k + 1, k + l2)
-                            if k - l2 >= 1:
-                                _try_exchange(P, S, best, mv, a, si, sj, b, k - l2, k - 1)
-                        if ln_ == 1:
-                            _try_exchange(P, S, best, mv, a, i, i, b, k, k)
+                c = _add(cb, c, 0, a, k + 1, i, -1, 0, 0)
+                c = _add(cb, c, 0, a, k, i - 1, -1, 0, 0)
+        Lb = ln[b]
+        for ln_ in range(1, 4):
+            for side in range(2 if ln_ > 1 else 1):
+                si = i if side == 0 else i - ln_ + 1
+                sj = si + ln_ - 1
+                if si < 1 or sj > last:
+                    continue
+                if a == b:
+                    c = _add(cb, c, 1, a, si, sj, -1, k, 0)
+                    c = _add(cb, c, 1, a, si, sj, -1, k - 1, 0)
+                    continue
+                # transplant after v / before v
+                c = _add(cb, c, 2, a, si, sj, b, k + 1, k)
+                c = _add(cb, c, 2, a, si, sj, b, k, k - 1)
+                if ln_ <= 2:
+                    # swap with the piece just after v / just before v
+                    for l2 in range(1, 3):
+                        if k + l2 <= Lb - 2:
+                            c = _add(cb, c, 2, a, si, sj, b, k + 1, k + l2)
+                        if k - l2 >= 1:
+                            c = _add(cb, c, 2, a, si, sj, b, k - l2, k - 1)
+                    if ln_ == 1:
+                        c = _add(cb, c, 2, a, i, i, b, k, k)
+        if a != b:
             # tail exchanges (2-opt*) that make u and v adjacent
-            _try_exchange(P, S, best, mv, a, i + 1, last, b, k, Lb - 2)
-            _try_exchange(P, S, best, mv, a, i, last, b, k + 1, Lb - 2)
+            c = _add(cb, c, 2, a, i + 1, last, b, k, Lb - 2)
+            c = _add(cb, c, 2, a, i, last, b, k + 1, Lb - 2)
             # reversed variants: a: ... u, v, b[k-1] ... b[1]; b: start, a[last] ... a[i+1], ...
             # and b: start, a[last] ... u, v, ...; a: ..., b[k-1] ... b[1]
-            _try_exchange2(P, S, best, mv, a, i + 1, last, b, 1, k)
-            _try_exchange2(P, S, best, mv, a, i, last, b, 1, k - 1)
+            c = _add(cb, c, 3, a, i + 1, last, b, 1, k)
+            c = _add(cb, c, 3, a, i, last, b, 1, k - 1)
     if m > 1:
         for b in range(m):
             if b == a:
@@ -1054,12 +1119,14 @@ def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any) -> None:
                     if si < 1 or sj > last:
                         continue
                     if near_s:
-                        _try_exchange(P, S, best, mv, a, si, sj, b, 1, 0)
+                        c = _add(cb, c, 2, a, si, sj, b, 1, 0)
                     if near_e and Lb > 2:
-                        _try_exchange(P, S, best, mv, a, si, sj, b, Lb - 1, Lb - 2)
+                        c = _add(cb, c, 2, a, si, sj, b, Lb - 1, Lb - 2)
             if near_s and Lb > 2:
-                _try_exchange(P, S, best, mv, a, i, last, b, 1, Lb - 2)
-                _try_exchange(P, S, best, mv, a, i, last, b, 1, 0)
+                c = _add(cb, c, 2, a, i, last, b, 1, Lb - 2)
+                c = _add(cb, c, 2, a, i, last, b, 1, 0)
+    for q in range(c):
+        _price(P, S, best, mv, cb[q, 0], cb[q, 1], cb[q, 2], cb[q, 3], cb[q, 4], cb[q, 5], cb[q, 6])
 
 
 @_hot
@@ -1075,6 +1142,7 @@ def _ls_core(
     max_moves: int,
     best: Any,
     mv: Any,
+    cb: Any,
 ) -> int:
     ip = P[11]
     tol_rel = P[12][7]
@@ -1089,7 +1157,7 @@ def _ls_core(
         E0 = energy(P, S)
         best[0] = E0 - tol_rel * (1.0 + abs(E0))
         mv[0] = -1
-        _try_node(P, S, u, best, mv)
+        _try_node(P, S, u, best, mv, cb)
         if mv[0] >= 0:
             rt = S[0]
             mv[9] = rt[mv[1], mv[2]]
@@ -1115,12 +1183,13 @@ def local_search(
     n = ip[0]
     best = np.zeros(1)
     mv = np.zeros(11, np.int64)
-    total = _ls_core(P, S, qa, qin, qs, buf1, buf2, posb, max_moves, best, mv)
+    cb = np.zeros((4 + 30 * ip[2] + 14 * ip[1], 7), np.int64)
+    total = _ls_core(P, S, qa, qin, qs, buf1, buf2, posb, max_moves, best, mv, cb)
     if ip[6] != 0:
         while total < max_moves:
             for u in range(n):
                 _push(u, qa, qin, qs)
-            got = _ls_core(P, S, qa, qin, qs, buf1, buf2, posb, max_moves - total, best, mv)
+            got = _ls_core(P, S, qa, qin, qs, buf1, buf2, posb, max_moves - total, best, mv, cb)
             total += got
             if got == 0:
                 break
@@ -1593,20 +1662,42 @@ def python_kernels() -> types.ModuleType:
 
 
 def warmup() -> None:
-    """Compile (or load from the cache) every kernel on a tiny instance."""
-    from grammps.planner.mtsp import solve_mtsp  # local: mtsp imports this module
+    """Compile (or load from numba's cache) every kernel, on a tiny instance.
 
-    rng = np.random.default_rng(0)
-    pts = rng.random((7, 2))
-    D = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
-    for method in ("exact", "ils", "anneal"):
-        for metric_ab in ((1.0, 0.0), (1.0, 1.0)):
-            solve_mtsp(
-                D[:2, 2:],
-                D[2:, 2:],
-                method=method,
-                alpha=metric_ab[0],
-                beta=metric_ab[1],
-                params=None,
-                max_iterations=3,
-            )
+    Processes that warm up at the same time (parallel test workers, several planners) take
+    turns through a lock file in the grammps cache directory, so the kernels are compiled
+    once and the others load them from numba's cache instead of compiling them again.
+    """
+    from grammps.planner.calibrate import cache_dir  # local: calibrate imports this module
+    from grammps.planner.mtsp import solve_mtsp
+
+    def run() -> None:
+        rng = np.random.default_rng(0)
+        pts = rng.random((7, 2))
+        D = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
+        for method in ("exact", "ils", "anneal"):
+            for alpha, beta in ((1.0, 0.0), (1.0, 1.0)):
+                solve_mtsp(
+                    D[:2, 2:],
+                    D[2:, 2:],
+                    method=method,
+                    alpha=alpha,
+                    beta=beta,
+                    max_iterations=3,
+                )
+
+    try:
+        import fcntl
+
+        d = cache_dir()
+        d.mkdir(parents=True, exist_ok=True)
+        fh = (d / "kernels.lock").open("a")
+    except (ImportError, OSError):
+        run()  # no POSIX locks, or no writable cache directory: just compile
+        return
+    with fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            run()
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
