@@ -19,14 +19,12 @@ from PIL import Image
 
 from grammps.sim.result import RunResult
 from grammps.viz.figures import (
-    _SEEN,
     _color,
     _draw_goals,
     _draw_world,
     _plan_lines,
     _robot_patch,
     _sensor_wedge,
-    _single,
 )
 
 __all__ = ["save_animation"]
@@ -52,8 +50,10 @@ def save_animation(
     x0, x1, y0, y1 = result.world.extent
     height = max(3.0, width * (y1 - y0) / (x1 - x0) + 0.3)
     fig, ax = plt.subplots(figsize=(width, height), dpi=dpi)
-    _draw_world(ax, result, np.zeros_like(result.world.truth))
-    seen_img = ax.images[-1]
+    from grammps.viz.figures import _layers, _polygon_cells
+
+    cells = _polygon_cells(result)
+    seen_img = _draw_world(ax, result, np.zeros_like(result.world.truth), cells)
     ax.tick_params(labelsize=7)
     colors = {r.name: _color(i) for i, r in enumerate(result.robots)}
     tracks = {
@@ -72,8 +72,7 @@ def save_animation(
         for a in transient:
             a.remove()
         transient = []
-        seen_img.set_data(np.where(fr.known, 1.0, np.nan))
-        seen_img.set_cmap(_single(_SEEN))
+        seen_img.set_data(_layers(result, fr.known, cells))
         for name, line in tracks.items():
             tr = result.tracks[name]
             part = tr[tr[:, 0] <= fr.time + 1e-9]

@@ -43,48 +43,109 @@ ROBOT_COLORS = [
     "#7f7f7f",
 ]
 
-_TRUTH = "#d9d9d9"
-_SEEN = "#262626"
+_TRUTH = "#dedede"
+_FOUND = "#9a9a9a"
+_SEEN = "#1e1e1e"
 
 
 def _color(i: int) -> str:
     return ROBOT_COLORS[i % len(ROBOT_COLORS)]
 
 
-def _draw_world(ax: Axes, result: RunResult, discovered: np.ndarray[Any, Any]) -> None:
+def _polygon_cells(result: RunResult) -> list[tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]]:
+    """For each obstacle outline, the raster cells inside it (rows, cols)."""
+    w = result.world
+    rows, cols = w.truth.shape
+    ox, oy = w.origin
+    res = w.resolution
+    out = []
+    for poly in w.polygons:
+        pts = np.asarray(poly, dtype=np.float64)
+        (x0, y0), (x1, y1) = pts.min(axis=0), pts.max(axis=0)
+        c0, c1 = max(0, int((x0 - ox) / res)), min(cols, int((x1 - ox) / res) + 2)
+        r0, r1 = max(0, int((y0 - oy) / res)), min(rows, int((y1 - oy) / res) + 2)
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        px, py = ox + (cc + 0.5) * res, oy + (rr + 0.5) * res
+        inside = np.zeros(px.shape, dtype=bool)
+        n = len(pts)
+        for i in range(n):
+            (xa, ya), (xb, yb) = pts[i], pts[(i + 1) % n]
+            if ya == yb:
+                continue
+            cross = (py >= min(ya, yb)) & (py < max(ya, yb))
+            inside ^= cross & (px < xa + (py - ya) * (xb - xa) / (yb - ya))
+        inside &= w.truth[r0:r1, c0:c1]
+        out.append((rr[inside], cc[inside]))
+    return out
+
+
+def _found(
+    result: RunResult,
+    discovered: np.ndarray[Any, Any],
+    cells: list[tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]],
+) -> np.ndarray[Any, Any]:
+    """The true obstacles some part of which has been seen (whole shapes)."""
+    found = np.zeros_like(discovered)
+    for rr, cc in cells:
+        if rr.size and discovered[rr, cc].any():
+            found[rr, cc] = True
+    return found
+
+
+def _layers(
+    result: RunResult,
+    discovered: np.ndarray[Any, Any],
+    cells: list[tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]] | None = None,
+) -> np.ndarray[Any, Any]:
+    """0 free, 1 undiscovered, 2 found (the shape of a seen obstacle), 3 seen surface; the
+    world's border wall is left out."""
+    w = result.world
+    cells = _polygon_cells(result) if cells is None else cells
+    layer = np.where(w.truth, 1.0, np.nan)
+    layer[_found(result, discovered, cells)] = 2.0
+    layer[discovered & w.truth] = 3.0
+    layer[0, :] = layer[-1, :] = np.nan
+    layer[:, 0] = layer[:, -1] = np.nan
+    return layer
+
+
+def _draw_world(
+    ax: Axes,
+    result: RunResult,
+    discovered: np.ndarray[Any, Any],
+    cells: list[tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]] | None = None,
+) -> Any:
     w = result.world
     ext = w.extent
-    truth = np.where(w.truth, 1.0, np.nan)
-    ax.imshow(
-        truth,
+    img = ax.imshow(
+        _layers(result, discovered, cells),
         origin="lower",
         extent=ext,
-        cmap=_single(_TRUTH),
-        vmin=0,
-        vmax=1,
+        cmap=_LAYER_CMAP,
+        vmin=0.5,
+        vmax=3.5,
         interpolation="nearest",
         zorder=0,
-    )
-    seen = np.where(discovered, 1.0, np.nan)
-    ax.imshow(
-        seen,
-        origin="lower",
-        extent=ext,
-        cmap=_single(_SEEN),
-        vmin=0,
-        vmax=1,
-        interpolation="nearest",
-        zorder=1,
     )
     ax.set_xlim(ext[0], ext[1])
     ax.set_ylim(ext[2], ext[3])
     ax.set_aspect("equal")
+    return img
 
 
 def _single(color: str) -> Any:
     from matplotlib.colors import ListedColormap
 
     return ListedColormap([color])
+
+
+def _layer_cmap() -> Any:
+    from matplotlib.colors import ListedColormap
+
+    return ListedColormap([_TRUTH, _FOUND, _SEEN])
+
+
+_LAYER_CMAP = _layer_cmap()
 
 
 def _robot_patch(
@@ -150,7 +211,7 @@ def _sensor_wedge(rec: RobotRecord, pose: tuple[float, float, float], color: str
     x, y, h = pose
     patch: Any
     if rec.sensor_fov >= 359.9:
-        patch = Circle((x, y), rec.sensor_range, facecolor=color, alpha=0.08, edgecolor="none")
+        patch = Circle((x, y), rec.sensor_range, facecolor=color, alpha=0.06, edgecolor="none")
     else:
         d = math.degrees(h)
         patch = Wedge(
@@ -307,8 +368,8 @@ def plot_run(
         for r in result.robots
     ]
     handles += [
-        Line2D([], [], color="gray", linestyle=(0, (4, 2)), label="current plan"),
-        Line2D([], [], marker="s", color=_SEEN, linestyle="none", label="discovered obstacle"),
+        Line2D([], [], marker="s", color=_SEEN, linestyle="none", label="obstacle seen"),
+        Line2D([], [], marker="s", color=_FOUND, linestyle="none", label="obstacle found"),
         Line2D([], [], marker="s", color=_TRUTH, linestyle="none", label="undiscovered obstacle"),
         Line2D(
             [],
@@ -321,6 +382,8 @@ def plot_run(
             label="goal reached",
         ),
     ]
+    if any(result.paths.values()):
+        handles.append(Line2D([], [], color="gray", linestyle=(0, (4, 2)), label="current plan"))
     if unreachable:
         handles.append(
             Line2D(

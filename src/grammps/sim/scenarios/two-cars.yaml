@@ -1,9 +1,9 @@
 name: two-cars
 description: >
-  Two cars share one map and a pool of goals, "(R1 | R2)(G1 & ... & G8)". The first split assumes
-  an empty world and gives G7, ten metres from R1, to R1; R1 finds the long wall between them,
-  and the mission planner trades G7 to R2, which then drives on the map R1 made (the paper's
-  figures 4 and 5).
+  Two cars share one map and a pool of goals, "(R1 | R2)(G1 & ... & G8)". The first split
+  assumes an empty world and sends R1 north to G7, ten metres away; R1 finds the long wall in
+  between, the costs change, and the mission planner trades goals between the cars, each of
+  them driving on the map both have made (the paper's figures 4 and 5).
 seed: 2
 world:
   size: [80, 50]
