@@ -11,8 +11,8 @@ For several goals, one complete cost field each:
   build, not counted, is timed apart).
 
 Maps: Moving AI's ``random512-20-0`` and a seeded random 512 x 512 map with 20 % obstacles and
-some caution cells. Each timing is the median of ``--repeat`` runs. Also prints the memory of
-one planner. Results must agree with scipy to 1e-9 relative.
+some caution cells. Each timing is the median of ``--repeat`` runs, the three methods taking
+turns. Also prints the memory of one planner. Results must agree with scipy to 1e-9 relative.
 
 Run: ``python benchmarks/bench_paths.py [--goals 5] [--repeat 5]``.
 """
@@ -35,14 +35,16 @@ from grammps.paths import DStarLite, GridMap, grid_edges, read_map, warmup
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "movingai"
 
 
-def median_time(fn, repeat: int) -> tuple[float, object]:  # type: ignore[no-untyped-def]
-    ts = []
-    out = None
+def interleaved(fns: list, repeat: int) -> tuple[list[float], list[object]]:  # type: ignore[type-arg]
+    """Median time of each function, their runs interleaved so that load changes hit all."""
+    ts: list[list[float]] = [[] for _ in fns]
+    outs: list[object] = [None] * len(fns)
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), out
+        for i, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            outs[i] = fn()
+            ts[i].append(time.perf_counter() - t0)
+    return [statistics.median(t) for t in ts], outs
 
 
 def loop_field(grid: GridMap, goal: tuple[int, int]) -> np.ndarray:
@@ -80,14 +82,14 @@ def main(argv: list[str] | None = None) -> int:
         free = np.argwhere(np.isfinite(grid.costs))
         for goal in free[rng.choice(len(free), args.goals, replace=False)]:
             g = (int(goal[0]), int(goal[1]))
-            t_d, field = median_time(
-                lambda g=g, grid=grid: DStarLite(grid, g, full_field=True).field(), args.repeat
-            )
-            t_l, lfield = median_time(lambda g=g, grid=grid: loop_field(grid, g), args.repeat)
-            t_s, dist = median_time(
-                lambda g=g, graph=graph, grid=grid: dijkstra(
-                    graph, directed=True, indices=g[0] * grid.cols + g[1]
-                ),
+            (t_d, t_l, t_s), (field, lfield, dist) = interleaved(
+                [
+                    lambda g=g, grid=grid: DStarLite(grid, g, full_field=True).field(),
+                    lambda g=g, grid=grid: loop_field(grid, g),
+                    lambda g=g, graph=graph, grid=grid: dijkstra(
+                        graph, directed=True, indices=g[0] * grid.cols + g[1]
+                    ),
+                ],
                 args.repeat,
             )
             want = np.asarray(dist).reshape(grid.shape)

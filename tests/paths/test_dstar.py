@@ -102,6 +102,18 @@ class TestFocusedField(CostFieldContract):
         return out
 
 
+class TestBoundedFirstSearch(CostFieldContract):
+    """No heuristic: the first search stops at the farthest query and leaves a queue."""
+
+    def field(self, grid: GridMap, goal: tuple[int, int]) -> np.ndarray:
+        p = DStarLite(grid, goal)
+        p.set_focus([])
+        p.cost_to_goal((grid.rows // 2, grid.cols // 2))
+        cells = np.argwhere(np.ones(grid.shape, dtype=bool))
+        p.update(Changes(cells[:1], grid.costs[:1, :1].reshape(-1)))
+        return p.costs_to_goal(cells).reshape(grid.shape)
+
+
 class TestRepairedField(CostFieldContract):
     """Settled on a different map first, then changed into this one."""
 
@@ -120,7 +132,15 @@ class TestPythonKernels(CostFieldContract):
 
     @pytest.fixture(autouse=True)
     def _python_kernels(self, monkeypatch: pytest.MonkeyPatch) -> None:
-        names = ("compute", "apply_changes", "set_goal", "rekey", "trace_path", "fresh_field")
+        names = (
+            "compute",
+            "apply_changes",
+            "set_goal",
+            "rekey",
+            "trace_path",
+            "fresh_search",
+            "adopt_queue",
+        )
         ns = types.SimpleNamespace(**{k: getattr(_kernels, k) for k in _kernels.__all__})
         for n in names:
             setattr(ns, n, getattr(_kernels, n).py_func)
@@ -167,8 +187,11 @@ def scenarios(draw: st.DrawFn) -> tuple[GridMap, tuple[int, int], list[tuple]]:
     return GridMap(costs, (0.0, 0.0), res), goal, ops
 
 
-def run_sequence(grid: GridMap, goal: tuple[int, int], ops: list[tuple], full: bool) -> None:
-    p = DStarLite(grid, goal, full_field=full)
+def run_sequence(grid: GridMap, goal: tuple[int, int], ops: list[tuple], full: bool | None) -> None:
+    """Run the operations; ``full=None``: focused planner without a heuristic."""
+    p = DStarLite(grid, goal, full_field=bool(full))
+    if full is None:
+        p.set_focus([])
     assert isinstance(p, PathPlanner)
     for op in ops:
         kind = op[0]
@@ -179,6 +202,10 @@ def run_sequence(grid: GridMap, goal: tuple[int, int], ops: list[tuple], full: b
                 ch = Changes.of([(c, INF if kind == "block" else 1.0) for c in op[1]])
             grid = grid.apply(ch)
             p.update(ch)
+        elif kind == "robot" and full is None:
+            field = scipy_field(grid, goal)
+            for cell in op[1]:
+                check_cell(p, grid, field, cell)
         elif kind == "goal":
             goal = op[1]
             p.move_goal(goal)
@@ -198,10 +225,10 @@ def run_sequence(grid: GridMap, goal: tuple[int, int], ops: list[tuple], full: b
     assert np.array_equal(p.grid.costs, grid.costs)
 
 
-@pytest.mark.parametrize("full", [False, True], ids=["focused", "full_field"])
+@pytest.mark.parametrize("full", [False, True, None], ids=["focused", "full_field", "no_focus"])
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=scenarios())
-def test_sequences_match_scipy(full: bool, case: tuple) -> None:
+def test_sequences_match_scipy(full: bool | None, case: tuple) -> None:
     grid, goal, ops = case
     run_sequence(grid, goal, ops, full)
 

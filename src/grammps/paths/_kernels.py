@@ -52,7 +52,8 @@ __all__ = [
     "fan_average",
     "fan_mask",
     "focus_shift",
-    "fresh_field",
+    "adopt_queue",
+    "fresh_search",
     "rekey",
     "set_goal",
     "trace_path",
@@ -392,7 +393,7 @@ def compute(
 
 
 @_jit
-def fresh_field(
+def fresh_search(
     cost: FArr,
     g: FArr,
     rhs: FArr,
@@ -404,16 +405,30 @@ def fresh_field(
     offc: IArr,
     wst: FArr,
     goal: int,
-) -> int:
-    """The whole cost field of a fresh planner by Dijkstra's algorithm; returns expansions.
+    queries: IArr,
+    isq: U8Arr,
+    exhaust: bool,
+) -> tuple[int, int]:
+    """A fresh planner's first search, by Dijkstra's algorithm with one key per entry.
 
-    For a planner that has not searched yet (every ``g`` is ``inf``) this leaves exactly the
-    state D* Lite's own search would: ``g == rhs == `` the exact cost everywhere, nothing
-    queued. (``rhs(s) = min_t c(s, t) + g(t)`` is then ``g(s)`` bit for bit, the minimum
-    being the very sum Dijkstra settled ``s`` with.) It only has one key per entry, so it runs
-    at a plain Dijkstra's speed. ``pos`` must be all -1 on entry and is again on return;
-    ``hn`` and ``hk`` are scratch with room for every cell.
+    For a planner that has not searched yet (every ``g`` is ``inf``) and has no heuristic,
+    this leaves exactly a state D* Lite's own search could: cells taken off the queue have
+    ``g == rhs == `` their exact cost (``rhs(s) = min_t c(s, t) + g(t)`` is then ``g(s)`` bit
+    for bit, the minimum being the very sum Dijkstra settled ``s`` with); cells still queued
+    keep their tentative cost as ``rhs`` with ``g = inf`` — D* Lite's open list, already
+    heap-ordered by its keys ``(rhs, rhs)``. It stops after expanding the last query cell (with
+    ``exhaust``, when the queue is empty). Runs at a plain Dijkstra's speed.
+
+    ``pos`` must be all -1 on entry; ``hn`` and ``hk`` are scratch with room for every cell and
+    hold the queue on return (``pos`` indexes into it). Returns ``(expansions, queued)``.
     """
+    remaining = 0
+    if not exhaust:
+        for i in range(queries.shape[0]):
+            q = queries[i]
+            if isq[q] == 0:
+                isq[q] = 1
+                remaining += 1
     g[goal] = 0.0
     hn[0] = goal
     hk[0] = 0.0
@@ -472,8 +487,29 @@ def fresh_field(
                 hn[i] = s
                 hk[i] = v
                 pos[s] = i
+        if isq[u]:
+            isq[u] = 0
+            remaining -= 1
+            if remaining == 0:
+                break
     rhs[:] = g
-    return expansions
+    for i in range(size):
+        g[hn[i]] = INF
+    for i in range(queries.shape[0]):
+        isq[queries[i]] = 0
+    return expansions, size
+
+
+@_jit
+def adopt_queue(
+    src_n: I32Arr, src_k: FArr, size: int, hn: I32Arr, hk1: FArr, hk2: FArr, ist: IArr
+) -> None:
+    """Take :func:`fresh_search`'s queue as D* Lite's (keys ``(k, k)``; same positions)."""
+    for i in range(size):
+        hn[i] = src_n[i]
+        hk1[i] = src_k[i]
+        hk2[i] = src_k[i]
+    ist[I_SIZE] = size
 
 
 @_jit

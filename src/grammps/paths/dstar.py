@@ -256,8 +256,8 @@ class DStarLite:
         if self._ist[K.I_SIZE] == 0:
             return
         self._searches += 1
-        if exhaust and self._pristine:
-            self._fresh_field()
+        if self._pristine and (exhaust or (len(self._anc) == 0 and self._fst[0] == 0.0)):
+            self._fresh_search(queries, exhaust)
             return
         self._pristine = False
         while (
@@ -285,8 +285,9 @@ class DStarLite:
         ):
             self._room(self._hn.shape[0])
 
-    def _fresh_field(self) -> None:
-        """The first full search, by the one-key Dijkstra kernel (same result, faster)."""
+    def _fresh_search(self, queries: IArr, exhaust: bool) -> None:
+        """The first search without a heuristic, by the one-key Dijkstra kernel (the same
+        state as D* Lite's own loop would leave, at a plain Dijkstra's speed)."""
         size = int(self._ist[K.I_SIZE])
         self._pos[self._hn[:size]] = -1
         self._ist[K.I_SIZE] = 0
@@ -294,8 +295,7 @@ class DStarLite:
         cells = self._rows * self._cols
         hn = np.empty(cells, dtype=np.int32)
         hk = np.empty(cells)
-        goal = int(self._ist[K.I_GOAL])
-        self._ist[K.I_EXPANSIONS] += K.fresh_field(
+        expansions, queued = K.fresh_search(
             self._cost,
             self._g,
             self._rhs,
@@ -306,8 +306,14 @@ class DStarLite:
             self._offr,
             self._offc,
             self._wst,
-            goal,
+            int(self._ist[K.I_GOAL]),
+            queries,
+            self._scratch,
+            exhaust,
         )
+        self._ist[K.I_EXPANSIONS] += expansions
+        self._room(queued)
+        K.adopt_queue(hn, hk, queued, self._hn, self._hk1, self._hk2, self._ist)
         self._pristine = False
 
     def _settle(self, flats: IArr) -> None:

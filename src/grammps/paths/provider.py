@@ -12,12 +12,13 @@ order and as often as it likes.
 
 The planners are focused (they search only as far as the costs asked for need) but, by
 default, without a heuristic: a goal's planner owes costs to every robot and every other goal,
-all around it, so its search is a Dijkstra ball bounded by the farthest of them, and repairs
-stop at that bound. Pointing the heuristic at the robots (``focus_robots=True``) pays off when
-there are few robots and the goals are close to each other; on the mission benchmark
-(``benchmarks/bench_paths_provider.py``: 6 goals, 3 robots sensing and moving on a 512 x 512
-map, a cost table every 10 steps and a vote vector per robot and step) no heuristic took
-0.78 s, robots as anchors 1.06 s, robots and goals 1.60 s, and full-field planners 1.21 s.
+all around it, so its search is a Dijkstra ball bounded by the farthest of them (the first one
+by the fast one-key kernel), and repairs stop at that bound. Pointing the heuristic at the
+robots (``focus_robots=True``) can pay off with few robots and goals close together. On the
+mission benchmark (``benchmarks/bench_paths_provider.py``: 6 goals, 3 robots sensing and moving
+on a 512 x 512 map for 300 steps, a cost table every 10 steps, a vote vector per robot and
+step; median of 3) the default took 1.24 s, robots as anchors 1.64 s, full-field planners
+1.46 s — all exact.
 
 A robot on an obstacle cell (the map grew around it, or it was pushed into caution it could
 not see) still gets a cost: it escapes in a straight line to the nearest traversable cell
