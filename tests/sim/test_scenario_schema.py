@@ -94,6 +94,14 @@ def test_shipped_scenarios_load_and_resolve() -> None:
         resolve_scenario("missing.yaml")
 
 
+def test_a_folder_named_like_a_scenario_does_not_hide_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "takeover").mkdir()
+    assert resolve_scenario("takeover") == shipped_scenarios()["takeover"]
+
+
 def test_with_seed_and_sim() -> None:
     sc = SimScenario.load(shipped_scenarios()["one-car"])
     assert sc.with_seed(7).seed == 7

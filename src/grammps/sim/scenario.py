@@ -438,8 +438,8 @@ def shipped_scenarios() -> dict[str, Path]:
 def resolve_scenario(name_or_path: str) -> Path:
     """A scenario file path from a path or the name of a shipped scenario."""
     p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml", ".json") or p.exists():
-        if not p.exists():
+    if p.suffix in (".yaml", ".yml", ".json") or p.is_file():
+        if not p.is_file():
             raise InputError(f"no scenario file {name_or_path!r}")
         return p
     shipped = shipped_scenarios()

@@ -357,6 +357,27 @@ def plot_run(
         if sensors and rec.name not in failed:
             _sensor_wedge(rec, pose, colors[rec.name], ax)
         _robot_patch(rec, pose, colors[rec.name], rec.name in failed, ax)
+        if rec.name in failed:
+            when = next(
+                (
+                    e["time"]
+                    for e in result.events
+                    if e.get("event") == "robot_failed" and e.get("robot") == rec.name
+                ),
+                None,
+            )
+            label = f"{rec.name} failed" + ("" if when is None else f" at t = {float(when):.0f} s")
+            ax.annotate(
+                label,
+                pose[:2],
+                xytext=(0, -34),
+                textcoords="offset points",
+                ha="center",
+                fontsize=8,
+                color="black",
+                zorder=9,
+                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.6", "alpha": 0.85},
+            )
     handles = [
         Line2D(
             [],
