@@ -86,7 +86,7 @@ class SearchParams:
         Length of the neighbour lists of the granular local search.
     t_start, t_end
         Annealing temperatures at the start and the end of the run, in units of the average
-        leg's energy (``t_start=None``: 0.3 for the ILS, 1.0 for plain annealing).
+        leg's energy (``t_start=None``: 1.0 for one robot or plain annealing, else 0.3).
     p_ruin
         Probability of a ruin-and-recreate kick (else a segment exchange inside a route).
         ``None``: 0.5 for one robot, 1.0 for several.
@@ -704,7 +704,9 @@ def _heuristic(
     # temperature scale: the energy of an average leg
     legs = float(np.sum(S[6] * P[1])) / max(n + int(np.sum(S[1] > 2)), 1)
     unit = (P[12][0] + P[12][1]) * max(legs, 1e-12)
-    t_start = params.t_start if params.t_start is not None else (1.0 if method == "anneal" else 0.3)
+    t_start = params.t_start
+    if t_start is None:
+        t_start = 1.0 if method == "anneal" or m == 1 else 0.3
     T0 = t_start * unit
     T1 = params.t_end * unit if params.t_end > 0 else 0.0
 
