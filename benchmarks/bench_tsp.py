@@ -115,10 +115,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{'instance':10s} {'kind':6s} {'n':>4s} {'reference':>10s} {'grammps':>10s} "
         f"{'gap %':>7s} {'s':>5s} {'OR-Tools':>10s} {'gap %':>7s} {'s':>5s}"
     )
-    for name, kind, n, ref, ours, t, ot_v, ot_t in rows:
+    for name, kind, n, ref_v, ours, t, ot_v, ot_t in rows:
         print(
-            f"{name:10s} {kind:6s} {n:4d} {ref:10.0f} {ours:10.0f} "
-            f"{100 * (ours / ref - 1):7.2f} {t:5.2f} {ot_v:10.0f} {100 * (ot_v / ref - 1):7.2f} "
+            f"{name:10s} {kind:6s} {n:4d} {ref_v:10.0f} {ours:10.0f} "
+            f"{100 * (ours / ref_v - 1):7.2f} {t:5.2f} {ot_v:10.0f} "
+            f"{100 * (ot_v / ref_v - 1):7.2f} "
             f"{ot_t:5.2f}"
         )
     for kind in ("closed", "open"):
