@@ -102,3 +102,20 @@ def test_crossing_robots_stop_and_wait() -> None:
     # nothing of either robot is left on the shared map (the world is empty but for its walls)
     inner = sim.base.shared.raw[1:-1, 1:-1]
     assert not inner.any()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+@pytest.mark.parametrize("name", sorted(EXPECT))
+def test_shipped_scenario_other_seeds(name: str, seed: int) -> None:
+    completed, unreachable, needed = EXPECT[name]
+    sc = SimScenario.load(shipped_scenarios()[name]).with_seed(seed)
+    res = Simulation(sc, record_frames=False).run()
+    s = res.summary
+    assert s["completed"] is completed and s["unreachable"] == unreachable
+    assert s["collisions"] == 0 and s["too_close"] == 0
+    assert sorted(g["goal"] for g in s["goals_reached"]) == sorted(
+        set(sc.goal_names) - set(unreachable)
+    )
+    if name != "five-omni":  # which of its events show depends on the rocks
+        assert needed <= {e["event"] for e in res.events}
