@@ -108,7 +108,9 @@ def main() -> None:
     args = ap.parse_args()
     console = Console()
     table = Table(title="replan vs fresh plan (median over instances)")
-    for col in ("size", "event", "replan s", "fresh s", "fresh / replan", "cost replan / fresh"):
+    cols = ("size", "event", "replan s", "fresh s", "fresh / replan", "cost replan / fresh",
+            "worst cost ratio")  # fmt: skip
+    for col in cols:
         table.add_column(col, justify="right")
     MissionPlanner(parse_mission("R0(G0 & G1)"), ["R0"], case(1, 2, 0)[1]).plan()  # warm up
     for n_robots, n_goals in ((1, 8), (2, 8), (5, 18)):
@@ -116,10 +118,10 @@ def main() -> None:
         for ev in ("change", "goal"):
             rep = statistics.median(r[f"{ev}_replan"] for r in rows)
             fr = statistics.median(r[f"{ev}_fresh"] for r in rows)
-            q = statistics.median(r[f"{ev}_cost_replan"] / r[f"{ev}_cost_fresh"] for r in rows)
+            ratios = [r[f"{ev}_cost_replan"] / r[f"{ev}_cost_fresh"] for r in rows]
             table.add_row(
                 f"{n_robots} x {n_goals}", ev, f"{rep:.4f}", f"{fr:.4f}", f"{fr / rep:.1f}",
-                f"{q:.4f}",
+                f"{statistics.median(ratios):.4f}", f"{max(ratios):.4f}",
             )  # fmt: skip
     console.print(table)
 

@@ -22,14 +22,17 @@ import numpy as np
 
 from grammps.mission.metric import Metric
 from grammps.planner.flat import FlatProblem, SearchTimeout, evaluate, solve_exact
-from grammps.planner.mtsp import solve_mtsp
+from grammps.planner.mtsp import SearchParams, solve_mtsp
 from grammps.planner.tsp import solve_tsp
 
-__all__ = ["EXACT_BNB_SLOTS", "solve"]
+__all__ = ["EXACT_BNB_SLOTS", "WARM_PATIENCE", "solve"]
 
 #: flat problems up to this many slots are solved by branch and bound; TSP and MTSP shapes
 #: beyond it go to their dynamic programs / heuristics
 EXACT_BNB_SLOTS = 2
+
+#: heuristic iterations without improvement before a warm-started replan stops
+WARM_PATIENCE = 60
 
 
 def _single(p: FlatProblem, metric: Metric) -> tuple[list[list[int]], bool] | None:
@@ -84,12 +87,15 @@ def solve(
     if n <= EXACT_BNB_SLOTS or release_binds or (p.prec and len(robots) > 1):
         return _branch_and_bound(p, metric, time_limit, warm_start)
     S, D = _matrices(p)
+    # A warm start is already a local optimum of nearly the same problem: a short search
+    # around it (little patience) recovers what the change moved.
+    params = None if warm_start is None else SearchParams(patience=WARM_PATIENCE)
     if len(robots) == 1:
         r = robots[0]
         warm = None if warm_start is None else list(warm_start[r])
         sol = solve_tsp(
             S[r], D, precedence=p.prec, speed=float(p.speed[r]), t0=p.entry_clock[r],
-            metric=metric, seed=seed, time_limit=time_limit, warm_start=warm,
+            metric=metric, seed=seed, time_limit=time_limit, warm_start=warm, params=params,
         )  # fmt: skip
         routes: list[list[int]] = [[] for _ in range(p.n_robots)]
         routes[r] = list(sol.routes[0])
@@ -100,6 +106,7 @@ def solve(
         sol = solve_mtsp(
             S, D, speeds=p.speed, t0=np.asarray(p.entry_clock), eligible=eligible,
             metric=metric, seed=seed, time_limit=time_limit, warm_start=warm_start,
+            params=params,
         )  # fmt: skip
         routes = [list(rt) for rt in sol.routes]
     # The timeline is the judge: a route that breaks a precedence or has an unreachable leg is

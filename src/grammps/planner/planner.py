@@ -620,7 +620,10 @@ class MissionPlanner:
         p, _ = self._problem(refs, prec, robots_of, entry)
         fingerprint = p.start_cost.tobytes() + p.goal_cost.tobytes() + p.speed.tobytes()
         fingerprint += np.asarray(p.entry_clock).tobytes()
-        key = ("comp", c.comp.id, tuple(refs), tuple(map(tuple, c.robots)))
+        # one cache entry per component: after a goal is reached or a robot fails, the old
+        # solution (restricted to the slots left) warm-starts the new search
+        key = ("comp", c.comp.id, c.one_of)
+        fingerprint += repr((refs, c.robots)).encode()
         cached = self._cache.get(key)
         if cached is not None and cached[0] == fingerprint:
             if not cached[1].optimal:
