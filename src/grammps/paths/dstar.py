@@ -13,9 +13,10 @@ heuristic points at; :meth:`DStarLite.set_focus`) and stops once every queried c
 settled. Any cell may be queried, focused on or not — costs are exact either way; the focus only
 decides how little has to be expanded. With ``full_field=True`` the planner keeps the whole
 cost field settled (a Dijkstra, repaired everywhere after each change) and every query is a
-look-up. ``docs/paths.md`` has the measurements behind the default: on the navigation
-benchmark the focused search needs far fewer expansions per replan, and the cost provider's
-queries (robots and goals all over the map) cost the same either way.
+look-up. ``docs/paths.md`` has the measurements behind the default: driving through unknown
+terrain, focused repairs took 80 x fewer expansions and 5 x less time than full-field ones,
+whose worst replan was slower than a full scipy recomputation; for the cost provider's queries
+(robots and goals all over the map) focused planners were slightly faster too.
 
 A query cell ``q`` is *settled* when ``g(q) == rhs(q)`` and its key is not above the queue's
 smallest key; then ``g(q)`` is its exact cost (LPA*'s invariant), and following the cheapest

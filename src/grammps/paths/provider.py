@@ -17,8 +17,8 @@ by the fast one-key kernel), and repairs stop at that bound. Pointing the heuris
 robots (``focus_robots=True``) can pay off with few robots and goals close together. On the
 mission benchmark (``benchmarks/bench_paths_provider.py``: 6 goals, 3 robots sensing and moving
 on a 512 x 512 map for 300 steps, a cost table every 10 steps, a vote vector per robot and
-step; median of 3) the default took 1.24 s, robots as anchors 1.64 s, full-field planners
-1.46 s — all exact.
+step; median of 3) the default took 1.40 s, robots as anchors 1.69 s, full-field planners
+1.69 s — all exact.
 
 A robot on an obstacle cell (the map grew around it, or it was pushed into caution it could
 not see) still gets a cost: it escapes in a straight line to the nearest traversable cell
