@@ -111,10 +111,10 @@ class DStarLite:
     >>> round(p.cost_to_goal((3, 3)), 6)  # three diagonal moves
     4.242641
     >>> p.update(Changes.of({(1, 1): math.inf, (2, 2): math.inf}))
-    >>> round(p.cost_to_goal((3, 3)), 6)
-    5.656854
-    >>> len(p.path_from((3, 3)))
-    5
+    >>> round(p.cost_to_goal((3, 3)), 6)  # round the blocked diagonal: 4 + sqrt(2)
+    5.414214
+    >>> p.path_from((3, 3))
+    [(3, 3), (2, 3), (1, 3), (0, 2), (0, 1), (0, 0)]
     """
 
     def __init__(self, grid: GridMap, goal: Cell, *, full_field: bool = False) -> None:
