@@ -2,7 +2,9 @@
 
 Run: ``python benchmarks/bench_sim.py [--repeat N] [--no-render] [SCENARIO ...]``
 
-Each scenario runs once to warm up (numba's cached kernels load, the planner's first plan), then
+``x real`` is simulated time over the wall time of the whole run (setup included: world,
+path planners' first fields, first plan); ``x loop`` leaves the setup out. Each scenario runs
+once to warm up (numba's cached kernels load, the planner's first plan), then
 ``--repeat`` times; the table gives the median. The parts: mission planner, path planners (map
 repair, votes), navigator (arc checks, vehicle), perception (ray casting, map updates), other
 (transport, safety checks, recording), and rendering (``final.png`` and the GIF, timed apart:
@@ -40,7 +42,7 @@ def main() -> None:
     args = ap.parse_args()
     names = args.scenarios or list(shipped_scenarios())
     head = (
-        f"{'scenario':12s} {'sim s':>7s} {'wall s':>7s} {'x real':>7s} {'goal':>5s} "
+        f"{'scenario':12s} {'sim s':>7s} {'wall s':>7s} {'x real':>7s} {'x loop':>7s} {'goal':>5s} "
         + " ".join(f"{p[:10]:>10s}" for p in PARTS)
         + f" {'render s':>9s}"
     )
@@ -68,7 +70,8 @@ def main() -> None:
         gtext = "" if goal is None else f"{goal:5.0f}"
         wall = statistics.median(walls)
         print(
-            f"{name:12s} {res.sim_time:7.1f} {wall:7.2f} {res.sim_time / wall:7.1f} {gtext:>5s} "
+            f"{name:12s} {res.sim_time:7.1f} {wall:7.2f} {res.sim_time / wall:7.1f} "
+            f"{res.sim_time / max(wall - res.timing.get('setup', 0.0), 1e-9):7.1f} {gtext:>5s} "
             + " ".join(f"{s:9.1f}%" for s in shares)
             + f" {render:>9s}"
         )

@@ -37,6 +37,7 @@ class KernelContract:
     perceive: Callable[..., set[int]]
     blocked: Callable[..., bool]
     arcs: Callable[..., Any]
+    mark: Callable[..., int]
 
     @pytest.mark.parametrize("seed", range(4))
     @pytest.mark.parametrize("fov", [math.radians(120), 2 * math.pi])
@@ -106,14 +107,29 @@ class KernelContract:
         assert got[0] < 12  # east runs into the wall at x = 7.5
         assert got[1] == 12
 
+    @pytest.mark.parametrize("heading", [0.0, 0.7, -2.1])
+    def test_mark_footprint(self, heading: float) -> None:
+        rng = np.random.default_rng(1)
+        state = rng.integers(0, 3, (40, 40)).astype(np.int8)
+        ref = state.copy()
+        n = type(self).mark(state, K.UNKNOWN, K.FREE, 0.0, 0.0, 0.25, 5.0, 5.0, heading, 1.0, 0.5)
+        m = K.mark_footprint_reference(
+            ref, K.UNKNOWN, K.FREE, 0.0, 0.0, 0.25, 5.0, 5.0, heading, 1.0, 0.5
+        )
+        assert np.array_equal(state, ref) and n == m > 0
+        before = np.random.default_rng(1).integers(0, 3, (40, 40)).astype(np.int8)
+        assert ((before == K.OBSTACLE) == (state == K.OBSTACLE)).all()  # obstacles stay
+
 
 class TestKernels(KernelContract):
     perceive = staticmethod(_perceive_kernel)
     blocked = staticmethod(K.footprint_blocked)
     arcs = staticmethod(K.arcs_free)
+    mark = staticmethod(K.mark_footprint)
 
 
 class TestReferences(KernelContract):
     perceive = staticmethod(K.perceive_reference)
     blocked = staticmethod(K.footprint_blocked_reference)
     arcs = staticmethod(K.arcs_free_reference)
+    mark = staticmethod(K.mark_footprint_reference)

@@ -27,6 +27,8 @@ __all__ = [
     "arcs_free_reference",
     "footprint_blocked",
     "footprint_blocked_reference",
+    "mark_footprint",
+    "mark_footprint_reference",
     "perceive",
     "perceive_reference",
 ]
@@ -344,3 +346,67 @@ def arcs_free_reference(
             k += 1
         out.append(k)
     return np.array(out, dtype=np.int64)
+
+
+@_jit
+def mark_footprint(
+    state: I8Arr,
+    from_code: int,
+    to_code: int,
+    ox: float,
+    oy: float,
+    res: float,
+    x: float,
+    y: float,
+    heading: float,
+    half_length: float,
+    half_width: float,
+) -> int:
+    """Set the cells whose centre lies in the rectangle from ``from_code`` to ``to_code``;
+    returns how many changed."""
+    rows = state.shape[0]
+    cols = state.shape[1]
+    c = math.cos(heading)
+    s = math.sin(heading)
+    ex = abs(c) * half_length + abs(s) * half_width
+    ey = abs(s) * half_length + abs(c) * half_width
+    c0 = max(0, math.floor((x - ex - ox) / res))
+    c1 = min(cols - 1, math.floor((x + ex - ox) / res))
+    r0 = max(0, math.floor((y - ey - oy) / res))
+    r1 = min(rows - 1, math.floor((y + ey - oy) / res))
+    n = 0
+    for r in range(r0, r1 + 1):
+        cy = oy + (r + 0.5) * res - y
+        for cc in range(c0, c1 + 1):
+            cx = ox + (cc + 0.5) * res - x
+            lx = c * cx + s * cy
+            ly = -s * cx + c * cy
+            if abs(lx) <= half_length and abs(ly) <= half_width and state[r, cc] == from_code:
+                state[r, cc] = to_code
+                n += 1
+    return n
+
+
+def mark_footprint_reference(
+    state: I8Arr,
+    from_code: int,
+    to_code: int,
+    ox: float,
+    oy: float,
+    res: float,
+    x: float,
+    y: float,
+    heading: float,
+    half_length: float,
+    half_width: float,
+) -> int:
+    """Plain numpy :func:`mark_footprint` over the whole raster."""
+    rows, cols = state.shape
+    rr, cc = np.mgrid[0:rows, 0:cols]
+    px = ox + (cc + 0.5) * res - x
+    py = oy + (rr + 0.5) * res - y
+    lx = math.cos(heading) * px + math.sin(heading) * py
+    ly = -math.sin(heading) * px + math.cos(heading) * py
+    hit = (np.abs(lx) <= half_length) & (np.abs(ly) <= half_width) & (state == from_code)
+    state[hit] = to_code
+    return int(hit.sum())

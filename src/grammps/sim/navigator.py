@@ -180,11 +180,26 @@ class ArcNavigator:
             local[i, :k] = a.samples
             local[i, k:] = a.samples[-1]
         self._local = local
+        self._lengths = np.array([a.length for a in self._arcs])
+        self._nsamp = np.array([a.samples.shape[0] for a in self._arcs])
+        self._reverse = np.array([a.reverse for a in self._arcs])
+        self._kappa = np.array([a.curvature for a in self._arcs])
+        self._direc = np.array([a.direction for a in self._arcs])
         self._last = int(np.argmin([abs(a.curvature) + abs(a.direction) for a in self._arcs]))
         return self._arcs
 
     def shutdown(self) -> None:
         """Nothing to release."""
+
+    def _free_length(
+        self, free_n: npt.NDArray[np.int64], rows: npt.NDArray[np.int64] | None = None
+    ) -> FArr:
+        """Clear length of each arc from the number of its leading clear samples."""
+        idx = np.arange(len(self._arcs)) if rows is None else rows
+        k = np.minimum(free_n, self._nsamp[idx])
+        s = self._local[idx, np.maximum(k - 1, 0), 0]
+        out: FArr = np.where(k == 0, 0.0, np.where(k >= self._nsamp[idx], self._lengths[idx], s))
+        return out
 
     def _poses(self, pose: tuple[float, float, float]) -> FArr:
         x, y, h = pose
@@ -220,15 +235,9 @@ class ArcNavigator:
             veh.half_length + margin,
             veh.half_width + margin,
         )
-        lengths = np.array([a.length for a in self._arcs])
-        free = np.array(
-            [
-                0.0 if k == 0 else float(a.samples[min(k, a.samples.shape[0]) - 1, 0])
-                for a, k in zip(self._arcs, free_n.tolist(), strict=True)
-            ]
-        )
-        free = np.where(free_n >= np.array([a.samples.shape[0] for a in self._arcs]), lengths, free)
-        reverse = np.array([a.reverse for a in self._arcs])
+        lengths = self._lengths
+        free = self._free_length(free_n)
+        reverse = self._reverse
         if (
             reverse.any()
             and not (
@@ -255,13 +264,7 @@ class ArcNavigator:
                 veh.half_width + margin,
             )
             idx = np.flatnonzero(reverse)
-            for j, k in zip(idx.tolist(), back.tolist(), strict=True):
-                a = self._arcs[j]
-                free[j] = (
-                    lengths[j]
-                    if k >= a.samples.shape[0]
-                    else (0.0 if k == 0 else float(a.samples[k - 1, 0]))
-                )
+            free[idx] = self._free_length(back, idx)
         braking = view.speed**2 / (2 * veh.accel)
         need = np.where(
             reverse, min(p.stop_distance, 1.0), np.minimum(lengths, p.stop_distance + braking)
@@ -279,8 +282,8 @@ class ArcNavigator:
             # the goal is inside a turning circle: no arc reaches it, and following the votes
             # would orbit it; drive straight on until it is out
             score = np.array([abs(a.curvature) * a.length for a in self._arcs])
-        kappa = np.array([a.curvature for a in self._arcs])
-        direc = np.array([a.direction for a in self._arcs])
+        kappa = self._kappa
+        direc = self._direc
         last = self._arcs[self._last]
         turn = (
             np.abs(kappa - last.curvature) * lengths + np.abs(_wrap(direc - last.direction)) * 0.5

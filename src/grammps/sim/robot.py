@@ -137,6 +137,9 @@ class Robot:
         self._dirty = np.zeros_like(self._stamp)
         self._tag = 0
         self._arcs: list[ArcSet] = []
+        self._last_look = (-math.inf, math.nan, math.nan, math.nan)
+        #: a robot standing still looks this often (a moving one every cycle)
+        self.still_look_period = 0.6
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -209,8 +212,17 @@ class Robot:
         """
         if self.state in (RobotState.STOPPED, RobotState.FAILED):
             return
-        t0 = _time.perf_counter()
         v = self.vehicle
+        lt, lx, ly, lh = self._last_look
+        if (
+            t - lt < self.still_look_period
+            and abs(v.x - lx) < 0.02
+            and abs(v.y - ly) < 0.02
+            and abs(v.heading - lh) < 1e-3
+        ):
+            return  # standing still: look again a little later
+        self._last_look = (t, v.x, v.y, v.heading)
+        t0 = _time.perf_counter()
         self._tag += 1
         n = K.perceive(
             truth,
@@ -314,13 +326,20 @@ class Robot:
 
     def _mark_body_free(self) -> None:
         """The cells under the body are free (the robot is there): what was unknown is known."""
-        cells = cells_in_polygon(
-            self.vehicle.footprint(), self.local.shape, self.origin, self.resolution
+        v = self.vehicle
+        K.mark_footprint(
+            self.local,
+            K.UNKNOWN,
+            K.FREE,
+            self.origin[0],
+            self.origin[1],
+            self.resolution,
+            v.x,
+            v.y,
+            v.heading,
+            v.params.half_length,
+            v.params.half_width,
         )
-        if cells.shape[0]:
-            r, c = cells[:, 0], cells[:, 1]
-            sub = self.local[r, c]
-            self.local[r, c] = np.where(sub == K.UNKNOWN, K.FREE, sub)
 
     def _clear_self(self, t: float) -> None:
         poly = [[float(a), float(b)] for a, b in self.vehicle.footprint()]

@@ -40,4 +40,5 @@ sim:
   map_resolution: 0.5
   goal_tolerance: 0.8
   mission_period: 6.0
+  path_period: 1.0
   caution: 0.75
