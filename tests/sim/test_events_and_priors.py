@@ -62,3 +62,24 @@ def test_a_known_world_is_planned_around_from_the_start() -> None:
     assert c_blind == pytest.approx(32.0, abs=1.5)  # a straight line
     assert c_know > c_blind + 3.0  # around the wall
     assert knowing.base.shared.raw.any() and not blind.base.shared.raw[1:-1, 1:-1].any()
+
+
+def test_precedence_makes_a_robot_wait_at_its_goal() -> None:
+    sc = SimScenario.model_validate(
+        {
+            "name": "wait",
+            "world": {"size": [40, 20]},
+            "robots": [
+                {"name": "R1", "position": [3, 10], "kind": "omni", "speed": 1.5},
+                {"name": "R2", "position": [30, 5], "kind": "omni", "speed": 1.5},
+            ],
+            "goals": [{"name": "G1", "position": [36, 15]}, {"name": "G2", "position": [33, 5]}],
+            "mission": "R1(G1) -> R2(G2)",
+        }
+    )
+    res = Simulation(sc, record_frames=False).run()
+    assert res.completed
+    reached = {g["goal"]: g["time"] for g in res.summary["goals_reached"]}
+    assert reached["G1"] <= reached["G2"]
+    waits = [e for e in res.events if e["event"] == "waiting"]
+    assert waits and waits[0]["robot"] == "R2" and waits[0]["time"] < reached["G1"]
