@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -159,3 +160,35 @@ def test_bad_input() -> None:
     with pytest.raises(ValueError, match="off the map"):
         prov.apply(Changes.of({(4, 4): 2.0}))
     assert prov.planner("G").goal == (0, 0)
+
+
+def test_robot_path_has_the_robot_to_goal_cost() -> None:
+    grid, prov = make()
+    for r in prov.robots:
+        for g in prov.goals:
+            path = prov.robot_path(r, g)
+            assert path[0] == prov.robot_cell(r) and path[-1] == prov.goal_cell(g)
+            cost = sum(
+                grid.resolution
+                * math.hypot(a[0] - b[0], a[1] - b[1])
+                * (grid.costs[a] + grid.costs[b])
+                / 2
+                for a, b in itertools.pairwise(path)
+            )
+            assert close(cost, prov.robot_to_goal(r, g))
+
+
+def test_robot_path_escapes_an_obstacle_cell_first() -> None:
+    costs = np.ones((6, 8))
+    costs[2:5, 2:5] = INF
+    grid = GridMap(costs)
+    prov = GridCostProvider(grid, {"G": (7.5, 0.5)}, {"R": (3.5, 3.5)})
+    path = prov.robot_path("R", "G")
+    assert path[0] == (3, 3) and grid.traversable(path[1]) and path[-1] == (0, 7)
+    escape = math.hypot(path[1][0] - 3, path[1][1] - 3)
+    rest = prov.planner("G").cost_to_goal(path[1])
+    assert close(escape + rest, prov.robot_to_goal("R", "G"))
+    walled = costs.copy()
+    walled[:, 6] = INF
+    prov = GridCostProvider(GridMap(walled), {"G": (7.5, 0.5)}, {"R": (3.5, 3.5)})
+    assert prov.robot_path("R", "G") == []

@@ -10,7 +10,7 @@ import pytest
 from grammps.paths import _kernels, _reference
 from grammps.paths.dstar import DStarLite
 from grammps.paths.grid import Changes, GridMap
-from grammps.paths.votes import arc_cells, curvature_fan, heading_votes, votes
+from grammps.paths.votes import arc_cells, arc_votes, curvature_fan, heading_votes, votes
 
 INF = math.inf
 
@@ -172,3 +172,59 @@ def test_bad_arguments() -> None:
         votes(p, (math.inf, 1.5, 0.0), [0.0], 1.0, grid)
     with pytest.raises(ValueError, match="scale"):
         votes(p, (1.5, 1.5, 0.0), [0.0, 1.0], 1.0, grid, scale=0.0)
+
+
+def test_arc_votes_equal_lengths_match_votes_and_heading_votes() -> None:
+    rng = np.random.default_rng(5)
+    costs = rng.choice([1.0, 1.0, 2.0, INF], size=(20, 20), p=[0.5, 0.3, 0.1, 0.1])
+    costs[8:12, 8:12] = 1.0
+    grid = GridMap(costs, resolution=0.5)
+    p = DStarLite(grid, (19, 19) if math.isfinite(costs[19, 19]) else (10, 10))
+    pose = (5.1, 4.9, 0.7)
+    ks = curvature_fan(0.8, 9)
+    want = votes(p, pose, ks, 2.5, grid, scale=3.0)
+    got = arc_votes(p, pose[:2], np.full(9, pose[2]), ks, np.full(9, 2.5), grid, scale=3.0)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+    np.testing.assert_array_equal(got[~np.isnan(got)], want[~np.isnan(want)])
+    hs = np.linspace(-3.0, 3.0, 7)
+    want = heading_votes(p, pose[:2], hs, 1.5, grid)
+    got = arc_votes(p, pose[:2], hs, np.zeros(7), np.full(7, 1.5), grid)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+    np.testing.assert_array_equal(got[~np.isnan(got)], want[~np.isnan(want)])
+
+
+def test_arc_votes_mixed_lengths_follow_the_definition() -> None:
+    """Arcs of different lengths are normalised together; each one's mean is its own."""
+    grid = GridMap(np.ones((3, 12)))
+    p = DStarLite(grid, (1, 11))
+    # east 2 m (cells 4.5..6.5), west 1 m (4.5..3.5), east 1 m
+    v = arc_votes(p, (4.5, 1.5), [0.0, math.pi, 0.0], [0.0, 0.0, 0.0], [2.0, 1.0, 1.0], grid)
+    g = {c: p.cost_to_goal((1, c)) for c in range(12)}
+    east2 = (0.5 * g[4] + g[5] + 0.5 * g[6]) / 2.0
+    west1 = (0.5 * g[4] + 0.5 * g[3]) / 1.0
+    east1 = (0.5 * g[4] + 0.5 * g[5]) / 1.0
+    best, worst = min(east2, west1, east1), max(east2, west1, east1)
+    want = [1.0 - 2.0 * (a - best) / (worst - best) for a in (east2, west1, east1)]
+    assert v.tolist() == pytest.approx(want)
+    # a car backing up along curvature k from heading h traces heading h + pi, curvature -k
+    grid = GridMap(np.ones((12, 12)))
+    p = DStarLite(grid, (0, 0))
+    k = 0.4
+    back = arc_votes(p, (6.0, 6.0), [0.3 + math.pi, 0.3], [-k, k], [2.0, 4.0], grid)
+    cells, _ = arc_cells((6.0, 6.0, 0.3 + math.pi), -k, 2.0, grid)
+    # a bicycle backing up s = 2 along curvature k: its heading becomes h - k s
+    s = 2.0
+    x = 6.0 + (math.sin(0.3 - k * s) - math.sin(0.3)) / k
+    y = 6.0 - (math.cos(0.3 - k * s) - math.cos(0.3)) / k
+    assert tuple(cells[-1]) == grid.world_to_cell((x, y))
+    assert back[0] == 1.0 and back[1] == -1.0  # backing off towards (0, 0) is better
+
+
+def test_arc_votes_bad_arguments() -> None:
+    grid = GridMap(np.ones((3, 3)))
+    p = DStarLite(grid, (0, 0))
+    with pytest.raises(ValueError, match="same length"):
+        arc_votes(p, (1.5, 1.5), [0.0, 1.0], [0.0], [1.0, 1.0], grid)
+    with pytest.raises(ValueError, match="length"):
+        arc_votes(p, (1.5, 1.5), [0.0, 1.0], [0.0, 0.0], [1.0, 0.0], grid)
+    assert arc_votes(p, (1.5, 1.5), [], [], [], grid).shape == (0,)

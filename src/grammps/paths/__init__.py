@@ -24,6 +24,7 @@ from grammps.paths.processing import reduce_resolution as reduce_resolution
 from grammps.paths.provider import GridCostProvider as GridCostProvider
 from grammps.paths.startup import warmup as warmup
 from grammps.paths.votes import arc_cells as arc_cells
+from grammps.paths.votes import arc_votes as arc_votes
 from grammps.paths.votes import curvature_fan as curvature_fan
 from grammps.paths.votes import heading_votes as heading_votes
 from grammps.paths.votes import votes as votes
@@ -41,6 +42,7 @@ __all__ = [
     "ScenProblem",
     "add_caution",
     "arc_cells",
+    "arc_votes",
     "curvature_fan",
     "diff",
     "grid_edges",

@@ -176,6 +176,27 @@ class GridCostProvider:
         """The cell of a goal."""
         return self._goal(goal)
 
+    def robot_path(self, robot: str, goal: str) -> list[Cell]:
+        """A cheapest path of cells from the robot's cell to the goal's (``[]``: none).
+
+        Its cost is :meth:`robot_to_goal`: a robot on an obstacle cell first steps (in a
+        straight line) to the traversable cell it escapes to, so the path starts
+        ``[robot cell, escape cell, ...]``.
+        """
+        cell = self._robot(robot)
+        table = self._table(goal)
+        best: tuple[float, Cell] | None = None
+        for c, d in self._escape_of(cell):
+            v = d + table[c]
+            if math.isfinite(v) and (best is None or v < best[0]):
+                best = (v, c)
+        if best is None:
+            return []
+        path = self._planners[goal].path_from(best[1])
+        if not path or best[1] == cell:
+            return path
+        return [cell, *path]
+
     # ------------------------------------------------------------------ TravelCosts
 
     def robot_to_goal(self, robot: str, goal: str) -> float:

@@ -20,6 +20,8 @@ average — arcs are judged by where they lead out to. An arc that never leaves 
 vetoed.
 
 Omnidirectional robots use :func:`heading_votes`: straight segments in several headings.
+:func:`arc_votes` takes any fan: each arc with its own starting heading, curvature and length
+(a car's arc set, forward arcs and shorter backward ones, voted on and normalised together).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from grammps.paths import _kernels as K
 from grammps.paths.dstar import PathPlanner
 from grammps.paths.grid import GridMap
 
-__all__ = ["arc_cells", "curvature_fan", "heading_votes", "votes"]
+__all__ = ["arc_cells", "arc_votes", "curvature_fan", "heading_votes", "votes"]
 
 FArr = npt.NDArray[np.float64]
 IArr = npt.NDArray[np.int64]
@@ -93,17 +95,43 @@ def arc_cells(
     return np.stack([r, c], axis=1), ln
 
 
+def _fan_cells_lengths(
+    x: float, y: float, thetas: FArr, kappas: FArr, lengths: FArr, grid: GridMap
+) -> tuple[IArr, IArr, FArr, IArr]:
+    """:func:`_fan_cells` with a length per arc: one kernel call per distinct length, the
+    arcs' cells put back in the arcs' order."""
+    uniq = np.unique(lengths)
+    if uniq.shape[0] == 1:
+        return _fan_cells(x, y, thetas, kappas, float(uniq[0]), grid)
+    n = thetas.shape[0]
+    rs: list[IArr] = [np.zeros(0, dtype=np.int64)] * n
+    cs: list[IArr] = [np.zeros(0, dtype=np.int64)] * n
+    ls: list[FArr] = [np.zeros(0)] * n
+    for length in uniq.tolist():
+        idx = np.flatnonzero(lengths == length)
+        r, c, ln, st = _fan_cells(x, y, thetas[idx], kappas[idx], length, grid)
+        for j, i in enumerate(idx.tolist()):
+            a, b = int(st[j]), int(st[j + 1])
+            rs[i], cs[i], ls[i] = r[a:b], c[a:b], ln[a:b]
+    starts = np.zeros(n + 1, dtype=np.int64)
+    starts[1:] = np.cumsum([a.shape[0] for a in rs])
+    return np.concatenate(rs), np.concatenate(cs), np.concatenate(ls), starts
+
+
 def _votes(
     planner: PathPlanner,
     x: float,
     y: float,
     thetas: FArr,
     kappas: FArr,
-    length: float,
+    length: float | FArr,
     grid: GridMap,
     scale: float | None,
 ) -> FArr:
-    rr, cc, ln, starts = _fan_cells(x, y, thetas, kappas, length, grid)
+    if isinstance(length, np.ndarray):
+        rr, cc, ln, starts = _fan_cells_lengths(x, y, thetas, kappas, length, grid)
+    else:
+        rr, cc, ln, starts = _fan_cells(x, y, thetas, kappas, length, grid)
     n = thetas.shape[0]
     counted = np.zeros(rr.shape, dtype=np.uint8)
     veto_u8 = np.zeros(n, dtype=np.uint8)
@@ -184,3 +212,40 @@ def heading_votes(
     x, y = (float(v) for v in position)
     thetas = np.atleast_1d(np.asarray(headings, dtype=np.float64))
     return _votes(planner, x, y, thetas, np.zeros(thetas.shape), length, grid, scale)
+
+
+def arc_votes(
+    planner: PathPlanner,
+    position: tuple[float, float],
+    headings: npt.ArrayLike,
+    curvatures: npt.ArrayLike,
+    lengths: npt.ArrayLike,
+    grid: GridMap,
+    *,
+    scale: float | None = None,
+) -> FArr:
+    """:func:`votes` for any fan of arcs: arc ``i`` leaves ``position`` in world heading
+    ``headings[i]`` (radians), turns with ``curvatures[i]`` and is ``lengths[i]`` long.
+
+    All arcs are normalised together (see the module docstring). A car backing up along
+    curvature ``k`` from heading ``h`` traces the arc of heading ``h + pi`` and curvature
+    ``-k``.
+
+    >>> from grammps.paths.dstar import DStarLite
+    >>> grid = GridMap(np.ones((3, 10)))
+    >>> v = arc_votes(DStarLite(grid, (1, 9)), (4.5, 1.5), [0.0, math.pi], [0.0, 0.0],
+    ...               [2.0, 1.0], grid)
+    >>> v.tolist()
+    [1.0, -1.0]
+    """
+    x, y = (float(v) for v in position)
+    thetas = np.atleast_1d(np.asarray(headings, dtype=np.float64))
+    kappas = np.atleast_1d(np.asarray(curvatures, dtype=np.float64))
+    lens = np.atleast_1d(np.asarray(lengths, dtype=np.float64))
+    if not (thetas.shape == kappas.shape == lens.shape) or thetas.ndim != 1:
+        raise ValueError("arc_votes: headings, curvatures and lengths must have the same length")
+    if thetas.shape[0] == 0:
+        return np.zeros(0)
+    if not np.isfinite(lens).all() or (lens <= 0).any():
+        raise ValueError("arc length must be finite and > 0")
+    return _votes(planner, x, y, thetas, kappas, lens, grid, scale)
