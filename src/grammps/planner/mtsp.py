@@ -48,6 +48,7 @@ from grammps.mission.metric import Metric
 from grammps.planner import _kernels as K
 
 __all__ = [
+    "ILS_SUM_WEIGHT",
     "MAX_EXACT_MTSP",
     "EndTable",
     "Method",
@@ -91,8 +92,8 @@ class SearchParams:
         Probability of a ruin-and-recreate kick (else a segment exchange inside a route).
         ``None``: 0.5 for one robot, 1.0 for several.
     ruin_fraction, ruin_length
-        At most ``max(ruin_fraction * n + 1, min(n / 2, 8))`` goals are removed per kick, in strings of at most
-        ``ruin_length`` (also the longest segment of an exchange kick).
+        At most ``max(ruin_fraction * n + 1, min(n / 2, 8))`` goals are removed per kick, in
+        strings of at most ``ruin_length`` (also the longest segment of an exchange kick).
     blink
         Probability of skipping an insertion place when recreating.
     sum_weight
