@@ -91,11 +91,12 @@ class Instance:
 
 
 def data_dir() -> Path:
-    """``$GRAMMPS_DATA_DIR`` or ``<repo>/../shared/data``."""
+    """``$GRAMMPS_DATA_DIR``, else ``<repo>/../shared/data``, else ``/work/shared/data``."""
     env = os.environ.get("GRAMMPS_DATA_DIR")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[1].parent / "shared" / "data"
+    beside = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+    return beside if beside.exists() else Path("/work/shared/data")
 
 
 def read_tsplib(path: Path) -> npt.NDArray[np.float64]:

@@ -32,7 +32,10 @@ from scipy.sparse.csgraph import dijkstra
 
 from grammps.paths import DStarLite, GridMap, grid_edges, read_map, warmup
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "movingai"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _data
+
+DATA = _data.data_dir() / "movingai"
 
 
 def interleaved(fns: list, repeat: int) -> tuple[list[float], list[object]]:  # type: ignore[type-arg]

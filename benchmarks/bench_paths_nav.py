@@ -34,7 +34,10 @@ from scipy.sparse.csgraph import dijkstra
 from grammps.paths import Changes, DStarLite, GridMap, grid_edges, read_map, warmup
 from grammps.paths import _kernels as K
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "movingai"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _data
+
+DATA = _data.data_dir() / "movingai"
 INF = math.inf
 
 

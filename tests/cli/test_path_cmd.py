@@ -8,9 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from data_dir import DATA_DIR
 from grammps.cli import main
 
-MOVINGAI = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "movingai"
+MOVINGAI = DATA_DIR / "movingai"
 DEN = str(MOVINGAI / "den520d.map")
 
 

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import itertools
 import math
-from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
+from data_dir import DATA_DIR
 from grammps.paths._reference import moves
 from grammps.paths.grid import Cell, GridMap
 
-#: the shared data directory, ``../shared/data`` from the repository
-DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
+#: the shared data directory (see ``tests/data_dir.py``)
+DATA = DATA_DIR
 MOVINGAI = DATA / "movingai"
 
 

@@ -6,7 +6,6 @@ import doctest
 import functools
 import itertools
 import math
-import os
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -14,6 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from data_dir import DATA_DIR
 from grammps.errors import InputError
 from grammps.mission.metric import Metric
 from grammps.planner import _kernels
@@ -498,8 +498,7 @@ def test_compiled_and_python_kernels_search_identically() -> None:
 
 @pytest.mark.slow
 @pytest.mark.skipif(
-    not (Path(__file__).resolve().parents[3] / "shared" / "data" / "tsp").exists()
-    and "GRAMMPS_DATA_DIR" not in os.environ,
+    not (DATA_DIR / "tsp").exists(),
     reason="benchmark data not available",
 )
 def test_eil51_three_robots_within_one_percent() -> None:

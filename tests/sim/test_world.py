@@ -9,12 +9,13 @@ import pytest
 import yaml
 from PIL import Image
 
+from data_dir import DATA_DIR
 from grammps.errors import InputError
 from grammps.paths.grid import GridMap
 from grammps.sim.scenario import SimScenario
 from grammps.sim.world import build_prior, build_world
 
-DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
+DATA = DATA_DIR
 
 
 def _scenario(tmp_path: Path, **world: object) -> SimScenario:
