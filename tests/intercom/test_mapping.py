@@ -5,9 +5,17 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
-from grammps.intercom.mapping import MapPublisher, SharedMap, cells_in_polygon, reduce_resolution
+from grammps.intercom.mapping import (
+    MapPublisher,
+    SharedMap,
+    cells_in_polygon,
+    obstacle_map,
+    process_raw,
+)
 from grammps.intercom.messages import ClearFootprint, MapUpdate
+from grammps.paths.processing import ProcessingParams, add_caution, grow_obstacles
 
 
 def _shared() -> SharedMap:
@@ -16,14 +24,15 @@ def _shared() -> SharedMap:
     )
 
 
-def test_reduce_resolution_any_fine_obstacle_makes_an_obstacle() -> None:
+def test_publisher_reduces_any_fine_obstacle_to_an_obstacle() -> None:
     fine = np.zeros((5, 7), dtype=bool)
     fine[4, 6] = True  # in the last, clipped block
     fine[0, 1] = True
-    cells, obst = reduce_resolution(fine, np.arange(3 * 4), 2)
-    got = {tuple(c): bool(o) for c, o in zip(cells.tolist(), obst.tolist(), strict=True)}
-    assert got[(2, 3)] and got[(0, 0)]
-    assert sum(got.values()) == 2
+    pub = MapPublisher("R1", (3, 4), 2)
+    upd = pub.update(fine, np.arange(3 * 4), 0.0)
+    assert upd is not None
+    assert sorted(map(tuple, upd.cells)) == [(0, 0), (2, 3)] and all(upd.obstacle)
+    assert pub.claimed.sum() == 2
 
 
 def test_growth_and_caution_in_the_change_list() -> None:
@@ -31,9 +40,40 @@ def test_growth_and_caution_in_the_change_list() -> None:
     ch = m.apply(MapUpdate("R1", 0.0, cells=[[5, 5]], obstacle=[True]))
     costs = dict(zip(map(tuple, ch.cells.tolist()), ch.costs.tolist(), strict=True))
     assert math.isinf(costs[(5, 5)]) and math.isinf(costs[(5, 6)]) and math.isinf(costs[(6, 6)])
-    assert 1.0 < costs[(5, 7)] < 3.0  # caution zone
-    assert (5, 9) not in costs
+    assert costs[(5, 7)] == 3.0  # caution zone
+    assert (5, 8) not in costs and (5, 9) not in costs
     assert np.array_equal(m.grid.costs, m.costs)
+
+
+def test_costs_are_the_paths_processing_of_the_claims() -> None:
+    """Claims and retractions in any order: the windowed costs equal growing and adding
+    caution to the whole raw map with grammps.paths, and the change lists add up."""
+    rng = np.random.default_rng(7)
+    for grow, caution, res in [(1.0, 1.0, 1.0), (0.4, 0.75, 0.5), (1.0, 0.0, 0.5), (2.2, 1.5, 1.0)]:
+        m = SharedMap(
+            (30, 25), (-3.0, 2.0), res, ["R1", "R2"], grow=grow, caution=caution, caution_cost=2.5
+        )
+        params = ProcessingParams(grow + res / 2, caution, 2.5)
+        held = np.ones((30, 25))
+        for i in range(12):
+            k = int(rng.integers(1, 15))
+            cells = np.stack([rng.integers(0, 30, k), rng.integers(0, 25, k)], axis=1)
+            sender = "R1" if i % 3 else "R2"
+            if i % 5 == 4:
+                poly = [[-3 + 10 * res, 2 + 10 * res], [-3 + 18 * res, 2 + 10 * res],
+                        [-3 + 18 * res, 2 + 16 * res]]  # fmt: skip
+                ch = m.clear(ClearFootprint(sender, float(i), polygon=poly))
+            else:
+                obst = rng.random(k) < 0.7
+                ch = m.apply(
+                    MapUpdate(sender, float(i), cells=cells.tolist(), obstacle=obst.tolist())
+                )
+            held[ch.rows, ch.cols] = ch.costs
+            raw = obstacle_map(m.raw != 0, m.origin, res)
+            want = add_caution(grow_obstacles(raw, params.grow_radius), caution, 2.5).costs
+            assert np.array_equal(m.costs, want)
+            assert np.array_equal(process_raw(raw, m.params).costs, want)
+            assert np.array_equal(held, m.costs)
 
 
 def test_claims_are_per_sender() -> None:
@@ -73,6 +113,11 @@ def test_every_receiver_of_the_same_messages_holds_the_same_map() -> None:
         a.apply(msg)
         b.apply(msg)
     assert np.array_equal(a.costs, b.costs)
+
+
+def test_bad_sender() -> None:
+    with pytest.raises(ValueError, match="unknown sender"):
+        _shared().apply(MapUpdate("R9", 0.0, cells=[[1, 1]], obstacle=[True]))
 
 
 def test_publisher_sends_only_changes() -> None:

@@ -3,7 +3,8 @@
 from grammps.intercom.mapping import MapPublisher as MapPublisher
 from grammps.intercom.mapping import SharedMap as SharedMap
 from grammps.intercom.mapping import cells_in_polygon as cells_in_polygon
-from grammps.intercom.mapping import reduce_resolution as reduce_resolution
+from grammps.intercom.mapping import obstacle_map as obstacle_map
+from grammps.intercom.mapping import process_raw as process_raw
 from grammps.intercom.messages import ArcSet as ArcSet
 from grammps.intercom.messages import Assignment as Assignment
 from grammps.intercom.messages import ClearFootprint as ClearFootprint
@@ -39,5 +40,6 @@ __all__ = [
     "Votes",
     "cells_in_polygon",
     "message_from_dict",
-    "reduce_resolution",
+    "obstacle_map",
+    "process_raw",
 ]

@@ -1,21 +1,27 @@
-"""Map exchange: resolution reduction, obstacle growth and caution zones, change lists.
+"""Map exchange: per-robot obstacle claims over the map processing of :mod:`grammps.paths`.
 
 The pipeline from a robot's sensor to every path planner:
 
 1. the robot's perception marks cells of its fine local map free or obstacle;
-2. :func:`reduce_resolution` turns the fine blocks that changed into shared-map cells (a cell is
-   an obstacle when any fine cell in it is);
-3. :class:`MapPublisher` sends, as a :class:`~grammps.intercom.messages.MapUpdate`, only the
-   cells whose state differs from what this robot said before;
-4. each receiver's :class:`SharedMap` records the claim, grows obstacles by the vehicles'
-   half-width, surrounds them with a caution zone, and returns the cost change list
-   (:class:`grammps.paths.grid.Changes`) for its path planners.
+2. :class:`MapPublisher` reduces the fine blocks that changed to shared-map cells
+   (:func:`grammps.paths.processing.reduce_resolution`: a cell is an obstacle when any fine cell
+   in it is) and sends, as a :class:`~grammps.intercom.messages.MapUpdate`, only the cells
+   whose state differs from what this robot said before;
+3. each receiver's :class:`SharedMap` records the claim and derives the planning costs with
+   :func:`~grammps.paths.processing.grow_obstacles` and
+   :func:`~grammps.paths.processing.add_caution`, and the cost change list for its path
+   planners with :func:`~grammps.paths.processing.diff` (a
+   :class:`grammps.paths.grid.Changes`).
 
-Claims are kept per sender: a cell is an obstacle while some robot (or the prior) says so, and
-a robot retracts only its own claims. So a robot that glimpses half a cell cannot erase what
-another robot saw in the other half, and every receiver that gets the same messages holds the
-same map. :class:`~grammps.intercom.messages.ClearFootprint` removes every claim under a robot
-that is leaving (it had been mapped by the others while it stood still).
+What the Intercom adds to :mod:`grammps.paths` is the claims. They are kept per sender: a cell
+is an obstacle while some robot (or the prior) says so, and a robot retracts only its own
+claims. So a robot that glimpses half a cell cannot erase what another robot saw in the other
+half, and every receiver that gets the same messages holds the same map.
+:class:`~grammps.intercom.messages.ClearFootprint` removes every claim under a robot that is
+leaving (it had been mapped by the others while it stood still). That is also why the shared
+map does not use :func:`~grammps.paths.processing.process_perception`, which only ever adds
+obstacles: here obstacles are also taken back, and the costs around them are derived again
+(only in the window that a change can reach).
 """
 
 from __future__ import annotations
@@ -26,11 +32,17 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from grammps.intercom import _kernels as K
 from grammps.intercom.messages import ClearFootprint, MapUpdate
 from grammps.paths.grid import Changes, GridMap
+from grammps.paths.processing import (
+    ProcessingParams,
+    add_caution,
+    diff,
+    grow_obstacles,
+    reduce_resolution,
+)
 
-__all__ = ["MapPublisher", "SharedMap", "cells_in_polygon", "reduce_resolution"]
+__all__ = ["MapPublisher", "SharedMap", "cells_in_polygon", "obstacle_map", "process_raw"]
 
 BArr = npt.NDArray[np.bool_]
 IArr = npt.NDArray[np.int64]
@@ -40,27 +52,17 @@ FArr = npt.NDArray[np.float64]
 PRIOR_BIT = 62
 
 
-def reduce_resolution(fine_obstacle: BArr, blocks: IArr, factor: int) -> tuple[IArr, BArr]:
-    """Shared-map cells for some fine blocks: ``(cells (k, 2), obstacle (k,))``.
+def obstacle_map(
+    obstacle: BArr, origin: tuple[float, float] = (0.0, 0.0), resolution: float = 1.0
+) -> GridMap:
+    """A :class:`GridMap` of free cells (cost 1) and obstacles (``inf``) from a boolean mask."""
+    return GridMap(np.where(np.asarray(obstacle, dtype=bool), math.inf, 1.0), origin, resolution)
 
-    ``blocks`` are flat block indexes ``br * ceil(cols / factor) + bc``; block ``(br, bc)``
-    covers fine rows ``br * factor ...`` and columns ``bc * factor ...`` (the last ones may be
-    cut by the map's edge). A block is an obstacle when any of its fine cells is.
 
-    >>> fine = np.zeros((4, 4), dtype=bool); fine[3, 0] = True
-    >>> reduce_resolution(fine, np.array([0, 1, 2, 3]), 2)[1].tolist()
-    [False, False, True, False]
-    """
-    rows, cols = fine_obstacle.shape
-    bcols = -(-cols // factor)
-    b = np.asarray(blocks, dtype=np.int64)
-    br, bc = b // bcols, b % bcols
-    off = np.arange(factor)
-    rr = br[:, None, None] * factor + off[None, :, None]
-    cc = bc[:, None, None] * factor + off[None, None, :]
-    valid = (rr < rows) & (cc < cols)
-    vals = fine_obstacle[np.minimum(rr, rows - 1), np.minimum(cc, cols - 1)] & valid
-    return np.stack([br, bc], axis=1), vals.any(axis=(1, 2))
+def process_raw(raw: GridMap, params: ProcessingParams) -> GridMap:
+    """The planning map of a raw obstacle map: obstacles grown, then the caution zone."""
+    grown = grow_obstacles(raw, params.grow_radius)
+    return add_caution(grown, params.caution_width, params.caution_cost)
 
 
 def cells_in_polygon(
@@ -104,7 +106,7 @@ def cells_in_polygon(
 
 
 class SharedMap:
-    """The shared map as one receiver holds it: per-sender obstacle claims and grown costs.
+    """The shared map as one receiver holds it: per-sender obstacle claims and planning costs.
 
     Parameters
     ----------
@@ -114,10 +116,14 @@ class SharedMap:
         Names of the robots that may send claims (at most 62).
     grow
         Obstacles are grown by this many metres (the widest vehicle's half-width): cells whose
-        centre is closer than ``grow + resolution / 2`` to an obstacle cell's centre are
-        impassable.
+        centre is within ``grow + resolution / 2`` of an obstacle cell's centre are impassable
+        (the half cell stands for the obstacle cell's own extent).
     caution, caution_cost
-        Width (metres) of the caution zone beyond, and the cost at its inner edge.
+        Width (metres) of the caution zone beyond the grown obstacles, and the cost of its
+        cells.
+
+    The costs are always :func:`process_raw` of :attr:`raw` (the claimed obstacles); they are
+    derived again only in the window a change can reach.
     """
 
     def __init__(
@@ -137,19 +143,19 @@ class SharedMap:
         self.origin = origin
         self.resolution = resolution
         self.bits = {s: i for i, s in enumerate(senders)}
-        self._grow = grow / resolution + 0.5
-        self._caution = caution / resolution
-        self._caution_cost = caution_cost
+        self.params = ProcessingParams(
+            grow_radius=grow + 0.5 * resolution, caution_width=caution, caution_cost=caution_cost
+        )
+        #: how far (cells) a changed raw cell can change costs
+        self._reach = math.ceil((self.params.grow_radius + caution) / resolution) + 1
         self.claims = np.zeros(shape, dtype=np.int64)
         self.raw = np.zeros(shape, dtype=np.uint8)
         self.costs = np.ones(shape)
-        self._stamp = np.zeros(shape[0] * shape[1], dtype=np.int64)
-        self._tag = 0
         self.updates = 0
 
     @property
     def grid(self) -> GridMap:
-        """The grown map as a :class:`GridMap` (a copy)."""
+        """The planning map as a :class:`GridMap` (a copy)."""
         return GridMap(self.costs, self.origin, self.resolution)
 
     def _claim(self, cells: IArr, obstacle: BArr, bit: int) -> Changes:
@@ -169,24 +175,29 @@ class SharedMap:
             return Changes.empty()
         ch = cells[changed]
         self.raw[ch[:, 0], ch[:, 1]] = raw[changed]
-        self._tag += 1
-        out = np.empty(self._stamp.shape[0], dtype=np.int64)
-        n = K.regrow(
-            self.raw,
-            self.costs,
-            np.ascontiguousarray(ch),
-            self._grow,
-            self._caution,
-            self._caution_cost,
-            self._stamp,
-            self._tag,
-            out,
-        )
         self.updates += 1
-        flat = out[:n]
-        cols = self.shape[1]
-        cells_out = np.stack([flat // cols, flat % cols], axis=1)
-        return Changes(cells_out, self.costs[cells_out[:, 0], cells_out[:, 1]])
+        return self._recost(ch)
+
+    def _window(self, lo: int, hi: int, margin: int, size: int) -> tuple[int, int]:
+        return max(0, lo - margin), min(size, hi + margin + 1)
+
+    def _recost(self, changed: IArr) -> Changes:
+        """Derive the costs again around raw cells that changed; the change list."""
+        rows, cols = self.shape
+        m = self._reach
+        # the cells whose cost may change, and the raw cells their costs depend on
+        r0, r1 = self._window(int(changed[:, 0].min()), int(changed[:, 0].max()), m, rows)
+        c0, c1 = self._window(int(changed[:, 1].min()), int(changed[:, 1].max()), m, cols)
+        R0, R1 = self._window(r0, r1 - 1, m, rows)
+        C0, C1 = self._window(c0, c1 - 1, m, cols)
+        res = self.resolution
+        ox, oy = self.origin
+        raw = obstacle_map(self.raw[R0:R1, C0:C1] != 0, (ox + C0 * res, oy + R0 * res), res)
+        new = process_raw(raw, self.params).costs[r0 - R0 : r1 - R0, c0 - C0 : c1 - C0]
+        at = (ox + c0 * res, oy + r0 * res)
+        ch = diff(GridMap(self.costs[r0:r1, c0:c1], at, res), GridMap(new, at, res))
+        self.costs[r0:r1, c0:c1] = new
+        return Changes(ch.cells + np.array([r0, c0]), ch.costs)
 
     def apply(self, update: MapUpdate) -> Changes:
         """Record a robot's claims; returns the cost change list (empty when nothing changed)."""
@@ -238,17 +249,29 @@ class MapPublisher:
         self.claimed = np.zeros(shape, dtype=bool)
 
     def update(self, fine_obstacle: BArr, blocks: IArr, time: float) -> MapUpdate | None:
-        """The update for the fine blocks that changed (None when no claim changes)."""
+        """The update for the fine blocks that changed (None when no claim changes).
+
+        ``blocks`` are flat block indexes ``br * ceil(cols / factor) + bc`` of the fine map
+        ``fine_obstacle``; block ``(br, bc)`` is shared-map cell ``(br, bc)``.
+        """
         if blocks.shape[0] == 0:
             return None
-        cells, obst = reduce_resolution(fine_obstacle, blocks, self.factor)
-        r, c = cells[:, 0], cells[:, 1]
-        inside = (r < self.claimed.shape[0]) & (c < self.claimed.shape[1])
+        f = self.factor
+        bcols = -(-fine_obstacle.shape[1] // f)
+        b = np.asarray(blocks, dtype=np.int64)
+        br, bc = b // bcols, b % bcols
+        r0, c0 = int(br.min()), int(bc.min())
+        r1, c1 = int(br.max()) + 1, int(bc.max()) + 1
+        window = obstacle_map(fine_obstacle[r0 * f : r1 * f, c0 * f : c1 * f])
+        coarse = reduce_resolution(window, f).costs
+        cells = np.stack([br, bc], axis=1)
+        obst = np.isinf(coarse[br - r0, bc - c0])
+        inside = (br < self.claimed.shape[0]) & (bc < self.claimed.shape[1])
         cells, obst = cells[inside], obst[inside]
-        diff = self.claimed[cells[:, 0], cells[:, 1]] != obst
-        if not diff.any():
+        changed = self.claimed[cells[:, 0], cells[:, 1]] != obst
+        if not changed.any():
             return None
-        cells, obst = cells[diff], obst[diff]
+        cells, obst = cells[changed], obst[changed]
         self.claimed[cells[:, 0], cells[:, 1]] = obst
         return MapUpdate(self.robot, time, cells=cells.tolist(), obstacle=obst.tolist())
 

@@ -28,10 +28,11 @@ import numpy as np
 import numpy.typing as npt
 
 from grammps.errors import InputError
-from grammps.intercom.mapping import SharedMap, reduce_resolution
+from grammps.intercom.mapping import SharedMap, obstacle_map
 from grammps.intercom.transport import InProcessTransport, Transport
 from grammps.mission.metric import Metric
 from grammps.mission.parser import parse_mission
+from grammps.paths.processing import reduce_resolution
 from grammps.planner import PlannerParams
 from grammps.sim import _kernels as K
 from grammps.sim.base import BaseStation
@@ -209,10 +210,8 @@ class Simulation:
             caution=p.caution,
             caution_cost=p.caution_cost,
         )
-        blocks = np.arange(cshape[0] * cshape[1], dtype=np.int64)
-        cells, obst = reduce_resolution(prior_fine, blocks, f)
-        prior_coarse = np.zeros(cshape, dtype=bool)
-        prior_coarse[cells[:, 0], cells[:, 1]] = obst
+        fine = obstacle_map(prior_fine, self.world.origin, self.world.resolution)
+        prior_coarse = np.isinf(reduce_resolution(fine, f).costs)
         shared.set_prior(prior_coarse)
         self.prior_coarse = prior_coarse
         goals = {g.name: (float(g.position[0]), float(g.position[1])) for g in sc.goals}
