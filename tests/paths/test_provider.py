@@ -192,3 +192,13 @@ def test_robot_path_escapes_an_obstacle_cell_first() -> None:
     walled[:, 6] = INF
     prov = GridCostProvider(GridMap(walled), {"G": (7.5, 0.5)}, {"R": (3.5, 3.5)})
     assert prov.robot_path("R", "G") == []
+
+
+def test_settle_computes_every_cost_at_once() -> None:
+    grid, prov = make()
+    before = {g: prov.planner(g).stats.searches for g in prov.goals}
+    prov.settle()
+    after = {g: prov.planner(g).stats.searches for g in prov.goals}
+    assert all(after[g] == before[g] + 1 for g in prov.goals)
+    check(grid, prov)  # every query now is a look-up
+    assert {g: prov.planner(g).stats.searches for g in prov.goals} == after

@@ -176,6 +176,12 @@ class GridCostProvider:
         """The cell of a goal."""
         return self._goal(goal)
 
+    def settle(self) -> None:
+        """Compute every cost now (one search per goal), so that the queries until the next
+        :attr:`version` are look-ups: e.g. before a plan that runs against a clock."""
+        for goal in self._goal_cells:
+            self._table(goal)
+
     def robot_path(self, robot: str, goal: str) -> list[Cell]:
         """A cheapest path of cells from the robot's cell to the goal's (``[]``: none).
 
