@@ -46,20 +46,74 @@ def test_stops_without_a_goal() -> None:
     assert nav.tick(_view(nav, _empty(), (20.0, 20.0, 0.0), None)).speed == 0.0
 
 
-def test_follows_safe_votes() -> None:
+def _votes_for(nav: ArcNavigator, long: np.ndarray, *cuts: np.ndarray) -> np.ndarray:
+    """A vote vector over the navigator's vote arcs: the driven arcs, then the forward ones cut
+    to each of ``vote_fractions`` (vetoed unless given)."""
+    n_fwd = sum(not a.reverse for a in nav.arcs)
+    levels = list(cuts) + [np.full(n_fwd, np.nan)] * (len(nav.params.vote_fractions) - len(cuts))
+    out = np.concatenate([long, *levels])
+    assert out.shape == (len(nav.vote_arcs),)
+    return out
+
+
+def test_vote_arcs_are_the_driven_ones_then_the_forward_ones_cut() -> None:
     nav = ArcNavigator()
     arcs = nav.setup(CAR)
-    votes = np.full(len(arcs), 10.0)
+    assert arcs == nav.vote_arcs and arcs[: len(nav.arcs)] == nav.arcs
+    fwd = [a for a in nav.arcs if not a.reverse]
+    rest = arcs[len(nav.arcs) :]
+    assert len(rest) == len(fwd) * len(nav.params.vote_fractions)
+    for k, frac in enumerate(nav.params.vote_fractions):
+        for a, b in zip(fwd, rest[k * len(fwd) : (k + 1) * len(fwd)], strict=True):
+            assert (b.curvature, b.direction, b.reverse) == (a.curvature, a.direction, False)
+            assert b.length == pytest.approx(frac * a.length)
+
+
+def test_follows_safe_votes() -> None:
+    nav = ArcNavigator()
+    nav.setup(CAR)
     want = 3  # a right turn
-    votes[want] = 0.0
+    long = np.full(len(nav.arcs), -1.0)
+    long[want] = 1.0
+    cmd = nav.tick(_view(nav, _empty(), (20.0, 20.0, 0.0), (30.0, 20.0), _votes_for(nav, long)))
+    assert cmd.speed > 0 and cmd.curvature == pytest.approx(nav.arcs[want].curvature)
+
+
+def test_an_arc_the_planner_vetoes_is_judged_by_its_longest_cut() -> None:
+    nav = ArcNavigator()
+    nav.setup(CAR)
+    n = len(nav.arcs)
+    long = np.full(n, np.nan)
+    long[10] = -1.0  # the only long arc with a vote, and a bad one
+    half = np.full(n - 3, -1.0)
+    half[2] = 1.0  # the half of a right turn leads the right way
+    votes = _votes_for(nav, long, half)
     cmd = nav.tick(_view(nav, _empty(), (20.0, 20.0, 0.0), (30.0, 20.0), votes))
-    assert cmd.speed > 0 and cmd.curvature == pytest.approx(arcs[want].curvature)
+    assert nav.chosen == 2 and cmd.curvature == pytest.approx(nav.arcs[2].curvature)
+    # vetoed at full and half length, the quarter decides
+    quarter = np.full(n - 3, -1.0)
+    quarter[12] = 1.0
+    nav = ArcNavigator()
+    nav.setup(CAR)
+    votes = _votes_for(nav, np.full(n, np.nan), np.full(n - 3, np.nan), quarter)
+    nav.tick(_view(nav, _empty(), (20.0, 20.0, 0.0), (30.0, 20.0), votes))
+    assert nav.chosen == 12
+
+
+def test_every_arc_vetoed_falls_back_to_the_goal_direction() -> None:
+    nav = ArcNavigator()
+    nav.setup(OMNI)
+    votes = np.full(len(nav.vote_arcs), np.nan)
+    cmd = nav.tick(_view(nav, _empty(), (20.0, 20.0, 0.0), (20.0, 30.0), votes))
+    assert cmd.speed > 0 and cmd.direction == pytest.approx(math.pi / 2, abs=0.25)
 
 
 def test_never_takes_a_vetoed_arc() -> None:
     nav = ArcNavigator()
-    arcs = nav.setup(CAR)
-    votes = np.array([0.0 if abs(a.curvature) < 1e-9 and not a.reverse else 5.0 for a in arcs])
+    nav.setup(CAR)
+    arcs = nav.arcs
+    long = np.array([1.0 if abs(a.curvature) < 1e-9 and not a.reverse else 0.0 for a in arcs])
+    votes = _votes_for(nav, long)
     far = _empty()
     far[76:84, 116:120] = K.OBSTACLE  # a post 9 m ahead: the straight arc is safe for now
     cmd = nav.tick(_view(nav, far, (20.0, 20.0, 0.0), (40.0, 20.0), votes))
@@ -73,6 +127,24 @@ def test_never_takes_a_vetoed_arc() -> None:
     straight = next(i for i, a in enumerate(arcs) if a.curvature == 0.0 and not a.reverse)
     assert nav.chosen != straight
     assert cmd.speed <= 0.0 or cmd.curvature != 0.0
+
+
+def test_threading_a_gap_slows_down() -> None:
+    """An arc clear all the way between obstacles that block its neighbours early: the body
+    sweeps more between samples than they show, so the car goes slowly."""
+    nav = ArcNavigator()
+    nav.setup(CAR)
+    long = np.array([1.0 if abs(a.curvature) < 1e-9 and not a.reverse else -1.0 for a in nav.arcs])
+    votes = _votes_for(nav, long)
+    open_cmd = nav.tick(_view(nav, _empty(), (20.0, 20.0, 0.0), (40.0, 20.0), votes, speed=2.0))
+    gap = _empty()
+    gap[68:73, 92:] = K.OBSTACLE  # walls 1.75 m right and left of the centre line, from 3 m on
+    gap[88:93, 92:] = K.OBSTACLE
+    nav = ArcNavigator()
+    nav.setup(CAR)
+    cmd = nav.tick(_view(nav, gap, (20.0, 20.0, 0.0), (40.0, 20.0), votes, speed=2.0))
+    assert nav.arcs[nav.chosen or 0].curvature == 0.0
+    assert open_cmd.speed == CAR.max_speed and 0 < cmd.speed < open_cmd.speed
 
 
 def test_stops_or_backs_up_when_boxed_in() -> None:
@@ -104,6 +176,10 @@ def test_omni_heads_for_the_goal_without_votes() -> None:
 def test_params_validate() -> None:
     with pytest.raises(ValueError):
         ArcNavigatorParams(margin=-1.0)
+    with pytest.raises(ValueError, match="vote_fractions"):
+        ArcNavigatorParams(vote_fractions=(0.25, 0.5))
+    with pytest.raises(ValueError, match="vote_weight"):
+        ArcNavigatorParams(vote_weight=math.inf)
 
 
 class StraightToGoal:

@@ -119,3 +119,21 @@ def test_shipped_scenario_other_seeds(name: str, seed: int) -> None:
     )
     if name != "five-omni":  # which of its events show depends on the rocks
         assert needed <= {e["event"] for e in res.events}
+
+
+def _record(res: RunResult) -> tuple[dict[str, object], list[dict[str, object]]]:
+    """What ``summary.json`` and ``events.jsonl`` hold, less the wall-clock measurements."""
+    summary = {k: v for k, v in res.summary.items() if k != "wall_time"}
+    events = [{k: v for k, v in e.items() if k != "plan_seconds"} for e in res.events]
+    return json.loads(json.dumps(summary)), json.loads(json.dumps(events))
+
+
+def test_same_scenario_and_seed_give_the_same_run() -> None:
+    """The mission planner's heuristics stop by patience, not by the clock, so two runs of a
+    scenario with one seed agree exactly: events, times, distances, plans."""
+    sc = SimScenario.load(shipped_scenarios()["five-omni"])
+    first = _record(_run("five-omni"))
+    again = _record(Simulation(sc, record_frames=False).run())
+    assert first[0] == again[0]
+    assert first[1] == again[1]
+    assert sc.sim.plan_time_limit >= 1.0  # a safety cap only

@@ -124,29 +124,33 @@ class Pose(Message):
 
 @dataclass(frozen=True)
 class ArcSet(Message):
-    """The arcs a robot's navigator chooses among, in the robot's frame.
+    """The arcs a robot's navigator chooses among, as the path planners vote on them.
 
-    ``samples[a]`` lists ``[s, dx, dy]`` points along arc ``a`` (``s``: distance along it;
-    ``dx`` ahead, ``dy`` to the left). Path planners vote on these arcs.
+    ``arcs[a]`` is ``[heading, curvature, length]``: arc ``a`` leaves the robot's position in
+    the direction ``heading`` (radians from the robot's heading), turns with ``curvature``
+    (1/m, ``> 0`` towards increasing heading) and is ``length`` metres long. A car's arc
+    driven backward is the arc of heading ``pi`` and the opposite curvature.
     """
 
     type_name: ClassVar[str] = "arc_set"
-    samples: list[list[list[float]]] = field(default_factory=list)
+    arcs: list[list[float]] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
 class Votes(Message):
-    """A path planner's advice to one robot: for each arc of its :class:`ArcSet`, the cost of
-    reaching ``goal`` that way (``None``: no way). Lower is better; the navigator may ignore it.
+    """A path planner's advice to one robot: one vote per arc of its :class:`ArcSet`.
 
-    ``pose`` is the robot pose ``[x, y, heading]`` the votes were computed from.
+    The paper's votes (:func:`grammps.paths.votes.arc_votes`): in ``[-1, 1]``, higher is
+    better; ``None`` marks an arc the planner vetoes (it runs into an obstacle of the planning
+    map or off it). The navigator may ignore them. ``pose`` is the robot pose ``[x, y,
+    heading]`` the votes were computed from.
     """
 
     type_name: ClassVar[str] = "votes"
     robot: str = ""
     goal: str = ""
     pose: list[float] = field(default_factory=list)
-    costs: list[float | None] = field(default_factory=list)
+    votes: list[float | None] = field(default_factory=list)
 
 
 @dataclass(frozen=True)

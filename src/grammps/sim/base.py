@@ -5,6 +5,9 @@ over the transport and answers with assignments (mission planner) and votes (pat
 
 * Path planner cycle (:meth:`BaseStation.path_tick`): apply the cost change lists that came in,
   vote on each driving robot's arcs for the goal it is sent to, retry visits that had to wait.
+  The path planners are a :class:`grammps.paths.provider.GridCostProvider` (one D* Lite per
+  goal): it gives the mission planner its costs, and its planners give the votes
+  (:func:`grammps.paths.votes.arc_votes`).
 * Mission planner cycle (:meth:`BaseStation.mission_tick`): replan with the current costs from
   where the robots are. Reached goals were pruned when reached; a failure replans at once.
 """
@@ -34,8 +37,9 @@ from grammps.intercom.transport import Transport
 from grammps.mission.ast import Mission
 from grammps.mission.metric import Metric
 from grammps.paths.grid import Changes, GridMap
+from grammps.paths.provider import GridCostProvider
+from grammps.paths.votes import arc_votes
 from grammps.planner import EventKind, MissionPlanner, Plan, PlannerParams
-from grammps.sim.pathing import GoalPlanners, MapCosts
 
 __all__ = ["BaseStation", "route_changes"]
 
@@ -95,6 +99,10 @@ class BaseStation:
         The base's replica of the shared map (already holding the prior).
     metric, planner_params
         For the mission planner.
+    vote_scale
+        Cost difference (world units) between two arcs' mean costs to the goal that spans the
+        whole vote range (:func:`~grammps.paths.votes.arc_votes`' ``scale``); default: each
+        robot's longest arc.
     """
 
     def __init__(
@@ -109,6 +117,7 @@ class BaseStation:
         shared: SharedMap,
         metric: Metric,
         planner_params: PlannerParams,
+        vote_scale: float | None = None,
     ) -> None:
         self.mission = mission
         self.mission_text = mission_text
@@ -119,9 +128,11 @@ class BaseStation:
         self.shared = shared
         self.metric = metric
         self.planner_params = planner_params
+        self.vote_scale = vote_scale
+        self.start = dict(start)
         self.positions: dict[str, tuple[float, float]] = dict(start)
         self.poses: dict[str, Pose] = {}
-        self.arcs: dict[str, FArr] = {}
+        self.arcs: dict[str, FArr] = {}  # robot -> (arcs, 3): heading, curvature, length
         self.routes: dict[str, list[str]] = {r: [] for r in self.robots}
         self.assigned: dict[str, str | None] = {r: None for r in self.robots}
         self.waiting: dict[str, str] = {}
@@ -133,8 +144,8 @@ class BaseStation:
         self.timing = {"mission planner": 0.0, "path planners": 0.0}
         self._pending: list[Changes] = []
         self.map_cells_changed = 0
-        self.planners: GoalPlanners | None = None
-        self.costs: MapCosts
+        self.costs: GridCostProvider | None = None
+        self._grid: GridMap | None = None
         self.planner: MissionPlanner | None = None
         self.complete_time: float | None = None
 
@@ -147,10 +158,9 @@ class BaseStation:
         self.transport.subscribe("pose", self._on_pose)
         self.transport.subscribe("arcs", self._on_arcs)
         self.transport.subscribe("status", self._on_status)
-        grid = GridMap(self.shared.costs, self.shared.origin, self.shared.resolution)
-        self.planners = GoalPlanners(grid, self.goals)
-        costs = MapCosts(self.planners, self.positions, self.speeds)
-        self.costs = costs
+        grid = self.shared.grid
+        costs = GridCostProvider(grid, self.goals, self.start, self.speeds)
+        self.costs, self._grid = costs, grid
         self.planner = MissionPlanner(
             self.mission, self.robots, costs, self.metric, self.planner_params
         )
@@ -175,15 +185,12 @@ class BaseStation:
         assert isinstance(m, Pose)
         self.poses[m.sender] = m
         self.positions[m.sender] = (m.x, m.y)
+        if self.costs is not None:
+            self.costs.set_robot_position(m.sender, (m.x, m.y))
 
     def _on_arcs(self, m: Message) -> None:
         assert isinstance(m, ArcSet)
-        n = max(len(a) for a in m.samples)
-        arr = np.zeros((len(m.samples), n, 3))
-        for i, a in enumerate(m.samples):
-            arr[i, : len(a)] = a
-            arr[i, len(a) :] = a[-1]
-        self.arcs[m.sender] = arr
+        self.arcs[m.sender] = np.array(m.arcs, dtype=np.float64).reshape(-1, 3)
 
     def _on_status(self, m: Message) -> None:
         if isinstance(m, GoalArrival):
@@ -248,8 +255,12 @@ class BaseStation:
         """Plan the rest of the mission with the current costs; send the assignments."""
         assert self.planner is not None
         self._apply_pending()
+        assert self.costs is not None
         t0 = _time.perf_counter()
-        self.costs.refresh()
+        # the path planners' searches happen here, not against the mission planner's clock
+        self.costs.settle()
+        self.timing["path planners"] += _time.perf_counter() - t0
+        t0 = _time.perf_counter()
         self.planner.update_costs()
         plan = self.planner.plan()
         self.replans += 1
@@ -290,20 +301,21 @@ class BaseStation:
     # -- path planners -----------------------------------------------------------------------
 
     def _apply_pending(self) -> None:
-        if not self._pending or self.planners is None:
+        if not self._pending or self.costs is None:
             return
         t0 = _time.perf_counter()
         ch = self._pending[0]
         for more in self._pending[1:]:
             ch = ch.merge(more)
         self._pending.clear()
-        self.planners.update(ch)
+        self.costs.apply(ch)
+        self._grid = self.costs.grid
         self.map_cells_changed += len(ch)
         self.timing["path planners"] += _time.perf_counter() - t0
 
     def path_tick(self, t: float) -> None:
         """The path planners' cycle: repair after map changes, and advise the robots."""
-        assert self.planners is not None
+        assert self.costs is not None and self._grid is not None
         self._apply_pending()
         t0 = _time.perf_counter()
         for r in self.robots:
@@ -317,24 +329,47 @@ class BaseStation:
                 or r in self.waiting
             ):
                 continue
-            v = self.planners.votes(g, (pose.x, pose.y, pose.heading), self.arcs[r])
-            costs = [None if not math.isfinite(x) else float(x) for x in v.tolist()]
+            v = self.votes(r, g, (pose.x, pose.y, pose.heading))
+            votes = [None if math.isnan(x) else float(x) for x in v.tolist()]
             self.transport.publish(
                 f"votes/{r}",
-                Votes("base", t, robot=r, goal=g, pose=[pose.x, pose.y, pose.heading], costs=costs),
+                Votes("base", t, robot=r, goal=g, pose=[pose.x, pose.y, pose.heading], votes=votes),
             )
         self.timing["path planners"] += _time.perf_counter() - t0
         for r, g in list(self.waiting.items()):
             self._arrival(r, g, t)
 
+    def votes(self, robot: str, goal: str, pose: tuple[float, float, float]) -> FArr:
+        """The votes of ``goal``'s planner on the arcs of ``robot`` at ``pose`` (NaN: vetoed)."""
+        assert self.costs is not None and self._grid is not None
+        arcs = self.arcs[robot]
+        if arcs.shape[0] == 0:
+            return np.zeros(0)
+        scale = self.vote_scale if self.vote_scale is not None else float(arcs[:, 2].max())
+        return arc_votes(
+            self.costs.planner(goal),
+            (pose[0], pose[1]),
+            pose[2] + arcs[:, 0],
+            arcs[:, 1],
+            arcs[:, 2],
+            self._grid,
+            scale=scale,
+        )
+
     def current_paths(self) -> dict[str, list[tuple[float, float]]]:
         """Each working robot's current path to its next goal (world points)."""
         out: dict[str, list[tuple[float, float]]] = {}
-        if self.planners is None:
+        if self.costs is None or self._grid is None:
             return out
+        grid = self._grid
         for r in self.robots:
             g = self.assigned.get(r)
             if g is None or r in self.failed or r not in self.positions:
                 continue
-            out[r] = self.planners.path(g, self.positions[r])
+            cells = self.costs.robot_path(r, g)
+            if not cells:
+                out[r] = []
+                continue
+            pts = [grid.cell_to_world(c) for c in cells[1:]]
+            out[r] = [self.positions[r], *pts[:-1], self.goals[g]]
         return out

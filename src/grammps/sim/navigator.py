@@ -45,8 +45,8 @@ class NavigatorView:
     goal
         Where the robot is sent (None: stand by).
     votes
-        The path planner's cost for each arc of the navigator's arc set (``inf``: no way), or
-        None when no advice has come.
+        The path planner's vote on each arc of the navigator's arc set, in ``[-1, 1]`` (higher
+        is better; NaN: vetoed by the planner), or None when no advice has come.
     goal_tolerance
         How close to the goal counts as there.
     others
@@ -97,6 +97,18 @@ class ArcNavigatorParams:
         An arc is vetoed when it is clear for less than this (plus the braking distance).
     slow_distance
         Below this much clear arc ahead the vehicle slows down in proportion.
+    vote_weight
+        Cost of an arc voted ``-1`` over one voted ``+1`` (default: twice the lookahead, so
+        that with the base's default vote scale an arc costs about what the path planner
+        says it loses, counted along the arc's end).
+    vote_fractions
+        The forward arcs are also offered to the path planners cut to these fractions of their
+        length (longest first). An arc the planner vetoes (it runs into a grown obstacle of
+        the shared map) is judged by its longest cut that is not vetoed.
+    veto_weight
+        Extra cost per cut of an arc judged by a cut of it (default: a quarter of
+        ``vote_weight``); an arc vetoed at every length costs a vote of -1 plus one more. The
+        navigator's own check decides what is safe.
     turn_weight
         Cost per unit change of curvature (times the lookahead), against dithering.
     blocked_weight
@@ -112,6 +124,9 @@ class ArcNavigatorParams:
     """
 
     lookahead: float | None = None
+    vote_weight: float | None = None
+    vote_fractions: tuple[float, ...] = (0.5, 0.25)
+    veto_weight: float | None = None
     margin: float = 0.2
     stop_distance: float = 1.0
     slow_distance: float = 4.0
@@ -124,6 +139,14 @@ class ArcNavigatorParams:
     def __post_init__(self) -> None:
         if self.lookahead is not None and not self.lookahead > 0:
             raise ValueError("lookahead must be > 0")
+        if not all(0 < f < 1 for f in self.vote_fractions) or list(self.vote_fractions) != sorted(
+            self.vote_fractions, reverse=True
+        ):
+            raise ValueError("vote_fractions must be decreasing, each in (0, 1)")
+        for name in ("vote_weight", "veto_weight"):
+            v = getattr(self, name)
+            if v is not None and not (v >= 0 and math.isfinite(v)):
+                raise ValueError(f"{name} must be >= 0")
         for name in (
             "margin",
             "stop_distance",
@@ -131,6 +154,7 @@ class ArcNavigatorParams:
             "turn_weight",
             "blocked_weight",
             "reverse_penalty",
+            "stuck_time",
         ):
             v = getattr(self, name)
             if not (v >= 0 and math.isfinite(v)):
@@ -143,9 +167,16 @@ class ArcNavigator:
     Each cycle it lays its arcs from the current pose over its perceived map, vetoes those whose
     swept body (plus ``margin``) hits an obstacle before ``stop_distance`` plus the braking
     distance, and among the safe ones takes the arc the votes like best, plus costs for turning
-    and for the part of the arc that is not clear. Without usable votes it heads for its goal in
-    a straight line, as far as that is safe. It slows down as the clear length of the chosen arc
-    shrinks and stops when no arc is safe (a car first tries to back up).
+    and for the part of the arc that is not clear. Without votes it heads for its goal in a
+    straight line, as far as that is safe. It slows down as the clear length of the chosen arc
+    (and of the arcs next to it) shrinks and stops when no arc is safe (a car first tries to
+    back up).
+
+    The path planners' votes (:func:`grammps.paths.votes.arc_votes`, in ``[-1, 1]``, NaN for a
+    vetoed arc) become costs: ``vote_weight * (1 - vote) / 2``. The grown planning map vetoes
+    more than the navigator's own fine map does (a gap a car can take may be closed on it), so
+    a vetoed arc is not ruled out: it is judged by its longest cut the planner does not veto
+    (see :class:`ArcNavigatorParams`).
     """
 
     def __init__(self, params: ArcNavigatorParams | None = None) -> None:
@@ -165,14 +196,28 @@ class ArcNavigator:
 
     @property
     def arcs(self) -> list[Arc]:
-        """The arc set (after :meth:`setup`)."""
+        """The arcs it drives (after :meth:`setup`)."""
         return self._arcs
+
+    @property
+    def vote_arcs(self) -> list[Arc]:
+        """The arcs the path planners vote on (after :meth:`setup`): every driven arc, then
+        the forward ones cut to each of ``vote_fractions`` of their length."""
+        return self._vote_arcs
 
     def setup(self, vehicle: VehicleParams) -> list[Arc]:
         """Build the arc set for this vehicle."""
         self._vehicle = vehicle
         look = self.params.lookahead or max(2.0 * vehicle.length, 3.0 * vehicle.max_speed)
         self._arcs = make_arcs(vehicle, look)
+        self._vote_weight = (
+            self.params.vote_weight if self.params.vote_weight is not None else 2.0 * look
+        )
+        self._veto_weight = (
+            self.params.veto_weight
+            if self.params.veto_weight is not None
+            else 0.25 * self._vote_weight
+        )
         n = max(a.samples.shape[0] for a in self._arcs)
         local = np.zeros((len(self._arcs), n, 4))
         for i, a in enumerate(self._arcs):
@@ -186,7 +231,16 @@ class ArcNavigator:
         self._kappa = np.array([a.curvature for a in self._arcs])
         self._direc = np.array([a.direction for a in self._arcs])
         self._last = int(np.argmin([abs(a.curvature) + abs(a.direction) for a in self._arcs]))
-        return self._arcs
+        fwd = [i for i, a in enumerate(self._arcs) if not a.reverse]
+        self._neighbours = _neighbours(self._arcs)
+        n = len(self._arcs)
+        #: per cut, the vote index of each driven arc's cut (-1: backward arcs are not cut)
+        self._cuts = np.full((len(self.params.vote_fractions), n), -1, dtype=np.int64)
+        self._vote_arcs = list(self._arcs)
+        for k, frac in enumerate(self.params.vote_fractions):
+            self._cuts[k, fwd] = len(self._vote_arcs) + np.arange(len(fwd))
+            self._vote_arcs += [_cut(self._arcs[i], frac) for i in fwd]
+        return self._vote_arcs
 
     def shutdown(self) -> None:
         """Nothing to release."""
@@ -316,7 +370,10 @@ class ArcNavigator:
         i = int(np.argmin(score))
         self.chosen, self._last = i, i
         arc = self._arcs[i]
-        clear = free[i] - p.stop_distance
+        # a body that turns sweeps more between the arcs' samples than the samples show: by
+        # an arc that grazes something, judge the clearance by the neighbouring arcs too
+        near = self._neighbours[i]
+        clear = float(min(free[i], free[near].min(initial=math.inf))) - p.stop_distance
         v = veh.max_speed * min(1.0, max(0.15, clear / p.slow_distance))
         # never faster than it can stop within the clear part of the arc
         v = min(v, max(0.25, math.sqrt(2.0 * veh.accel * max(0.0, clear))))
@@ -368,16 +425,64 @@ class ArcNavigator:
         return max(0.0, dt)
 
     def _advice(self, view: NavigatorView, poses: FArr) -> FArr:
-        """The votes, made relative (0 for the best arc); a straight-line fallback without."""
+        """The votes as costs (0 for a vote of +1); a straight-line fallback without votes.
+
+        An arc that the path planner vetoes is judged by its longest cut that is not vetoed,
+        plus ``veto_weight`` per cut (see :class:`ArcNavigatorParams`).
+        """
         votes = view.votes
-        if votes is not None and votes.shape[0] == len(self._arcs) and np.isfinite(votes).any():
-            best = float(np.min(votes[np.isfinite(votes)]))
-            return np.where(np.isfinite(votes), votes - best, 1e6)
+        n = len(self._arcs)
+        if (
+            votes is not None
+            and votes.shape[0] == len(self._vote_arcs)
+            and np.isfinite(votes).any()
+        ):
+            w, veto = self._vote_weight, self._veto_weight
+            out: FArr = np.full(n, w + veto * (1 + self._cuts.shape[0]))
+            done = np.zeros(n, dtype=bool)
+            levels = [votes[:n]] + [
+                np.where(cut >= 0, votes[np.maximum(cut, 0)], np.nan) for cut in self._cuts
+            ]
+            for k, v in enumerate(levels):
+                use = ~done & np.isfinite(v)
+                out[use] = 0.5 * w * (1.0 - v[use]) + k * veto
+                done |= use
+            return out
         assert view.goal is not None
         gx, gy = view.goal
         d = np.hypot(poses[..., 0] - gx, poses[..., 1] - gy).min(axis=1)
-        out: FArr = d - d.min()
+        out = d - d.min()
         return out
+
+
+def _neighbours(arcs: list[Arc]) -> list[npt.NDArray[np.int64]]:
+    """Each arc's neighbours: the arcs of the same direction of travel next to it in
+    curvature (cars) or in direction, all around (omni robots)."""
+    out: list[npt.NDArray[np.int64]] = []
+    for i, a in enumerate(arcs):
+        same = [j for j, b in enumerate(arcs) if b.reverse == a.reverse and j != i]
+        if all(abs(b.curvature) < 1e-12 for b in arcs):
+            # straight lines in several directions: the two closest directions
+            gap = [abs(_wrap(np.array(arcs[j].direction - a.direction)).item()) for j in same]
+            order = np.argsort(gap, kind="stable")[:2]
+            out.append(np.array([same[k] for k in order], dtype=np.int64))
+            continue
+        lower = [j for j in same if arcs[j].curvature < a.curvature]
+        upper = [j for j in same if arcs[j].curvature > a.curvature]
+        pick = []
+        if lower:
+            pick.append(max(lower, key=lambda j: arcs[j].curvature))
+        if upper:
+            pick.append(min(upper, key=lambda j: arcs[j].curvature))
+        out.append(np.array(pick, dtype=np.int64))
+    return out
+
+
+def _cut(arc: Arc, fraction: float) -> Arc:
+    """The first ``fraction`` of an arc (at least its first sample)."""
+    keep = arc.samples[:, 0] <= fraction * arc.length + 1e-9
+    keep[0] = True
+    return Arc(arc.curvature, arc.direction, arc.reverse, arc.samples[keep])
 
 
 def _with_bodies(view: NavigatorView, bodies: FArr) -> I8Arr:

@@ -136,7 +136,6 @@ class Robot:
         self._stamp = np.zeros(self._coarse_shape[0] * self._coarse_shape[1], dtype=np.int64)
         self._dirty = np.zeros_like(self._stamp)
         self._tag = 0
-        self._arcs: list[ArcSet] = []
         self._last_look = (-math.inf, math.nan, math.nan, math.nan)
         #: a robot standing still looks this often (a moving one every cycle)
         self.still_look_period = 0.6
@@ -146,12 +145,19 @@ class Robot:
     def setup(self) -> None:
         """Build the arc set, subscribe, and announce the arcs and the first pose."""
         arcs = self.navigator.setup(self.vehicle.params)
-        samples = [a.samples[:, :3].tolist() for a in arcs]
+        geometry = [
+            [
+                _wrap(a.direction + (math.pi if a.reverse else 0.0)),
+                -a.curvature if a.reverse else a.curvature,
+                a.length,
+            ]
+            for a in arcs
+        ]
         self.transport.subscribe("assign", self._on_assign)
         self.transport.subscribe(f"votes/{self.name}", self._on_votes)
         self.transport.subscribe("pose", self._on_pose)
         self.transport.subscribe("map", self._on_map)
-        self.transport.publish("arcs", ArcSet(self.name, 0.0, samples=samples))
+        self.transport.publish("arcs", ArcSet(self.name, 0.0, arcs=geometry))
         self._publish_pose(0.0)
 
     def shutdown(self) -> None:
@@ -179,7 +185,7 @@ class Robot:
     def _on_votes(self, m: Message) -> None:
         assert isinstance(m, Votes)
         if m.goal == self.goal:
-            self.votes = np.array([math.inf if v is None else v for v in m.costs])
+            self.votes = np.array([math.nan if v is None else v for v in m.votes])
 
     def _on_pose(self, m: Message) -> None:
         assert isinstance(m, Pose)
@@ -391,3 +397,7 @@ class Robot:
     def params(self) -> VehicleParams:
         """The vehicle's parameters."""
         return self.vehicle.params
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi

@@ -313,9 +313,11 @@ class SimParams(_Model):
         resolution: the resolution reduction).
     caution
         Width of the caution zone around grown obstacles (metres), and ``caution_cost``, the
-        cell cost at its inner edge (falling to 1 at its outer edge).
+        cost of its cells (:func:`grammps.paths.processing.add_caution`).
     plan_time_limit
-        Seconds of wall time for one mission plan.
+        Seconds of wall time for one mission plan: a safety cap. The mission planner's
+        heuristics stop on their own when they stop improving (deterministic for a seed), so
+        the same scenario and seed give the same run unless a plan hits this limit.
     max_time
         The run stops at this simulated time even if the mission is not done.
     goal_tolerance
@@ -332,10 +334,10 @@ class SimParams(_Model):
     dt: float = Field(0.2, gt=0, le=5, allow_inf_nan=False)
     path_period: float = Field(0.6, gt=0, allow_inf_nan=False)
     mission_period: float = Field(5.0, gt=0, allow_inf_nan=False)
-    map_resolution: float = Field(1.0, gt=0, allow_inf_nan=False)
+    map_resolution: float = Field(0.5, gt=0, allow_inf_nan=False)
     caution: float = Field(1.5, ge=0, allow_inf_nan=False)
     caution_cost: float = Field(3.0, ge=1, allow_inf_nan=False)
-    plan_time_limit: float = Field(0.2, gt=0, allow_inf_nan=False)
+    plan_time_limit: float = Field(2.0, gt=0, allow_inf_nan=False)
     max_time: float = Field(1800.0, gt=0, allow_inf_nan=False)
     goal_tolerance: float = Field(1.5, gt=0, allow_inf_nan=False)
     safety_gap: float = Field(0.2, ge=0, allow_inf_nan=False)

@@ -23,7 +23,7 @@ goals:
   - {name: G5, position: [30, 43]}
   - {name: G6, position: [12, 38]}
   - {name: G7, position: [20, 31]}
-  - {name: G8, position: [75, 35]}
+  - {name: G8, position: [70, 40]}
 mission: "(R1 | R2)(G1 & G2 & G3 & G4 & G5 & G6 & G7 & G8)"
 sim:
   goal_tolerance: 2.0
