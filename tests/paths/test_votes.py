@@ -228,3 +228,24 @@ def test_arc_votes_bad_arguments() -> None:
     with pytest.raises(ValueError, match="length"):
         arc_votes(p, (1.5, 1.5), [0.0, 1.0], [0.0, 0.0], [1.0, 0.0], grid)
     assert arc_votes(p, (1.5, 1.5), [], [], [], grid).shape == (0,)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_arc_votes_mixed_lengths_match_arc_cells(seed: int) -> None:
+    """Random fans with interleaved lengths: each arc's vote is its own mean, by arc_cells."""
+    rng = np.random.default_rng(seed)
+    grid = GridMap(rng.choice([1.0, 1.5, 3.0], size=(25, 25)), (1.0, -2.0), 0.5)
+    p = DStarLite(grid, (20, 3))
+    pos = (1.0 + 12.5 * 0.5 + rng.uniform(-1, 1), -2.0 + 12.5 * 0.5 + rng.uniform(-1, 1))
+    n = 9
+    heads = rng.uniform(-math.pi, math.pi, n)
+    ks = rng.uniform(-0.8, 0.8, n)
+    lens = rng.choice([1.0, 2.5, 4.0], n)
+    got = arc_votes(p, pos, heads, ks, lens, grid, scale=10.0)
+    means = []
+    for h, k, ln in zip(heads, ks, lens, strict=True):
+        cells, part = arc_cells((pos[0], pos[1], h), k, ln, grid)
+        means.append(float((p.costs_to_goal(cells) * part).sum() / part.sum()))
+    best = min(means)
+    want = np.clip([1.0 - 2.0 * (m - best) / 10.0 for m in means], -1.0, 1.0)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)

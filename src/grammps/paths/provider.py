@@ -114,7 +114,7 @@ class GridCostProvider:
         self._version = 0
         self._cache: dict[str, dict[Cell, float]] = {}
         self._escape: dict[Cell, list[tuple[Cell, float]]] = {}
-        self._refocus()
+        self._refocus(initial=True)
 
     # ------------------------------------------------------------------ names and cells
 
@@ -270,7 +270,9 @@ class GridCostProvider:
 
     # ------------------------------------------------------------------ internals
 
-    def _refocus(self) -> None:
+    def _refocus(self, initial: bool = False) -> None:
+        if not (self._focus_robots or initial):
+            return  # the focus stays the empty one set at the start (no heuristic)
         robots = sorted(set(self._robot_cells.values())) if self._focus_robots else []
         for p in self._planners.values():
             p.set_focus(robots, self._focus_radius)

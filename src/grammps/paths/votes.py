@@ -104,18 +104,24 @@ def _fan_cells_lengths(
     if uniq.shape[0] == 1:
         return _fan_cells(x, y, thetas, kappas, float(uniq[0]), grid)
     n = thetas.shape[0]
-    rs: list[IArr] = [np.zeros(0, dtype=np.int64)] * n
-    cs: list[IArr] = [np.zeros(0, dtype=np.int64)] * n
-    ls: list[FArr] = [np.zeros(0)] * n
+    groups = []
+    counts = np.zeros(n, dtype=np.int64)
     for length in uniq.tolist():
         idx = np.flatnonzero(lengths == length)
         r, c, ln, st = _fan_cells(x, y, thetas[idx], kappas[idx], length, grid)
-        for j, i in enumerate(idx.tolist()):
-            a, b = int(st[j]), int(st[j + 1])
-            rs[i], cs[i], ls[i] = r[a:b], c[a:b], ln[a:b]
+        counts[idx] = np.diff(st)
+        groups.append((idx, r, c, ln, st))
     starts = np.zeros(n + 1, dtype=np.int64)
-    starts[1:] = np.cumsum([a.shape[0] for a in rs])
-    return np.concatenate(rs), np.concatenate(cs), np.concatenate(ls), starts
+    np.cumsum(counts, out=starts[1:])
+    total = int(starts[-1])
+    out_r = np.empty(total, dtype=np.int64)
+    out_c = np.empty(total, dtype=np.int64)
+    out_len = np.empty(total)
+    for idx, r, c, ln, st in groups:
+        arc = np.repeat(np.arange(idx.shape[0]), np.diff(st))
+        dest = starts[idx][arc] + (np.arange(r.shape[0]) - st[arc])
+        out_r[dest], out_c[dest], out_len[dest] = r, c, ln
+    return out_r, out_c, out_len, starts
 
 
 def _votes(
