@@ -8,13 +8,16 @@ once to warm up (numba's cached kernels load, the planner's first plan), then
 ``--repeat`` times; the table gives the median. The parts: mission planner, path planners (map
 repair, votes), navigator (arc checks, vehicle), perception (ray casting, map updates), other
 (transport, safety checks, recording), and rendering (``final.png`` and the GIF, timed apart:
-they are not part of the simulation). The issue's goal: the five-robot, 18-goal scenario at
->= 50 x real time without rendering.
+they are not part of the simulation). ``same`` tells whether every run of the scenario (the
+warm-up included) gave the same summary and events, wall times left out: runs are meant to be
+reproducible. The issue's goal: the five-robot, 18-goal scenario at >= 50 x real time without
+rendering.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import tempfile
 import time
@@ -34,6 +37,12 @@ def _once(sc: SimScenario, frames: bool) -> tuple[RunResult, float]:
     return res, time.perf_counter() - t0
 
 
+def _record(res: RunResult) -> str:
+    summary = {k: v for k, v in res.summary.items() if k != "wall_time"}
+    events = [{k: v for k, v in e.items() if k != "plan_seconds"} for e in res.events]
+    return json.dumps([summary, events], sort_keys=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenarios", nargs="*")
@@ -44,14 +53,15 @@ def main() -> None:
     head = (
         f"{'scenario':12s} {'sim s':>7s} {'wall s':>7s} {'x real':>7s} {'x loop':>7s} {'goal':>5s} "
         + " ".join(f"{p[:10]:>10s}" for p in PARTS)
-        + f" {'render s':>9s}"
+        + f" {'render s':>9s} {'same':>5s}"
     )
     print(head)
     print("-" * len(head))
     for name in names:
         sc = SimScenario.load(shipped_scenarios()[name])
-        _once(sc, False)  # warm up
+        warm, _ = _once(sc, False)  # warm up
         runs = [_once(sc, False) for _ in range(args.repeat)]
+        same = len({_record(r) for r, _ in runs} | {_record(warm)}) == 1
         walls = [w for _, w in runs]
         res, _ = sorted(runs, key=lambda r: r[1])[len(runs) // 2]
         ticks = sum(res.timing.get(p, 0.0) for p in PARTS)
@@ -73,7 +83,7 @@ def main() -> None:
             f"{name:12s} {res.sim_time:7.1f} {wall:7.2f} {res.sim_time / wall:7.1f} "
             f"{res.sim_time / max(wall - res.timing.get('setup', 0.0), 1e-9):7.1f} {gtext:>5s} "
             + " ".join(f"{s:9.1f}%" for s in shares)
-            + f" {render:>9s}"
+            + f" {render:>9s} {'yes' if same else 'NO':>5s}"
         )
 
 

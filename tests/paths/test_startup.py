@@ -24,8 +24,8 @@ def test_every_export_exists() -> None:
 def test_docstring_examples() -> None:
     import doctest
 
-    from grammps.paths import dstar, grid
+    from grammps.paths import dstar, grid, votes
 
-    for module in (grid, dstar):
+    for module in (grid, dstar, votes):
         result = doctest.testmod(module)
         assert result.attempted > 0 and result.failed == 0, module.__name__
