@@ -23,9 +23,12 @@ def test_every_export_exists() -> None:
 
 def test_docstring_examples() -> None:
     import doctest
+    import importlib
 
-    from grammps.paths import dstar, grid, votes
+    from grammps.paths import dstar, grid
 
+    # the package re-exports the function votes under the module's name
+    votes = importlib.import_module("grammps.paths.votes")
     for module in (grid, dstar, votes):
         result = doctest.testmod(module)
         assert result.attempted > 0 and result.failed == 0, module.__name__
