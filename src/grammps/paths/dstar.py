@@ -49,6 +49,14 @@ _REKEY_WORK = 1 << 10
 _INITIAL_HEAP = 1024
 
 
+#: the arrays every D* Lite kernel takes first (cost, g, rhs, heap nodes and keys, heap
+#: positions, int and float state, directions, focus anchors and radii)
+_SearchState = tuple[
+    K.FArr, K.FArr, K.FArr, K.I32Arr, K.FArr, K.FArr, K.I32Arr, K.IArr, K.FArr,
+    K.IArr, K.IArr, K.IArr, K.FArr, K.IArr, K.FArr,
+]  # fmt: skip
+
+
 @runtime_checkable
 class PathPlanner(Protocol):
     """A path planner to one goal: what the cost provider and the vote vectors use."""
@@ -263,21 +271,7 @@ class DStarLite:
         self._pristine = False
         while (
             K.compute(
-                self._cost,
-                self._g,
-                self._rhs,
-                self._hn,
-                self._hk1,
-                self._hk2,
-                self._pos,
-                self._ist,
-                self._fst,
-                self._off,
-                self._offr,
-                self._offc,
-                self._wst,
-                self._anc,
-                self._arad,
+                *self._search_state(),
                 queries,
                 self._scratch,
                 exhaust,
@@ -285,6 +279,29 @@ class DStarLite:
             == K.NEED_ROOM
         ):
             self._room(self._hn.shape[0])
+
+    def _search_state(self) -> _SearchState:
+        """The arrays every D* Lite kernel call takes first, in the kernels' order.
+
+        Built at call time: ``_room`` replaces the heap arrays when the queue grows.
+        """
+        return (
+            self._cost,
+            self._g,
+            self._rhs,
+            self._hn,
+            self._hk1,
+            self._hk2,
+            self._pos,
+            self._ist,
+            self._fst,
+            self._off,
+            self._offr,
+            self._offc,
+            self._wst,
+            self._anc,
+            self._arad,
+        )
 
     def _fresh_search(self, queries: IArr, exhaust: bool) -> None:
         """The first search without a heuristic, by the one-key Dijkstra kernel (the same
@@ -404,21 +421,7 @@ class DStarLite:
         flats = self._flats(changes.cells)
         self._room(9 * k)
         K.apply_changes(
-            self._cost,
-            self._g,
-            self._rhs,
-            self._hn,
-            self._hk1,
-            self._hk2,
-            self._pos,
-            self._ist,
-            self._fst,
-            self._off,
-            self._offr,
-            self._offc,
-            self._wst,
-            self._anc,
-            self._arad,
+            *self._search_state(),
             flats,
             np.ascontiguousarray(changes.costs, dtype=np.float64),
             self._scratch,
@@ -431,21 +434,7 @@ class DStarLite:
         f = self._flat(goal)
         self._room(2)
         K.set_goal(
-            self._cost,
-            self._g,
-            self._rhs,
-            self._hn,
-            self._hk1,
-            self._hk2,
-            self._pos,
-            self._ist,
-            self._fst,
-            self._off,
-            self._offr,
-            self._offc,
-            self._wst,
-            self._anc,
-            self._arad,
+            *self._search_state(),
             f,
         )
 
