@@ -27,8 +27,9 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
@@ -99,6 +100,7 @@ class _LGroup:
 
 
 _LNode = _LComp | _LGroup
+_N = TypeVar("_N", _LComp, _LGroup, _LComp | _LGroup)
 
 
 def _refs(n: _LNode) -> list[SlotRef]:
@@ -467,20 +469,31 @@ class MissionPlanner:
         idx = {s: k for k, s in enumerate(slots)}
         return evaluate(p, [[idx[s] for s in routes.get(r, [])] for r in self.robots], self.metric)
 
+    def _cheapest(
+        self,
+        alternatives: Sequence[_N],
+        solve: Callable[[_N], _Sol | None],
+        entry: dict[str, tuple[str | None, float]] | None = None,
+        release: float = 0.0,
+    ) -> _Sol | None:
+        """Solve each alternative (the branches of an ``|``) and keep the one whose timeline
+        costs least; None when none is feasible."""
+        best: tuple[float, _Sol] | None = None
+        for alt in alternatives:
+            s = solve(alt)
+            if s is None:
+                continue
+            ev = self._evaluate(alt, s.routes, entry, release)
+            if ev is not None and (best is None or ev.cost < best[0]):
+                best = (ev.cost, s)
+        return None if best is None else best[1]
+
     def _solve(self, n: _LNode) -> _Sol | None:
         """Best solution of a live subtree, all its robots entering from where they are."""
         if isinstance(n, _LComp):
             return self._solve_component(n, None)
         if n.op == "or":
-            best: tuple[float, _Sol] | None = None
-            for p in n.parts:
-                s = self._solve(p)
-                if s is None:
-                    continue
-                ev = self._evaluate(p, s.routes)
-                if ev is not None and (best is None or ev.cost < best[0]):
-                    best = (ev.cost, s)
-            return None if best is None else best[1]
+            return self._cheapest(n.parts, self._solve)
         separable = (
             n.op == "and" and not n.edges and (self.metric.alpha == 0 or self.metric.beta == 0)
         )
@@ -564,15 +577,9 @@ class MissionPlanner:
         if isinstance(n, _LComp):
             return self._solve_component(n, entry)
         if n.op == "or":
-            best: tuple[float, _Sol] | None = None
-            for p in n.parts:
-                s = self._sequential(p, entry, release)
-                if s is None:
-                    continue
-                ev = self._evaluate(p, s.routes, entry, release)
-                if ev is not None and (best is None or ev.cost < best[0]):
-                    best = (ev.cost, s)
-            return None if best is None else best[1]
+            return self._cheapest(
+                n.parts, lambda p: self._sequential(p, entry, release), entry, release
+            )
         routes: dict[str, list[SlotRef]] = {}
         if n.op == "and":
             for p in n.parts:
@@ -608,15 +615,8 @@ class MissionPlanner:
         refs = c.refs
         prec = [(refs[a], refs[b]) for a, b in c.before]
         if c.one_of:
-            best: tuple[float, _Sol] | None = None
-            for ref in refs:
-                s = self._solve_component(_LComp(c.comp, [ref[1]], [robots_of[ref]], []), entry)
-                if s is None:
-                    continue
-                ev = self._evaluate(_LComp(c.comp, [ref[1]], [robots_of[ref]], []), s.routes, entry)
-                if ev is not None and (best is None or ev.cost < best[0]):
-                    best = (ev.cost, s)
-            return None if best is None else best[1]
+            singles = [_LComp(c.comp, [ref[1]], [robots_of[ref]], []) for ref in refs]
+            return self._cheapest(singles, lambda q: self._solve_component(q, entry), entry)
         p, _ = self._problem(refs, prec, robots_of, entry)
         fingerprint = p.start_cost.tobytes() + p.goal_cost.tobytes() + p.speed.tobytes()
         fingerprint += np.asarray(p.entry_clock).tobytes()
