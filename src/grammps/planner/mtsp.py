@@ -258,25 +258,16 @@ def _costs(name: str, a: Any, shape: tuple[int, ...]) -> FloatArray:
     return arr
 
 
-def _positive(name: str, a: Any, m: int) -> FloatArray:
+def _per_robot(name: str, a: Any, m: int, *, positive: bool) -> FloatArray:
+    """``m`` finite numbers (> 0 when ``positive``), or :class:`InputError` saying why not."""
     try:
         arr = np.array(a, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError) as e:
         raise InputError(f"{name} must be numbers: {e}") from None
     if arr.shape != (m,):
         raise InputError(f"{name} must have {m} entries, not {arr.shape[0]}")
-    if not (np.isfinite(arr).all() and (arr > 0).all()):
+    if positive and not (np.isfinite(arr).all() and (arr > 0).all()):
         raise InputError(f"{name} must be finite and > 0")
-    return arr
-
-
-def _clocks(name: str, a: Any, m: int) -> FloatArray:
-    try:
-        arr = np.array(a, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as e:
-        raise InputError(f"{name} must be numbers: {e}") from None
-    if arr.shape != (m,):
-        raise InputError(f"{name} must have {m} entries, not {arr.shape[0]}")
     if not np.isfinite(arr).all():
         raise InputError(f"{name} must be finite")
     return arr
@@ -340,8 +331,8 @@ def _problem(
         raise InputError("an MTSP needs at least one robot")
     S_arr = _costs("S", S_arr, (m, n))
     D_arr = _costs("D", D, (n, n))
-    sp = _positive("speeds", np.ones(m) if speeds is None else speeds, m)
-    clocks = _clocks("t0", np.zeros(m) if t0 is None else t0, m)
+    sp = _per_robot("speeds", np.ones(m) if speeds is None else speeds, m, positive=True)
+    clocks = _per_robot("t0", np.zeros(m) if t0 is None else t0, m, positive=False)
     if eligible is None:
         el = np.ones((m, n), dtype=bool)
     else:
