@@ -93,8 +93,8 @@ def test_png_and_movingai_maps(tmp_path: Path) -> None:
 
 
 def test_robot_inside_an_obstacle_is_bad_input(tmp_path: Path) -> None:
-    sc = _scenario(tmp_path, obstacles=[{"type": "circle", "center": [1.5, 1.5], "radius": 1}])
-    with pytest.raises(InputError, match="inside an obstacle"):
+    with pytest.raises(InputError, match="inside"):  # refused when the scenario is read
+        sc = _scenario(tmp_path, obstacles=[{"type": "circle", "center": [1.5, 1.5], "radius": 1}])
         build_world(sc)
 
 

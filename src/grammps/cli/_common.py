@@ -8,7 +8,8 @@ from pathlib import Path
 from grammps.errors import InputError
 from grammps.mission.ast import Mission
 from grammps.mission.parser import parse_mission, read_mission_arg
-from grammps.scenario import Scenario
+from grammps.scenario import Scenario, load_yaml
+from grammps.sim.scenario import SimScenario, is_simulation_data
 
 __all__ = ["EXAMPLE_MISSION", "example_scenario_path", "load_mission", "load_scenario"]
 
@@ -22,8 +23,17 @@ def example_scenario_path() -> Path:
 
 
 def load_scenario(path: str | None) -> Scenario:
-    """The scenario at ``path``, or the built-in example when ``path`` is None."""
-    return Scenario.load(path if path is not None else example_scenario_path())
+    """The scenario at ``path``, or the built-in example when ``path`` is None.
+
+    A simulation scenario (a file with a ``world``, ``prior``, ``events``, ``sim`` or ``seed``
+    field) is read and validated as one (a :class:`~grammps.sim.scenario.SimScenario`), any
+    other file as a base :class:`~grammps.scenario.Scenario`; both refuse unknown fields.
+    """
+    p = Path(path) if path is not None else example_scenario_path()
+    data = load_yaml(p)
+    if is_simulation_data(data):
+        return SimScenario.from_data(data, str(p), str(p.resolve().parent))
+    return Scenario.from_data(data, str(p))
 
 
 def load_mission(arg: str | None, scenario: Scenario | None) -> tuple[Mission, str]:

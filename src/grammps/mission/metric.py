@@ -4,7 +4,10 @@ The cost of an execution (``../spec/mission-language.md``) is ``alpha * minmax +
 
 * ``minmax`` (time-like, the default): the latest completion time of any visit, waits included;
 * ``sum`` (distance-like): the sum of all robots' travel times, waits excluded;
-* ``weighted:A,B``: ``A * minmax + B * sum``.
+* ``weighted:A,B``: ``A * minmax + B * sum``, with ``0 <= A, B <= MAX_WEIGHT``, not both 0.
+
+Weights are bounded so that a weighted cost never overflows (a weight near ``1e308`` would make
+every cost ``inf``, and every plan look infeasible).
 """
 
 from __future__ import annotations
@@ -15,9 +18,20 @@ from typing import Protocol, runtime_checkable
 
 from grammps.errors import InputError
 
-__all__ = ["INF", "Metric", "TravelCosts"]
+__all__ = ["INF", "MAX_WEIGHT", "Metric", "TravelCosts"]
 
 INF = math.inf
+
+#: the largest weight of a ``weighted:A,B`` metric
+MAX_WEIGHT = 1e6
+
+
+def _g(x: float) -> str:
+    return f"{x:g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
+
+
+def _shown(text: str) -> str:
+    return repr(text if len(text) <= 60 else text[:57] + "...")
 
 
 @runtime_checkable
@@ -48,11 +62,23 @@ class Metric:
     beta: float = 0.0
 
     def __post_init__(self) -> None:
-        for v in (self.alpha, self.beta):
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError("metric weights must be finite and >= 0")
-        if self.alpha == 0 and self.beta == 0:
-            raise ValueError("metric weights must not both be 0")
+        problem = self._problem(self.alpha, self.beta)
+        if problem is not None:
+            raise ValueError(problem)
+
+    @staticmethod
+    def _problem(alpha: float, beta: float) -> str | None:
+        """What is wrong with these weights, or None."""
+        for label, v in (("A", alpha), ("B", beta)):
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                return f"metric weight {label} must be a number, not {v!r}"
+            if not math.isfinite(v):
+                return f"metric weight {label} must be a finite number, not {v}"
+            if not 0 <= v <= MAX_WEIGHT:
+                return f"metric weight {label} must be in [0, {_g(MAX_WEIGHT)}], not {_g(v)}"
+        if alpha == 0 and beta == 0:
+            return "metric weights A and B must not both be 0"
+        return None
 
     @classmethod
     def parse(cls, text: str) -> Metric:
@@ -65,14 +91,20 @@ class Metric:
         if t.startswith("weighted:") or t.startswith("weighted "):
             body = t[len("weighted") + 1 :].replace(" ", ",")
             pieces = [p for p in body.split(",") if p]
-            try:
-                a, b = (float(p) for p in pieces)
-                return cls(a, b)
-            except ValueError:
-                pass
+            weights: list[float] = []
+            for p in pieces:
+                try:
+                    weights.append(float(p))
+                except ValueError:
+                    break
+            if len(weights) == 2 == len(pieces):
+                problem = cls._problem(*weights)
+                if problem is not None:
+                    raise InputError(f"metric {_shown(text)}: {problem}")
+                return cls(*weights)
         raise InputError(
-            f"unknown metric {text!r}: expected 'minmax', 'sum' or 'weighted:A,B' "
-            "with two non-negative numbers A and B, not both 0"
+            f"unknown metric {_shown(text)}: expected 'minmax', 'sum' or 'weighted:A,B' "
+            f"with two numbers A and B in [0, {_g(MAX_WEIGHT)}], not both 0"
         )
 
     @property

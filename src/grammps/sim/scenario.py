@@ -23,29 +23,62 @@ seconds and degrees (headings, fields of view); positions are world ``(x, y)``. 
       - {type: fail, robot: R1, at: 300}
       - {type: obstacle, at: 20, shape: {type: circle, center: [20, 20], radius: 2}}
 
-Errors name the file and the field (``robots.0.kind: Input should be 'car' or 'omni'``).
+Errors name the file and the field (``robots.0.kind: Input should be 'car' or 'omni'``); a
+field the scenario does not know is refused with the nearest known name. Everything is checked
+here, once: every number is finite and bounded, what a run allocates is bounded (the world's
+raster, :data:`MAX_WORLD_CELLS`; the shared map, :data:`MAX_MAP_CELLS`; all its grids,
+:data:`MAX_MEMORY`), no robot moves more than :data:`STEP_FRACTION` of its body in one time
+step, no robot starts inside an obstacle and no goal lies inside one the robots know. A
+sensor's range is clipped to the world's diagonal.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, ValidationError, field_validator, model_validator
+import numpy as np
+from pydantic import (
+    BeforeValidator,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from grammps.errors import InputError
 from grammps.scenario import (
+    MAX_LENGTH,
+    WHOLE,
+    Coord,
     GoalSpec,
+    Length,
     RobotSpec,
     Scenario,
+    Seed,
+    Vec2,
     _Model,
+    bounded,
+    check_seed,
     format_validation_error,
     load_yaml,
 )
 
 __all__ = [
+    "MAX_AXIS_CELLS",
+    "MAX_CLUTTER_CHECKS",
+    "MAX_GROWTH_CELLS",
+    "MAX_MAP_CELLS",
+    "MAX_MEMORY",
+    "MAX_SHAPE_WORK",
+    "MAX_STEPS",
+    "MAX_WORLD_CELLS",
+    "STEP_FRACTION",
     "CircleSpec",
     "ClutterSpec",
     "FailEvent",
@@ -61,17 +94,64 @@ __all__ = [
     "SimRobotSpec",
     "SimScenario",
     "WorldSpec",
+    "is_simulation_data",
     "resolve_scenario",
     "shipped_scenarios",
 ]
 
-Vec2 = tuple[float, float]
+# -- limits ------------------------------------------------------------------------------------
+
+#: most cells of the world's raster (``size / world.resolution``, both axes multiplied)
+MAX_WORLD_CELLS = 20_000_000
+#: most cells of the raster along one axis
+MAX_AXIS_CELLS = 100_000
+#: most cells of the shared map the path planners plan on (``size / sim.map_resolution``)
+MAX_MAP_CELLS = 4_000_000
+#: most bytes of grids a run keeps (an estimate: rasters per robot and per animation frame,
+#: one path planner per goal on the shared map)
+MAX_MEMORY = 2 * 2**30
+#: most raster-cell visits to draw the obstacles (shapes, clutter, events, prior shapes); a
+#: polygon's cells count once per vertex, four times (they cost more than a copy): about 3 s
+MAX_SHAPE_WORK = 5e9
+#: most distance checks to place the clutter clear of the robots and goals (50 tries a rock)
+MAX_CLUTTER_CHECKS = 50_000_000
+#: most simulation steps (``sim.max_time / sim.dt``)
+MAX_STEPS = 1_000_000
+#: widest obstacle growth (half the widest body, or the caution zone) in shared-map cells
+MAX_GROWTH_CELLS = 64
+#: a robot moves at most this fraction of its body's smaller side in one time step ``sim.dt``
+STEP_FRACTION = 0.5
+#: most points of a polygon
+MAX_POLYGON_POINTS = 10_000
+#: latest simulated time (seconds) of ``sim.max_time`` and the periods
+MAX_SIM_TIME = 1e6
+#: latest time of an event (seconds)
+MAX_EVENT_TIME = 1e7
+
+#: bytes a path planner (D* Lite) keeps per shared-map cell, and per cell of a robot's rasters
+_PLANNER_BYTES = 56
+_ROBOT_FINE_BYTES = 2
+_ROBOT_COARSE_BYTES = 17
+
+Angle = Annotated[float, bounded(-1e6, 1e6, unit="degrees")]
+Time = Annotated[float, bounded(0.0, MAX_EVENT_TIME, unit="s")]
+Period = Annotated[float, bounded(0.0, MAX_SIM_TIME, lo_open=True, unit="s")]
+Gap = Annotated[float, bounded(0.0, MAX_LENGTH, unit="m")]
 
 
-def _finite_vec(v: Vec2) -> Vec2:
-    if not all(math.isfinite(c) for c in v):
-        raise ValueError("coordinates must be finite numbers")
-    return v
+def _even_odd(px: np.ndarray, py: np.ndarray, pts: list[Vec2]) -> np.ndarray:
+    """Points inside a polygon by the even-odd rule (the rule the world's raster uses)."""
+    inside = np.zeros(px.shape, dtype=bool)
+    n = len(pts)
+    for i in range(n):
+        x1, y1 = pts[i]
+        x2, y2 = pts[(i + 1) % n]
+        if y1 == y2:
+            continue
+        crosses = (py >= min(y1, y2)) & (py < max(y1, y2))
+        xint = x1 + (py - y1) * (x2 - x1) / (y2 - y1)
+        inside ^= crosses & (px < xint)
+    return inside
 
 
 class CircleSpec(_Model):
@@ -79,9 +159,18 @@ class CircleSpec(_Model):
 
     type: Literal["circle"]
     center: Vec2
-    radius: float = Field(gt=0, allow_inf_nan=False)
+    radius: Length
 
-    _c = field_validator("center")(_finite_vec)
+    def bbox(self) -> tuple[float, float, float, float]:
+        """``(x_min, y_min, x_max, y_max)``."""
+        (cx, cy), r = self.center, self.radius
+        return (cx - r, cy - r, cx + r, cy + r)
+
+    def contains(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """Which points lie in the disc (its edge included)."""
+        (cx, cy), r = self.center, self.radius
+        out: np.ndarray = (px - cx) ** 2 + (py - cy) ** 2 <= r * r
+        return out
 
 
 class RectSpec(_Model):
@@ -89,13 +178,8 @@ class RectSpec(_Model):
 
     type: Literal["rect"]
     center: Vec2
-    size: tuple[
-        Annotated[float, Field(gt=0, allow_inf_nan=False)],
-        Annotated[float, Field(gt=0, allow_inf_nan=False)],
-    ]
-    angle: float = Field(0.0, allow_inf_nan=False)
-
-    _c = field_validator("center")(_finite_vec)
+    size: tuple[Length, Length]
+    angle: Angle = 0.0
 
     def corners(self) -> list[Vec2]:
         """The four corners, counter-clockwise."""
@@ -108,23 +192,43 @@ class RectSpec(_Model):
             out.append((cx + ca * dx - sa * dy, cy + sa * dx + ca * dy))
         return out
 
+    def bbox(self) -> tuple[float, float, float, float]:
+        """``(x_min, y_min, x_max, y_max)``."""
+        pts = self.corners()
+        xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+        return (min(xs), min(ys), max(xs), max(ys))
+
+    def contains(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """Which points lie in the rectangle (its edge included)."""
+        a = math.radians(self.angle)
+        dx, dy = px - self.center[0], py - self.center[1]
+        u = math.cos(a) * dx + math.sin(a) * dy
+        v = -math.sin(a) * dx + math.cos(a) * dy
+        out: np.ndarray = (np.abs(u) <= self.size[0] / 2) & (np.abs(v) <= self.size[1] / 2)
+        return out
+
 
 class PolygonSpec(_Model):
-    """A simple polygon: ``{type: polygon, points: [[x, y], ...]}`` (3 points or more)."""
+    """A simple polygon: ``{type: polygon, points: [[x, y], ...]}`` (3 to 10,000 points)."""
 
     type: Literal["polygon"]
-    points: list[Vec2] = Field(min_length=3)
+    points: list[Vec2] = Field(min_length=3, max_length=MAX_POLYGON_POINTS)
 
-    @field_validator("points")
-    @classmethod
-    def _finite(cls, v: list[Vec2]) -> list[Vec2]:
-        for p in v:
-            _finite_vec(p)
-        return v
+    def bbox(self) -> tuple[float, float, float, float]:
+        """``(x_min, y_min, x_max, y_max)``."""
+        xs, ys = [p[0] for p in self.points], [p[1] for p in self.points]
+        return (min(xs), min(ys), max(xs), max(ys))
+
+    def contains(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """Which points lie in the polygon (even-odd rule)."""
+        return _even_odd(px, py, self.points)
 
 
 #: an obstacle shape, told apart by its ``type``
 ShapeSpec = Annotated[CircleSpec | RectSpec | PolygonSpec, Field(discriminator="type")]
+_Shape = CircleSpec | RectSpec | PolygonSpec
+
+_IMAGE_SUFFIXES = (".png", ".bmp", ".gif", ".jpg", ".jpeg", ".pgm", ".pbm")
 
 
 class MapFileSpec(_Model):
@@ -134,9 +238,59 @@ class MapFileSpec(_Model):
     pixel) in metres; ``origin`` the world point of the map's low corner.
     """
 
-    file: str
-    resolution: float = Field(1.0, gt=0, allow_inf_nan=False)
+    file: str = Field(min_length=1)
+    resolution: Annotated[float, bounded(1e-3, 1e4, unit="m")] = 1.0
     origin: Vec2 = (0.0, 0.0)
+
+    @field_validator("file")
+    @classmethod
+    def _suffix(cls, v: str) -> str:
+        if Path(v).suffix.lower() not in (".map", *_IMAGE_SUFFIXES):
+            raise ValueError(f"{v!r}: a map file must be a Moving AI .map or an image (.png)")
+        return v
+
+
+def _map_shape(path: Path) -> tuple[int, int]:
+    """``(rows, cols)`` of a map file from its header alone; ``ValueError`` if unreadable."""
+    if path.suffix.lower() == ".map":
+        try:
+            with path.open("rb") as fh:
+                head = fh.read(4096).decode("ascii", errors="replace")
+        except OSError as exc:
+            raise ValueError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
+        fields: dict[str, str] = {}
+        for line in head.splitlines():
+            parts = line.split()
+            if len(parts) == 1 and parts[0].lower() == "map":
+                break
+            if len(parts) == 2:
+                fields[parts[0].lower()] = parts[1]
+        try:
+            rows, cols = int(fields["height"]), int(fields["width"])
+        except (KeyError, ValueError):
+            raise ValueError(
+                f"{str(path)!r}: not a Moving AI map (no integer 'height' and 'width')"
+            ) from None
+    else:
+        from PIL import Image, UnidentifiedImageError
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                with Image.open(path) as img:
+                    cols, rows = img.size
+        except Image.DecompressionBombError as exc:
+            raise ValueError(f"{str(path)!r}: image too large ({exc})") from None
+        except (OSError, UnidentifiedImageError, ValueError) as exc:
+            raise ValueError(f"cannot read the image {str(path)!r}: {exc}") from None
+    if rows < 1 or cols < 1:
+        raise ValueError(f"{str(path)!r}: the map has no cells ({rows} x {cols})")
+    if rows * cols > MAX_WORLD_CELLS or max(rows, cols) > MAX_AXIS_CELLS:
+        raise ValueError(
+            f"{str(path)!r}: the map has {rows} x {cols} cells; at most {MAX_WORLD_CELLS:,} "
+            f"cells and {MAX_AXIS_CELLS:,} along a side are read"
+        )
+    return rows, cols
 
 
 class ClutterSpec(_Model):
@@ -147,14 +301,11 @@ class ClutterSpec(_Model):
     Without ``seed`` the scenario's ``seed`` is used (so ``grammps run --seed N`` reshuffles).
     """
 
-    count: int = Field(ge=0, le=10000)
-    radius: tuple[
-        Annotated[float, Field(gt=0, allow_inf_nan=False)],
-        Annotated[float, Field(gt=0, allow_inf_nan=False)],
-    ] = (0.5, 1.5)
-    clearance: float = Field(3.0, ge=0, allow_inf_nan=False)
-    region: tuple[float, float, float, float] | None = None
-    seed: int | None = None
+    count: Annotated[int, WHOLE, Field(ge=0, le=10000)]
+    radius: tuple[Length, Length] = (0.5, 1.5)
+    clearance: Gap = 3.0
+    region: tuple[Coord, Coord, Coord, Coord] | None = None
+    seed: Seed | None = None
 
     @model_validator(mode="after")
     def _check(self) -> ClutterSpec:
@@ -176,9 +327,9 @@ class WorldSpec(_Model):
     up. The border of the world is a wall.
     """
 
-    size: Vec2 | None = None
+    size: tuple[Length, Length] | None = None
     origin: Vec2 = (0.0, 0.0)
-    resolution: float = Field(0.25, gt=0, le=10, allow_inf_nan=False)
+    resolution: Annotated[float, bounded(1e-3, 10.0, unit="m")] = 0.25
     obstacles: list[ShapeSpec] = Field(default_factory=list)
     map: MapFileSpec | None = None
     clutter: ClutterSpec | None = None
@@ -187,9 +338,12 @@ class WorldSpec(_Model):
     def _check(self) -> WorldSpec:
         if self.size is None and self.map is None:
             raise ValueError("the world needs a 'size' [width, height] or a 'map' file")
-        if self.size is not None and not (self.size[0] > 0 and self.size[1] > 0):
-            raise ValueError("size must be [width, height], both > 0")
         return self
+
+
+def _prior_word(v: Any) -> Any:
+    # ``prior: none`` / ``prior: world`` is short for ``prior: {known: none}`` / ``{known: world}``
+    return {"known": v} if isinstance(v, str) else v
 
 
 class PriorSpec(_Model):
@@ -197,7 +351,7 @@ class PriorSpec(_Model):
 
     ``known: none`` (the default: an empty world is assumed), ``known: world`` (the whole
     truth), or ``known: shapes`` with ``obstacles`` listing the known ones (same shapes as the
-    world's) and/or a ``map`` file.
+    world's) and/or a ``map`` file. ``prior: none`` and ``prior: world`` are short forms.
     """
 
     known: Literal["none", "world", "shapes"] = "none"
@@ -215,22 +369,23 @@ class SensorSpec(_Model):
     """A range sensor: ``range`` metres and field of view ``fov`` degrees (centred ahead).
 
     Defaults follow the paper: 2 vehicle lengths, 120 degrees for cars, 360 for omni robots.
+    A range beyond the world's diagonal is clipped to it (:class:`SimScenario`).
     """
 
-    range: float | None = Field(None, gt=0, allow_inf_nan=False)
-    fov: float | None = Field(None, gt=0, le=360, allow_inf_nan=False)
+    range: Length | None = None
+    fov: Annotated[float, bounded(0.0, 360.0, lo_open=True, unit="degrees")] | None = None
 
 
 class SimRobotSpec(RobotSpec):
     """A simulated robot: a base robot (name, position, speed) with a body and a sensor."""
 
     kind: Literal["car", "omni"] = "car"
-    heading: float = Field(0.0, allow_inf_nan=False)
-    width: float | None = Field(None, gt=0, allow_inf_nan=False)
-    length: float | None = Field(None, gt=0, allow_inf_nan=False)
-    min_turn_radius: float | None = Field(None, gt=0, allow_inf_nan=False)
+    heading: Angle = 0.0
+    width: Length | None = None
+    length: Length | None = None
+    min_turn_radius: Length | None = None
     sensor: SensorSpec = Field(default_factory=lambda: SensorSpec.model_validate({}))
-    priority: int | None = None
+    priority: Annotated[int, WHOLE, Field(ge=-(10**9), le=10**9)] | None = None
 
     @property
     def body(self) -> tuple[float, float]:
@@ -241,14 +396,17 @@ class SimRobotSpec(RobotSpec):
 
     @property
     def turn_radius(self) -> float:
-        """Minimum turning radius (cars: default 1.5 vehicle lengths... capped; omni: 0)."""
+        """Minimum turning radius (cars: default 1.25 vehicle lengths; omni: 0)."""
         if self.kind == "omni":
             return 0.0
         return self.min_turn_radius or 1.25 * self.body[1]
 
     @property
     def sensor_range(self) -> float:
-        """The sensor's range (default 2 vehicle lengths; omni robots at least 4 m)."""
+        """The sensor's range (default 2 vehicle lengths; omni robots at least 4 m).
+
+        In a :class:`SimScenario` it is at most the world's diagonal.
+        """
         if self.sensor.range is not None:
             return self.sensor.range
         default = 2.0 * self.body[1]
@@ -261,11 +419,16 @@ class SimRobotSpec(RobotSpec):
             return self.sensor.fov
         return 120.0 if self.kind == "car" else 360.0
 
+    @property
+    def max_step(self) -> float:
+        """The farthest it may move in one time step: :data:`STEP_FRACTION` of its smaller side."""
+        return STEP_FRACTION * min(self.body)
+
 
 class SimGoalSpec(GoalSpec):
     """A goal, reached when a robot's centre comes within ``tolerance`` metres."""
 
-    tolerance: float | None = Field(None, gt=0, allow_inf_nan=False)
+    tolerance: Length | None = None
 
 
 class FailEvent(_Model):
@@ -276,7 +439,7 @@ class FailEvent(_Model):
 
     type: Literal["fail"]
     robot: str
-    at: float | None = Field(None, ge=0, allow_inf_nan=False)
+    at: Time | None = None
     on_goal: str | None = None
 
     @model_validator(mode="after")
@@ -290,7 +453,7 @@ class ObstacleEvent(_Model):
     """An obstacle appears in the true world at time ``at``: ``{type: obstacle, at, shape}``."""
 
     type: Literal["obstacle"]
-    at: float = Field(ge=0, allow_inf_nan=False)
+    at: Time
     shape: ShapeSpec
 
 
@@ -303,7 +466,9 @@ class SimParams(_Model):
     Parameters
     ----------
     dt
-        Period of the local navigators (and of the vehicle integration and perception).
+        Period of the local navigators (and of the vehicle integration and perception); at
+        most 5 s, and short enough that no robot moves more than :data:`STEP_FRACTION` of its
+        body's smaller side in one step (checked by :class:`SimScenario`).
     path_period
         Period of the path planners (map repair, votes).
     mission_period
@@ -319,7 +484,8 @@ class SimParams(_Model):
         heuristics stop on their own when they stop improving (deterministic for a seed), so
         the same scenario and seed give the same run unless a plan hits this limit.
     max_time
-        The run stops at this simulated time even if the mission is not done.
+        The run stops at this simulated time even if the mission is not done (at most
+        :data:`MAX_STEPS` steps of ``dt``).
     goal_tolerance
         Default distance at which a goal counts as reached.
     safety_gap
@@ -331,18 +497,18 @@ class SimParams(_Model):
         Simulated seconds between recorded animation frames.
     """
 
-    dt: float = Field(0.2, gt=0, le=5, allow_inf_nan=False)
-    path_period: float = Field(0.6, gt=0, allow_inf_nan=False)
-    mission_period: float = Field(5.0, gt=0, allow_inf_nan=False)
-    map_resolution: float = Field(0.5, gt=0, allow_inf_nan=False)
-    caution: float = Field(1.5, ge=0, allow_inf_nan=False)
-    caution_cost: float = Field(3.0, ge=1, allow_inf_nan=False)
-    plan_time_limit: float = Field(2.0, gt=0, allow_inf_nan=False)
-    max_time: float = Field(1800.0, gt=0, allow_inf_nan=False)
-    goal_tolerance: float = Field(1.5, gt=0, allow_inf_nan=False)
-    safety_gap: float = Field(0.2, ge=0, allow_inf_nan=False)
-    stop_distance: float | None = Field(None, gt=0, allow_inf_nan=False)
-    frame_period: float = Field(2.0, gt=0, allow_inf_nan=False)
+    dt: Annotated[float, bounded(0.0, 5.0, lo_open=True, unit="s")] = 0.2
+    path_period: Period = 0.6
+    mission_period: Period = 5.0
+    map_resolution: Annotated[float, bounded(1e-3, 1e3, unit="m")] = 0.5
+    caution: Gap = 1.5
+    caution_cost: Annotated[float, bounded(1.0, 1e6)] = 3.0
+    plan_time_limit: Annotated[float, bounded(0.0, 3600.0, lo_open=True, unit="s")] = 2.0
+    max_time: Period = 1800.0
+    goal_tolerance: Length = 1.5
+    safety_gap: Gap = 0.2
+    stop_distance: Length | None = None
+    frame_period: Period = 2.0
 
     @model_validator(mode="after")
     def _check(self) -> SimParams:
@@ -351,16 +517,34 @@ class SimParams(_Model):
                 "rates must be ordered: dt <= path_period <= mission_period "
                 "(navigator fastest, mission planner slowest)"
             )
+        steps = self.max_time / self.dt
+        if steps > MAX_STEPS:
+            raise ValueError(
+                f"max_time / dt = {steps:.3g} steps; at most {MAX_STEPS:,} are run "
+                "(a shorter max_time or a longer dt)"
+            )
         return self
 
 
-class SimScenario(Scenario):
-    """A whole simulated mission (see the module docstring and ``docs/scenarios.md``)."""
+class _SimOnly(_Model):
+    """Validates a :class:`SimParams` under its scenario field name (``sim.dt: ...``)."""
 
-    description: str | None = None
-    seed: int = 0
+    sim: SimParams
+
+
+class SimScenario(Scenario):
+    """A whole simulated mission (see the module docstring and ``docs/scenarios.md``).
+
+    Validation checks everything that does not need a run (see the module docstring); map
+    files are opened to read their size, and a prior map file is read to check that no robot
+    or goal lies on one of its obstacles. Sensor ranges are clipped to the world's diagonal.
+    """
+
+    seed: Seed = 0
     world: WorldSpec
-    prior: PriorSpec | Literal["none", "world"] = "none"
+    prior: Annotated[PriorSpec, BeforeValidator(_prior_word)] = Field(
+        default_factory=lambda: PriorSpec.model_validate({})
+    )
     robots: list[SimRobotSpec] = Field(min_length=1)  # type: ignore[assignment]
     goals: list[SimGoalSpec] = Field(default_factory=list)  # type: ignore[assignment]
     events: list[EventSpec] = Field(default_factory=list)
@@ -368,47 +552,262 @@ class SimScenario(Scenario):
     #: the folder of the scenario file (map files are relative to it); set by :meth:`load`
     base_dir: str | None = None
 
+    #: ``(x_min, y_min, width, height)`` of the world, set by validation
+    _extent: tuple[float, float, float, float] = PrivateAttr((0.0, 0.0, 1.0, 1.0))
+
     @model_validator(mode="after")
     def _check_sim(self) -> SimScenario:
+        problems = self._names_problems()
+        if self.mission is None:
+            problems.append("a simulation scenario needs a 'mission'")
+        try:
+            self._extent = self._world_extent()
+        except ValueError as exc:
+            problems.append(str(exc))
+            raise ValueError("\n".join(problems)) from None
+        geometry = self._geometry_problems()
+        problems += geometry
+        if not geometry or not geometry[0].startswith("world.resolution:"):
+            problems += _params_problems(self, self.sim)
+        if not problems:
+            problems += self._prior_map_problems()
+        if problems:
+            raise ValueError("\n".join(problems))
+        return self._clip_sensors()
+
+    # -- the checks ----------------------------------------------------------------------------
+
+    def _names_problems(self) -> list[str]:
         robots, goals = set(self.robot_names), set(self.goal_names)
+        out = []
         for i, ev in enumerate(self.events):
             if isinstance(ev, FailEvent):
                 if ev.robot not in robots:
-                    raise ValueError(f"events.{i}: unknown robot {ev.robot!r}")
+                    out.append(f"events.{i}.robot: unknown robot {ev.robot!r}")
                 if ev.on_goal is not None and ev.on_goal not in goals:
-                    raise ValueError(f"events.{i}: unknown goal {ev.on_goal!r}")
-        if self.mission is None:
-            raise ValueError("a simulation scenario needs a 'mission'")
-        ratio = self.sim.map_resolution / self.world.resolution
-        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
-            raise ValueError(
-                f"sim.map_resolution ({self.sim.map_resolution}) must be a whole multiple of "
-                f"world.resolution ({self.world.resolution})"
+                    out.append(f"events.{i}.on_goal: unknown goal {ev.on_goal!r}")
+        return out
+
+    def _world_extent(self) -> tuple[float, float, float, float]:
+        """``(x_min, y_min, width, height)``: the world's size, or its map file's."""
+        ws = self.world
+        if ws.size is not None:
+            return (ws.origin[0], ws.origin[1], ws.size[0], ws.size[1])
+        assert ws.map is not None
+        try:
+            rows, cols = _map_shape(self.resolve(ws.map.file))
+        except ValueError as exc:
+            raise ValueError(f"world.map.file: {exc}") from None
+        ox, oy = ws.map.origin
+        return (ox, oy, cols * ws.map.resolution, rows * ws.map.resolution)
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """``(x_min, x_max, y_min, y_max)`` of the world (from ``size`` or its map file)."""
+        ox, oy, w, h = self._extent
+        return (ox, ox + w, oy, oy + h)
+
+    @property
+    def raster_shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of the world's raster (as :func:`grammps.sim.world.build_world`)."""
+        _, _, w, h = self._extent
+        res = self.world.resolution
+        return (max(1, round(h / res)), max(1, round(w / res)))
+
+    @property
+    def diagonal(self) -> float:
+        """The length of the world's diagonal (the longest a sensor's range is)."""
+        return math.hypot(self._extent[2], self._extent[3])
+
+    def _geometry_problems(self) -> list[str]:
+        out: list[str] = []
+        ox, oy, w, h = self._extent
+        rows, cols = self.raster_shape
+        res = self.world.resolution
+        if max(rows, cols) > MAX_AXIS_CELLS or rows * cols > MAX_WORLD_CELLS:
+            out.append(
+                f"world.resolution: a {_m(w)} x {_m(h)} m world at {res:g} m cells needs "
+                f"{cols:,} x {rows:,} = {rows * cols:,} raster cells; the limit is "
+                f"{MAX_WORLD_CELLS:,} cells ({MAX_AXIS_CELLS:,} along a side): use a coarser "
+                "world.resolution or a smaller world"
             )
-        if self.world.size is not None:
-            (ox, oy), (w, h) = self.world.origin, self.world.size
-            places = [("robots", i, r.name, r.position) for i, r in enumerate(self.robots)]
-            places += [("goals", i, g.name, g.position) for i, g in enumerate(self.goals)]
-            for kind, i, name, (x, y) in places:
-                if not (ox < x < ox + w and oy < y < oy + h):
-                    raise ValueError(f"{kind}.{i} ({name}) is outside the world")
-        return self
+            return out  # the rest would be drawn on that raster
+        places = [("robots", i, r.name, r.position) for i, r in enumerate(self.robots)]
+        places += [("goals", i, g.name, g.position) for i, g in enumerate(self.goals)]
+        for kind, i, name, (x, y) in places:
+            if not (ox < x < ox + w and oy < y < oy + h):
+                out.append(
+                    f"{kind}.{i}.position: {kind}.{i} ({name}) at [{x:g}, {y:g}] is outside "
+                    f"the world [{ox:g}, {ox + w:g}] x [{oy:g}, {oy + h:g}]"
+                )
+        for i, r in enumerate(self.robots):
+            side = max(r.body)
+            if side >= min(w, h):
+                out.append(
+                    f"robots.{i} ({r.name}): its body ({r.body[0]:g} x {r.body[1]:g} m) does "
+                    f"not fit in the world ({_m(w)} x {_m(h)} m)"
+                )
+        out += self._inside_problems()
+        out += self._shape_work_problems()
+        return out
+
+    def _inside_problems(self) -> list[str]:
+        """Robot starts inside any obstacle shape; goals inside the shapes the robots know."""
+        prior = self.prior
+        true = [(f"world.obstacles.{j}", s) for j, s in enumerate(self.world.obstacles)]
+        known = [(f"prior.obstacles.{j}", s) for j, s in enumerate(prior.obstacles)]
+        if prior.known == "world":
+            known = true + known
+        out: list[str] = []
+        places: list[tuple[str, str, list[SimRobotSpec] | list[SimGoalSpec], list[Any]]] = [
+            ("robots", "starts inside", self.robots, true + known),
+            ("goals", "lies inside", self.goals, known),
+        ]
+        for kind, verb, items, shapes in places:
+            if not items or not shapes:
+                continue
+            pts = np.array([it.position for it in items], dtype=np.float64)
+            reported: set[tuple[int, str]] = set()
+            for path, shape in shapes:
+                x0, y0, x1, y1 = shape.bbox()
+                near = np.flatnonzero(
+                    (pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0) & (pts[:, 1] <= y1)
+                )
+                if near.size == 0:
+                    continue
+                hit = near[shape.contains(pts[near, 0], pts[near, 1])]
+                for i in hit.tolist():
+                    if (i, path) not in reported:
+                        reported.add((i, path))
+                        out.append(f"{kind}.{i} ({items[i].name}) {verb} {path}")
+        return out
+
+    def _shape_work_problems(self) -> list[str]:
+        """The obstacles must be drawable in reasonable time (:data:`MAX_SHAPE_WORK`)."""
+        rows, cols = self.raster_shape
+        cells = rows * cols
+        res = self.world.resolution
+
+        def draw(shape: _Shape) -> float:
+            x0, y0, x1, y1 = shape.bbox()
+            box = ((x1 - x0) / res + 2) * ((y1 - y0) / res + 2)
+            vertices = len(shape.points) if isinstance(shape, PolygonSpec) else 4
+            return 4 * vertices * min(box, cells)
+
+        # each obstacle added to the world is also compared with a copy of the raster
+        added = [*self.world.obstacles]
+        added += [e.shape for e in self.events if isinstance(e, ObstacleEvent)]
+        work = sum(draw(s) + 3 * cells for s in added)
+        work += sum(draw(s) for s in self.prior.obstacles)
+        cl = self.world.clutter
+        if cl is not None:
+            rock = 4 * 10 * min((2 * cl.radius[1] / res + 2) ** 2, cells)
+            work += cl.count * (rock + 3 * cells)
+        out = []
+        if cl is not None:
+            checks = 50 * cl.count * (len(self.robots) + len(self.goals))
+            if checks > MAX_CLUTTER_CHECKS:
+                out.append(
+                    f"world.clutter.count: placing {cl.count:,} rocks clear of "
+                    f"{len(self.robots) + len(self.goals):,} robots and goals may take "
+                    f"{checks:,} distance checks; the limit is {MAX_CLUTTER_CHECKS:,}: fewer rocks"
+                )
+        if work > MAX_SHAPE_WORK:
+            out.append(
+                f"world: drawing the obstacles (shapes, clutter, obstacle events) on the "
+                f"{cols:,} x {rows:,} raster takes about {work:.3g} cell visits; the limit is "
+                f"{MAX_SHAPE_WORK:.3g}: fewer or smaller obstacles, or a coarser world.resolution"
+            )
+        return out
+
+    def _prior_map_problems(self) -> list[str]:
+        """Robots and goals on an obstacle of the prior map file (the file is read)."""
+        spec = self.prior.map
+        if spec is None:
+            return []
+        from grammps.paths.grid import GridMap
+
+        path = self.resolve(spec.file)
+        try:
+            _map_shape(path)
+            if path.suffix.lower() == ".map":
+                grid = GridMap.from_movingai(path, resolution=spec.resolution)
+                grid = GridMap(grid.costs, spec.origin, spec.resolution)
+            else:
+                grid = GridMap.from_png(path, resolution=spec.resolution, origin=spec.origin)
+        except (ValueError, InputError) as exc:
+            return [f"prior.map.file: {exc}"]
+        out = []
+        places: list[tuple[str, list[tuple[str, Vec2]]]] = [
+            ("robots", [(r.name, r.position) for r in self.robots]),
+            ("goals", [(g.name, g.position) for g in self.goals]),
+        ]
+        for kind, items in places:
+            for i, (name, position) in enumerate(items):
+                cell = grid.world_to_cell(position)
+                if grid.in_bounds(cell) and not grid.traversable(cell):
+                    verb = "starts" if kind == "robots" else "lies"
+                    out.append(
+                        f"{kind}.{i} ({name}) {verb} inside an obstacle of prior.map "
+                        f"({spec.file}, cell row {cell[0]}, column {cell[1]})"
+                    )
+        return out
+
+    def _clip_sensors(self) -> SimScenario:
+        """The scenario with every sensor's range at most the world's diagonal."""
+        diag = self.diagonal
+        if all(r.sensor_range <= diag for r in self.robots):
+            return self
+        robots = [
+            r
+            if r.sensor_range <= diag
+            else r.model_copy(update={"sensor": r.sensor.model_copy(update={"range": diag})})
+            for r in self.robots
+        ]
+        out = self.model_copy(update={"robots": robots})
+        out._extent = self._extent
+        return out
+
+    # -- access and variants -------------------------------------------------------------------
 
     @property
     def prior_spec(self) -> PriorSpec:
         """The prior as a :class:`PriorSpec`."""
-        if isinstance(self.prior, PriorSpec):
-            return self.prior
-        return PriorSpec(known=self.prior)
+        prior: Any = self.prior
+        if isinstance(prior, str):  # put there by model_copy(update=...), which does not validate
+            return PriorSpec.model_validate({"known": prior})
+        assert isinstance(prior, PriorSpec)
+        return prior
 
     def with_seed(self, seed: int) -> SimScenario:
-        """The same scenario with another seed."""
-        return self.model_copy(update={"seed": int(seed)})
+        """The same scenario with another seed; :class:`InputError` for a bad one."""
+        try:
+            value = check_seed(seed)
+        except ValueError as exc:
+            raise InputError(f"{self.name}: seed: {exc}") from None
+        return self.model_copy(update={"seed": value})
 
     def with_sim(self, **changes: float) -> SimScenario:
-        """The same scenario with some :class:`SimParams` changed (validated)."""
-        params = SimParams.model_validate({**self.sim.model_dump(), **changes})
-        return self.model_copy(update={"sim": params})
+        """The same scenario with some :class:`SimParams` changed, validated as in a file.
+
+        Raises :class:`InputError` naming the ``sim`` fields when the result is invalid (a
+        ``dt`` too long for a robot, rates out of order, ...).
+        """
+        data = {"sim": {**self.sim.model_dump(), **changes}}
+        try:
+            params = _SimOnly.model_validate(data).sim
+        except ValidationError as exc:
+            raise InputError(format_validation_error(exc, self.name, data)) from None
+        problems = _params_problems(self, params)
+        if problems:
+            n = len(problems)
+            raise InputError(
+                f"{self.name}: invalid scenario ({n} problem{'s' if n > 1 else ''}):\n"
+                + "\n".join(f"  {p}" for p in problems)
+            )
+        out = self.model_copy(update={"sim": params})
+        out._extent = self._extent
+        return out
 
     def resolve(self, file: str) -> Path:
         """A path named in the scenario, relative to the scenario file's folder."""
@@ -418,14 +817,93 @@ class SimScenario(Scenario):
         return p
 
     @classmethod
-    def load(cls, path: str | Path) -> SimScenario:
-        """Read and validate a simulation scenario; :class:`InputError` naming file and field."""
-        data = load_yaml(path)
-        data["base_dir"] = str(Path(path).resolve().parent)
+    def from_data(cls, data: Any, source: str, base_dir: str | None = None) -> SimScenario:
+        """Validate a simulation scenario's data (map files relative to ``base_dir``)."""
+        if base_dir is not None and isinstance(data, Mapping):
+            data = {**data, "base_dir": base_dir}
         try:
             return cls.model_validate(data)
         except ValidationError as exc:
-            raise InputError(format_validation_error(exc, str(path))) from None
+            raise InputError(format_validation_error(exc, source, data)) from None
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimScenario:
+        """Read and validate a simulation scenario; :class:`InputError` naming file and field."""
+        return cls.from_data(load_yaml(path), str(path), str(Path(path).resolve().parent))
+
+
+def _m(x: float) -> str:
+    """Metres as people write them: ``60``, ``0.25``, ``1,000,000``, ``1.5e+20``."""
+    if abs(x) < 1e15 and x == round(x):
+        return f"{x:,.0f}"
+    return f"{x:.6g}"
+
+
+def _params_problems(sc: SimScenario, p: SimParams) -> list[str]:
+    """What is wrong with running ``sc`` with the simulation parameters ``p``."""
+    out: list[str] = []
+    res = sc.world.resolution
+    ratio = p.map_resolution / res
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        return [
+            f"sim.map_resolution ({p.map_resolution:g}) must be a whole multiple of "
+            f"world.resolution ({res:g})"
+        ]
+    rows, cols = sc.raster_shape
+    f = round(ratio)
+    crows, ccols = -(-rows // f), -(-cols // f)
+    coarse = crows * ccols
+    if coarse > MAX_MAP_CELLS:
+        out.append(
+            f"sim.map_resolution: the shared map at {p.map_resolution:g} m cells needs "
+            f"{ccols:,} x {crows:,} = {coarse:,} cells; the limit is {MAX_MAP_CELLS:,}: use a "
+            "coarser sim.map_resolution or a smaller world"
+        )
+    for i, r in enumerate(sc.robots):
+        step = r.speed * p.dt
+        if step > r.max_step * (1 + 1e-9):
+            out.append(
+                f"sim.dt: {p.dt:g} s is too long for robots.{i} ({r.name}): at {r.speed:g} m/s "
+                f"it would move {step:.3g} m in one step, more than {STEP_FRACTION:g} of its "
+                f"body's smaller side ({r.max_step:.3g} m); use sim.dt <= "
+                f"{r.max_step / r.speed:.3g} or a lower speed"
+            )
+    grow = max(r.body[0] for r in sc.robots) / 2
+    for what, metres in (("half the widest robot body", grow), ("sim.caution", p.caution)):
+        k = metres / p.map_resolution
+        if k > MAX_GROWTH_CELLS:
+            out.append(
+                f"sim.map_resolution: {what} ({metres:g} m) spans {k:.3g} shared-map cells; "
+                f"obstacles are grown by at most {MAX_GROWTH_CELLS} cells: use a coarser "
+                "sim.map_resolution"
+            )
+    frames = p.max_time / p.frame_period + 1
+    fine = rows * cols
+    n_robots, n_goals = len(sc.robots), max(1, len(sc.goals))
+    memory = fine * (n_robots * _ROBOT_FINE_BYTES + frames + 4) + coarse * (
+        n_goals * _PLANNER_BYTES + n_robots * _ROBOT_COARSE_BYTES + 40
+    )
+    if memory > MAX_MEMORY:
+        robots_s = f"{n_robots} robot{'s' if n_robots > 1 else ''}"
+        goals_s = f"{n_goals} goal{'s' if n_goals > 1 else ''}"
+        out.append(
+            f"the run would keep about {memory / 2**30:.3g} GiB of grids ({fine:,} raster cells "
+            f"for {robots_s} and {frames:,.0f} animation frames, {coarse:,} shared-map cells for "
+            f"the path planners of {goals_s}); the limit is {MAX_MEMORY / 2**30:g} GiB: use a "
+            "coarser world.resolution or sim.map_resolution, a smaller world, or a longer "
+            "sim.frame_period"
+        )
+    return out
+
+
+def is_simulation_data(data: Mapping[str, Any]) -> bool:
+    """Whether a scenario file's data is a simulation scenario (it has a simulation field).
+
+    The fields only :class:`SimScenario` has are ``world``, ``prior``, ``events``, ``sim`` and
+    ``seed``; a file with any of them is read as a simulation scenario, else as a base one.
+    """
+    own = set(SimScenario.model_fields) - set(Scenario.model_fields) - {"base_dir"}
+    return any(k in own for k in data)
 
 
 def _scenario_dir() -> Path:
