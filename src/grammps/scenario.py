@@ -167,7 +167,10 @@ Seed = Annotated[int, WHOLE, AfterValidator(check_seed)]
 
 def _name(v: str) -> str:
     if not NAME_RE.match(v):
-        raise ValueError(f"{v!r} is not a name (letters, digits and _, not starting with a digit)")
+        shown = repr(v if len(v) <= 40 else v[:37] + "...")
+        raise ValueError(
+            f"{shown} is not a name (letters, digits and _, not starting with a digit)"
+        )
     if v in RESERVED_WORDS:
         raise ValueError(f"{v!r} is a word of the mission language and cannot be a name")
     return v

@@ -1081,3 +1081,23 @@ def test_any_value_anywhere_is_either_valid_or_refused_with_a_message(
         SimScenario.from_data(data, "s.yaml")
     except InputError as exc:
         assert str(exc).startswith("s.yaml")
+
+
+def test_many_small_obstacles_are_bounded_too() -> None:
+    # each obstacle has a cost of its own, however small the raster (a 10 x 10 m world)
+    shapes = [
+        {"type": "circle", "center": [5 + (i % 7) * 0.1, 8], "radius": 0.05} for i in range(60_000)
+    ]
+    data = {
+        "world": {"size": [10, 10], "obstacles": shapes},
+        "robots": [{"name": "R1", "position": [2, 2], "kind": "omni"}],
+        "mission": "R1(G1)",
+        "goals": [{"name": "G1", "position": [8, 2]}],
+    }
+    assert "drawing the obstacles" in _refused(data)
+    SimScenario.from_data({**data, "world": {"size": [10, 10], "obstacles": shapes[:500]}}, "s")
+
+
+def test_a_long_bad_name_gives_a_short_message() -> None:
+    msg = _refused(_set(RICH, "robots.0.name", "9" * 100_000))
+    assert "robots.0.name: " in msg and len(msg) < 500

@@ -106,3 +106,34 @@ def test_with_seed_and_sim() -> None:
     sc = SimScenario.load(shipped_scenarios()["one-car"])
     assert sc.with_seed(7).seed == 7
     assert sc.with_sim(dt=0.25).sim.dt == 0.25
+
+
+@pytest.mark.parametrize("short", ["none", "world"])
+def test_prior_short_forms_are_prior_specs(tmp_path: Path, short: str) -> None:
+    sc = SimScenario.load(_write(tmp_path, _with(prior=short)))
+    assert sc.prior_spec.known == short and sc.prior_spec == sc.prior
+    # a copy made without validation still reads as a PriorSpec
+    assert sc.model_copy(update={"prior": short}).prior_spec.known == short
+
+
+def test_unknown_fields_are_refused_not_ignored(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match=r"robots\.0\.sensr: unknown field; did you mean 'sensor'"):
+        SimScenario.load(
+            _write(tmp_path, _with(robots=[{"name": "R1", "position": [2, 2], "sensr": {}}]))
+        )
+
+
+def test_problems_across_fields_are_all_listed(tmp_path: Path) -> None:
+    with pytest.raises(InputError) as exc:
+        SimScenario.load(
+            _write(
+                tmp_path,
+                _with(
+                    robots=[{"name": "R1", "position": [30, 2]}],
+                    events=[{"type": "fail", "robot": "R9", "at": 3}],
+                ),
+            )
+        )
+    msg = str(exc.value)
+    assert "(2 problems)" in msg
+    assert "events.0.robot: unknown robot 'R9'" in msg and "robots.0.position: " in msg

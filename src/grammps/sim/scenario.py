@@ -128,6 +128,8 @@ MAX_SIM_TIME = 1e6
 #: latest time of an event (seconds)
 MAX_EVENT_TIME = 1e7
 
+#: work counted for each obstacle whatever its size (its outline, its checks: Python's share)
+_SHAPE_OVERHEAD = 1e5
 #: bytes a path planner (D* Lite) keeps per shared-map cell, and per cell of a robot's rasters
 _PLANNER_BYTES = 56
 _ROBOT_FINE_BYTES = 2
@@ -692,7 +694,7 @@ class SimScenario(Scenario):
             x0, y0, x1, y1 = shape.bbox()
             box = ((x1 - x0) / res + 2) * ((y1 - y0) / res + 2)
             vertices = len(shape.points) if isinstance(shape, PolygonSpec) else 4
-            return 4 * vertices * min(box, cells)
+            return 4 * vertices * min(box, cells) + _SHAPE_OVERHEAD
 
         # each obstacle added to the world is also compared with a copy of the raster
         added = [*self.world.obstacles]
@@ -702,7 +704,7 @@ class SimScenario(Scenario):
         cl = self.world.clutter
         if cl is not None:
             rock = 4 * 10 * min((2 * cl.radius[1] / res + 2) ** 2, cells)
-            work += cl.count * (rock + 3 * cells)
+            work += cl.count * (rock + 3 * cells + _SHAPE_OVERHEAD)
         out = []
         if cl is not None:
             checks = 50 * cl.count * (len(self.robots) + len(self.goals))
