@@ -1101,3 +1101,16 @@ def test_many_small_obstacles_are_bounded_too() -> None:
 def test_a_long_bad_name_gives_a_short_message() -> None:
     msg = _refused(_set(RICH, "robots.0.name", "9" * 100_000))
     assert "robots.0.name: " in msg and len(msg) < 500
+
+
+@pytest.mark.parametrize("where", ["world.map", "prior.map"])
+def test_map_files_are_checked_even_when_the_world_has_a_size(where: str, tmp_path: Path) -> None:
+    (tmp_path / "big.map").write_text("type octile\nheight 1000000000\nwidth 1000000000000\nmap\n")
+    data = _set(RICH, where, {"file": "big.map"})
+    if where == "prior.map":
+        data = _set(data, "prior.known", "shapes")
+    with pytest.raises(InputError, match=rf"{where}\.file: .*cells"):
+        SimScenario.load(_write(tmp_path, data))
+    data = _set(data, f"{where}.file", "nowhere.map")
+    with pytest.raises(InputError, match=rf"{where}\.file: cannot read"):
+        SimScenario.load(_write(tmp_path, data))

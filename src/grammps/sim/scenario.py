@@ -591,15 +591,21 @@ class SimScenario(Scenario):
         return out
 
     def _world_extent(self) -> tuple[float, float, float, float]:
-        """``(x_min, y_min, width, height)``: the world's size, or its map file's."""
+        """``(x_min, y_min, width, height)``: the world's size, or its map file's.
+
+        The world's map file is opened (its header read, its size bounded) in either case.
+        """
         ws = self.world
+        shape = None
+        if ws.map is not None:
+            try:
+                shape = _map_shape(self.resolve(ws.map.file))
+            except ValueError as exc:
+                raise ValueError(f"world.map.file: {exc}") from None
         if ws.size is not None:
             return (ws.origin[0], ws.origin[1], ws.size[0], ws.size[1])
-        assert ws.map is not None
-        try:
-            rows, cols = _map_shape(self.resolve(ws.map.file))
-        except ValueError as exc:
-            raise ValueError(f"world.map.file: {exc}") from None
+        assert ws.map is not None and shape is not None
+        rows, cols = shape
         ox, oy = ws.map.origin
         return (ox, oy, cols * ws.map.resolution, rows * ws.map.resolution)
 
