@@ -90,3 +90,35 @@ def costs_for(seed: int) -> TableCosts:
 
 
 METRICS = [Metric(1.0, 0.0), Metric(0.0, 1.0), Metric(1.0, 0.5)]
+
+
+@st.composite
+def choice_missions(draw: st.DrawFn) -> Mission:
+    """Conjunctions whose parts share robots and hold choices: ``r(g | g)`` parts (several
+    robots), robot choices, ``->`` chains of choices, ``|`` of sequences, nested choices."""
+
+    def goals(k: int) -> list[Goal]:
+        return [g(x) for x in draw(st.lists(st.sampled_from(GOALS), min_size=k, max_size=k))]
+
+    def robot() -> Robot | Or:
+        if draw(st.integers(0, 4)) == 0:
+            a, b = draw(st.lists(st.sampled_from(ROBOTS), min_size=2, max_size=2, unique=True))
+            return Or((r(a), r(b)))
+        return r(draw(st.sampled_from(ROBOTS)))
+
+    def goal_expr() -> Goal | Or | Then:
+        k = draw(st.integers(0, 4))
+        if k == 0:
+            return goals(1)[0]
+        if k == 3:
+            return Then((goals(1)[0], make(Or, goals(2))))  # type: ignore[arg-type]
+        return make(Or, goals(draw(st.integers(2, 3))))  # type: ignore[return-value]
+
+    def part(depth: int) -> Mission:
+        k = 0 if depth == 0 else draw(st.integers(0, 4))
+        if k <= 2:
+            return Task(robot(), goal_expr())
+        op = Then if k == 3 else Or
+        return make(op, [part(depth - 1) for _ in range(2)])  # type: ignore[return-value]
+
+    return make(And, [part(1) for _ in range(draw(st.integers(2, 3)))])  # type: ignore[return-value]

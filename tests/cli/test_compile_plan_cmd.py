@@ -20,8 +20,9 @@ def test_compile_example_from_the_issue(capsys: pytest.CaptureFixture[str]) -> N
     code, out, _ = run(capsys, "compile", "((R1 & R2) | R3)(G1 -> (G2 | G3))")
     assert code == 0
     lines = out.splitlines()
-    assert lines[1] == "form: (c0 -> c1) & (c2 -> c3) | (c4 -> c5)"
-    assert [ln.split()[1] for ln in lines[2:]] == ["go", "choose_goal"] * 3
+    assert lines[1] == "form: c0 & c1 | c2"  # each robot's sequence with its choice: a gtsp
+    assert [ln.split()[1] for ln in lines[2:]] == ["gtsp"] * 3
+    assert lines[4].split(None, 2)[2] == "R3(G1 -> (G2 | G3))"
 
 
 def test_compile_json(capsys: pytest.CaptureFixture[str]) -> None:

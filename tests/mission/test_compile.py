@@ -54,7 +54,7 @@ def test_slide_example() -> None:
     assert [c.kind for c in second.parts if isinstance(c, Component)] == [Kind.GO, Kind.GO]
 
 
-def test_trash_example_is_routes_and_choices_per_robot() -> None:
+def test_trash_example_is_one_sequence_with_a_choice_per_robot() -> None:
     m = Task(
         Or((And((r("R1"), r("R2"))), r("R3"))),
         Then((g("G1"), Or((g("G2"), g("G3"))))),
@@ -62,8 +62,9 @@ def test_trash_example_is_routes_and_choices_per_robot() -> None:
     p = compile_mission(m)
     assert isinstance(p.root, POr)
     team, alone = p.root.parts
-    assert isinstance(team, PAnd) and isinstance(alone, PThen)
-    assert kinds(m) == ["go", "choose_goal", "go", "choose_goal", "go", "choose_goal"]
+    assert isinstance(team, PAnd) and isinstance(alone, Component)
+    assert kinds(m) == ["gtsp", "gtsp", "gtsp"]
+    assert alone.text() == "R3(G1 -> (G2 | G3))"
     assert is_plannable(p)
 
 
@@ -89,11 +90,12 @@ def test_n_shape_needs_edges() -> None:
     assert is_plannable(p)
 
 
-def test_choice_of_goal_inside_a_conflict_is_distributed() -> None:
+def test_choice_of_goal_inside_a_conflict_stays_a_choice() -> None:
     m = And((Task(r("R1"), Or((g("G1"), g("G2")))), Task(r("R1"), g("G3"))))
     p = compile_mission(m)
-    assert isinstance(p.root, POr)
-    assert kinds(m) == ["tsp", "tsp"]
+    assert isinstance(p.root, Component) and p.root.kind is Kind.GTSP
+    assert p.root.groups == (((0,), (1,)),)
+    assert p.root.text() == "R1((G1 | G2) & G3)"
 
 
 # -- property: compiling preserves the reference optimum -------------------------------------

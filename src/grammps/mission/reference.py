@@ -143,9 +143,32 @@ class _NetBuilder:
             slot_nodes.append(n)
         for i, j in c.before:
             self.edges.append((slot_nodes[i], slot_nodes[j]))
+        if c.groups:
+            return self._add("and", self._grouped(c, slot_nodes))
         if len(slot_nodes) == 1:
             return slot_nodes[0]
         return self._add("or" if c.one_of else "and", slot_nodes)
+
+    def _grouped(self, c: Component, slot_nodes: list[int]) -> list[int]:
+        """The parts of a component with choice groups: every slot in no group, and per group
+        an ``or`` of its options (each option an ``and`` of its slots)."""
+        where = c.group_of()
+        parts: list[int] = []
+        done: set[int] = set()
+        for i, n in enumerate(slot_nodes):
+            if i not in where:
+                parts.append(n)
+                continue
+            k = where[i][0]
+            if k in done:
+                continue
+            done.add(k)
+            opts = [
+                slot_nodes[o[0]] if len(o) == 1 else self._add("and", [slot_nodes[j] for j in o])
+                for o in c.groups[k]
+            ]
+            parts.append(self._add("or", opts))
+        return parts
 
     def add_pnode(self, n: PNode) -> int:
         if isinstance(n, Component):

@@ -9,7 +9,9 @@ changes shape as goals are reached and robots fail):
   previous solution when replanning;
 * several robots with precedences between their visits, or a release time that makes a robot
   wait (only inside a sequence): exact branch and bound
-  (:func:`grammps.planner.flat.solve_exact`) within the time limit.
+  (:func:`grammps.planner.flat.solve_exact`) within the time limit;
+* choice groups (``gtsp`` / ``gmtsp``): :func:`grammps.planner.gtsp.solve_choices`, which
+  uses this dispatch for each plain problem it meets.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 
 from grammps.mission.metric import Metric
 from grammps.planner.flat import FlatProblem, SearchTimeout, evaluate, solve_exact
+from grammps.planner.gtsp import solve_choices
 from grammps.planner.mtsp import SearchParams, solve_mtsp
 from grammps.planner.tsp import solve_tsp
 
@@ -71,11 +74,29 @@ def solve(
     time_limit: float,
     seed: int = 0,
     warm_start: Sequence[Sequence[int]] | None = None,
+    groups: Sequence[Sequence[Sequence[int]]] | None = None,
 ) -> tuple[list[list[int]], bool] | None:
     """Routes (slot indices per robot) for ``p`` and whether they are proved optimal.
 
-    None when the problem has no feasible execution.
+    None when the problem has no feasible execution. ``groups``: choice groups over the slots
+    of ``p`` (groups of options, an option a list of slots; one option of each group is
+    visited); the routes then hold the chosen slots only.
     """
+    if groups:
+
+        def inner(
+            q: FlatProblem, m: Metric, limit: float, sd: int, ws: Sequence[Sequence[int]] | None
+        ) -> tuple[list[list[int]] | None, bool]:
+            t = time.perf_counter()
+            res = solve(q, m, time_limit=limit, seed=sd, warm_start=ws)
+            if res is None:  # a proof, unless the search stopped at its time limit
+                return None, time.perf_counter() - t < limit
+            return res
+
+        return solve_choices(
+            p, groups, metric, time_limit=time_limit, inner=inner, seed=seed,
+            warm_start=warm_start,
+        )  # fmt: skip
     n = len(p.slot_goal)
     if n == 1:
         return _single(p, metric)

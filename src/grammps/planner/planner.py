@@ -38,6 +38,7 @@ from grammps.mission.compile import compile_mission
 from grammps.mission.metric import INF, Metric, TravelCosts
 from grammps.mission.plannable import Component, PAnd, Plannable, PNode, POr, PThen, SlotRef
 from grammps.planner import components as comp_solvers
+from grammps.planner import gtsp as choice_solvers
 from grammps.planner.flat import FlatProblem, FlatSolution, SearchTimeout, evaluate, solve_exact
 from grammps.planner.result import Event, EventKind, Plan, Unreachable
 
@@ -85,6 +86,7 @@ class _LComp:
     robots: list[list[str]]  # eligible (not failed) robots per pending slot
     before: list[tuple[int, int]]  # between positions in `slots`
     one_of: bool = False  # exactly one slot is visited (a choice of goal)
+    groups: list[list[list[int]]] = field(default_factory=list)  # open choice groups (gtsp)
 
     @property
     def refs(self) -> list[SlotRef]:
@@ -122,6 +124,9 @@ def _choices(n: _LNode) -> Iterator[tuple[list[SlotRef], list[tuple[SlotRef, Slo
         if n.one_of:
             for r in refs:
                 yield [r], []
+        elif n.groups:
+            for on, pairs in choice_solvers.combinations(len(refs), n.groups, n.before):
+                yield [refs[i] for i in on], [(refs[a], refs[b]) for a, b in pairs]
         else:
             yield refs, [(refs[a], refs[b]) for a, b in n.before]
         return
@@ -142,7 +147,7 @@ def _choices(n: _LNode) -> Iterator[tuple[list[SlotRef], list[tuple[SlotRef, Slo
 
 def _count_choices(n: _LNode) -> int:
     if isinstance(n, _LComp):
-        return len(n.slots) if n.one_of else 1
+        return len(n.slots) if n.one_of else math.prod(len(g) for g in n.groups)
     counts = [_count_choices(p) for p in n.parts]
     return sum(counts) if n.op == "or" else math.prod(counts)
 
@@ -253,7 +258,9 @@ class MissionPlanner:
         if isinstance(n, Component):
             if n.one_of and any((n.id, i) in self.done for i in range(len(n.slots))):
                 return None
-            pending = [i for i in range(len(n.slots)) if (n.id, i) not in self.done]
+            pending, groups, _ = choice_solvers.live_choices(
+                n.groups, len(n.slots), lambda i: (n.id, i) in self.done
+            )
             if not pending:
                 return None
             pos = {i: k for k, i in enumerate(pending)}
@@ -263,6 +270,7 @@ class MissionPlanner:
                 [[r for r in n.slots[i].robots if r not in self.failed] for i in pending],
                 [(pos[a], pos[b]) for a, b in n.before if a in pos and b in pos],
                 n.one_of,
+                [[[pos[i] for i in o] for o in grp] for grp in groups],
             )
         if isinstance(n, POr) and id(n) in self._committed:
             return self._live(n.parts[self._committed[id(n)]])
@@ -282,7 +290,11 @@ class MissionPlanner:
         """True when every visit that must precede slot ``ref`` is done."""
         cid, i = ref
         comp = self.plannable.components[cid]
-        if any(b == i and (cid, a) not in self.done for a, b in comp.before):
+        # a visit of an option not taken never comes (an undecided group still must)
+        _, _, dropped = choice_solvers.live_choices(
+            comp.groups, len(comp.slots), lambda j: (cid, j) in self.done
+        )
+        if any(b == i and (cid, a) not in self.done and a not in dropped for a, b in comp.before):
             return False
         if any(p not in self.done for p in self._edges_into.get(ref, [])):
             return False
@@ -394,6 +406,10 @@ class MissionPlanner:
                 else:
                     dropped.extend(n.refs)
                     return None
+            elif n.groups:
+                dead_at = {k for k, ref in enumerate(n.refs) if ref in dead}
+                keep, left, lost = choice_solvers.prune_choices(len(n.refs), n.groups, dead_at)
+                dropped.extend(n.refs[k] for k in lost)
             else:
                 dropped.extend(ref for ref in n.refs if ref in dead)
                 keep = alive
@@ -406,6 +422,7 @@ class MissionPlanner:
                 [n.robots[k] for k in keep],
                 [(pos[a], pos[b]) for a, b in n.before if a in pos and b in pos],
                 n.one_of,
+                [[[pos[k] for k in o] for o in grp] for grp in left] if n.groups else [],
             )
         if n.op == "or":
             feasible = [p for p in n.parts if self._feasible(p, dead)]
@@ -436,6 +453,11 @@ class MissionPlanner:
             refs = n.refs
             if n.one_of:
                 return any(r not in dead for r in refs)
+            if n.groups:
+                _, _, lost = choice_solvers.prune_choices(
+                    len(refs), n.groups, {k for k, r in enumerate(refs) if r in dead}
+                )
+                return not lost
             return all(r not in dead for r in refs)
         if n.op == "or":
             return any(self._feasible(p, dead) for p in n.parts)
@@ -623,7 +645,7 @@ class MissionPlanner:
         # one cache entry per component: after a goal is reached or a robot fails, the old
         # solution (restricted to the slots left) warm-starts the new search
         key = ("comp", c.comp.id, c.one_of)
-        fingerprint += repr((refs, c.robots)).encode()
+        fingerprint += repr((refs, c.robots, c.groups)).encode()
         cached = self._cache.get(key)
         if cached is not None and cached[0] == fingerprint:
             if not cached[1].optimal:
@@ -645,6 +667,7 @@ class MissionPlanner:
             time_limit=budget,
             seed=self.params.seed,
             warm_start=warm,
+            groups=c.groups or None,
         )
         if res is None:
             return None
