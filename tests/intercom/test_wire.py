@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import doctest
 import math
@@ -293,10 +294,8 @@ def test_truncated_and_spliced_bodies_give_wire_error_only(
 ) -> None:
     body = encode(message, seq=7)
     for bad in (body[: cut % len(body)], body + junk, junk + body):
-        try:
+        with contextlib.suppress(WireError):  # any other exception fails the test
             decode(bad)
-        except WireError:
-            pass
 
 
 @pytest.mark.parametrize("v", [0, 2, -1, "1", 1.0, True, None, 2**64 - 1])
