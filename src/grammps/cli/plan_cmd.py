@@ -31,6 +31,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--time-limit", type=float, default=2.0, metavar="S", help="search time (default 2 s)"
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the annealing (default 0)")
+    p.add_argument(
+        "--calibration",
+        metavar="FILE|default|machine",
+        help="exact/heuristic crossover table: a calibration file, 'default' (built in) or "
+        "'machine' (measured here, cached); default: $GRAMMPS_CALIBRATION, else built in",
+    )
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
 
 
@@ -48,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         scenario.robot_names,
         scenario.travel_costs(),
         metric,
-        PlannerParams(time_limit=args.time_limit, seed=args.seed),
+        PlannerParams(time_limit=args.time_limit, seed=args.seed, calibration=args.calibration),
     )
     plan = planner.plan()
     text = format_mission(mission)

@@ -23,6 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from grammps.mission.metric import Metric
+from grammps.planner.calibrate import Calibration
 from grammps.planner.flat import FlatProblem, SearchTimeout, evaluate, solve_exact
 from grammps.planner.gtsp import solve_choices
 from grammps.planner.mtsp import SearchParams, solve_mtsp
@@ -74,13 +75,15 @@ def solve(
     time_limit: float,
     seed: int = 0,
     warm_start: Sequence[Sequence[int]] | None = None,
+    calibration: Calibration | None = None,
     groups: Sequence[Sequence[Sequence[int]]] | None = None,
 ) -> tuple[list[list[int]], bool] | None:
     """Routes (slot indices per robot) for ``p`` and whether they are proved optimal.
 
-    None when the problem has no feasible execution. ``groups``: choice groups over the slots
-    of ``p`` (groups of options, an option a list of slots; one option of each group is
-    visited); the routes then hold the chosen slots only.
+    None when the problem has no feasible execution. ``calibration`` decides exact or
+    heuristic search for the TSP / MTSP solvers (default: theirs). ``groups``: choice groups
+    over the slots of ``p`` (groups of options, an option a list of slots; one option of each
+    group is visited); the routes then hold the chosen slots only.
     """
     if groups:
 
@@ -88,7 +91,7 @@ def solve(
             q: FlatProblem, m: Metric, limit: float, sd: int, ws: Sequence[Sequence[int]] | None
         ) -> tuple[list[list[int]] | None, bool]:
             t = time.perf_counter()
-            res = solve(q, m, time_limit=limit, seed=sd, warm_start=ws)
+            res = solve(q, m, time_limit=limit, seed=sd, warm_start=ws, calibration=calibration)
             if res is None:  # a proof, unless the search stopped at its time limit
                 return None, time.perf_counter() - t < limit
             return res
@@ -117,6 +120,7 @@ def solve(
         sol = solve_tsp(
             S[r], D, precedence=p.prec, speed=float(p.speed[r]), t0=p.entry_clock[r],
             metric=metric, seed=seed, time_limit=time_limit, warm_start=warm, params=params,
+            calibration=calibration,
         )  # fmt: skip
         routes: list[list[int]] = [[] for _ in range(p.n_robots)]
         routes[r] = list(sol.routes[0])
@@ -127,7 +131,7 @@ def solve(
         sol = solve_mtsp(
             S, D, speeds=p.speed, t0=np.asarray(p.entry_clock), eligible=eligible,
             metric=metric, seed=seed, time_limit=time_limit, warm_start=warm_start,
-            params=params,
+            params=params, calibration=calibration,
         )  # fmt: skip
         routes = [list(rt) for rt in sol.routes]
     # The timeline is the judge: a route that breaks a precedence or has an unreachable leg is

@@ -38,7 +38,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -46,6 +46,10 @@ import numpy.typing as npt
 from grammps.errors import InputError
 from grammps.mission.metric import Metric
 from grammps.planner import _kernels as K
+from grammps.planner.flat import MAX_VALUE, CostRangeError, _shown, value_bound
+
+if TYPE_CHECKING:
+    from grammps.planner.calibrate import CalibrationSpec
 
 __all__ = [
     "ILS_SUM_WEIGHT",
@@ -344,7 +348,36 @@ def _problem(
             raise InputError(f"goal {int(lonely[0])} is eligible for no robot")
     tl = np.zeros((m, n)) if tail is None else _costs("tail", tail, (m, n))
     ti = np.zeros(m) if tail_idle is None else _costs("tail_idle", tail_idle, (m,))
-    return _Problem(S_arr, D_arr, sp, clocks, el, tl, ti, _as_metric(metric), pred or [])
+    pb = _Problem(S_arr, D_arr, sp, clocks, el, tl, ti, _as_metric(metric), pred or [])
+    _check_range(pb)
+    return pb
+
+
+def _max_finite(*arrays: FloatArray) -> float:
+    """The largest finite entry of the arrays (0 when there is none)."""
+    best = 0.0
+    for a in arrays:
+        fin = a[np.isfinite(a)]
+        if fin.size:
+            best = max(best, float(fin.max()))
+    return best
+
+
+def _check_range(pb: _Problem) -> None:
+    """Refuse costs, speeds, clocks and weights whose plan values may overflow float64.
+
+    A route has ``n + 1`` legs at most (start leg, goal legs, tail); every robot adds a tail.
+    """
+    with np.errstate(over="ignore"):
+        max_leg = _max_finite(pb.S, pb.D, pb.tail, pb.tail_idle) / float(pb.speeds.min())
+    clock = float(pb.t0.max()) if pb.m else 0.0
+    bound = value_bound(max_leg, pb.n + pb.m + 1, max(clock, 0.0), pb.metric)
+    if not bound <= MAX_VALUE:
+        raise CostRangeError(
+            f"the costs, speeds and metric weights: values up to {_shown(bound)} do not fit the "
+            f"float range (at most {MAX_VALUE:.3g}); scale the costs down, the speeds up, or "
+            "the metric weights down"
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -507,13 +540,21 @@ def _build(
     """The kernels' problem tuple ``P``, an empty state ``S``, and the big-cost value."""
     m, n = pb.m, pb.n
     N = n + 2 * m
-    fin = [x[np.isfinite(x)] for x in (pb.S, pb.D, pb.tail, pb.tail_idle)]
-    maxf = max([float(f.max()) for f in fin if f.size] + [1.0])
+    # Costs far from 1 are scaled by a power of two (exact: the same routes and decisions,
+    # relative tolerances) so that the penalty for an unreachable leg and the energies of the
+    # search stay finite and normal; the caller evaluates the routes with the true costs.
+    scale = _search_scale(_max_finite(pb.S, pb.D, pb.tail, pb.tail_idle))
+    maxf = max(_max_finite(pb.S, pb.D, pb.tail, pb.tail_idle) * scale, 1.0)
     ratio = float(pb.speeds.max() / pb.speeds.min())
     big = 10.0 * (N + 1) * maxf * ratio + 1.0
+    if not math.isfinite(big):
+        raise CostRangeError(
+            f"the robots' speeds differ by a factor of {ratio:.3g}: too much for the heuristic "
+            "search's penalties to stay finite"
+        )
 
     def fin_(a: FloatArray) -> FloatArray:
-        return np.where(np.isfinite(a), a, big)
+        return np.where(np.isfinite(a), a * scale, big)
 
     W = np.full((N, N), big)
     W[:n, :n] = fin_(pb.D)
@@ -543,7 +584,11 @@ def _build(
         if tr.size and tr.max() > tr.min():
             o = cand[np.argsort(tr, kind="stable")[:ks]]
             enear[o, r] = 1
-    preds = pb.pred if m == 1 and pb.pred else [[] for _ in range(n)]
+    # the kernels bound an insertion by the goals that must come before / after it that are
+    # on the route already: only the transitive closure makes that bound safe (with the
+    # direct pairs alone, a goal inserted while its successor is off the route may land after
+    # that successor's own successors)
+    preds = _closure(pb.pred) if m == 1 and pb.pred else [[] for _ in range(n)]
     succs: list[list[int]] = [[] for _ in range(n)]
     for j, ps in enumerate(preds):
         for i in ps:
@@ -585,7 +630,7 @@ def _build(
     P = (
         W,
         1.0 / pb.speeds,
-        pb.t0.astype(np.float64),
+        pb.t0.astype(np.float64) * scale,
         pb.elig.astype(np.uint8),
         neigh,
         snear,
@@ -599,6 +644,44 @@ def _build(
     )
     S = kern.make_state(m, n)
     return P, S, big
+
+
+def _closure(pred: list[list[int]]) -> list[list[int]]:
+    """Every goal's transitive predecessors (``pred`` is acyclic: checked on input)."""
+    n = len(pred)
+    anc = [-1] * n  # bitsets; -1: not computed yet
+    for start in range(n):
+        stack = [start]
+        while stack:
+            x = stack[-1]
+            if anc[x] >= 0:
+                stack.pop()
+                continue
+            todo = [y for y in pred[x] if anc[y] < 0]
+            if todo:
+                stack.extend(todo)
+                continue
+            bits = 0
+            for y in pred[x]:
+                bits |= anc[y] | (1 << y)
+            anc[x] = bits
+            stack.pop()
+    out: list[list[int]] = []
+    for bits in anc:
+        ys = []
+        while bits:
+            low = bits & -bits
+            ys.append(low.bit_length() - 1)
+            bits ^= low
+        out.append(ys)
+    return out
+
+
+def _search_scale(maxf: float) -> float:
+    """A power of two bringing ``maxf`` near 1, or 1 when it is already within ``2**±64``."""
+    if maxf <= 0.0 or 2.0**-64 <= maxf <= 2.0**64:
+        return 1.0
+    return math.ldexp(1.0, -math.frexp(maxf)[1])
 
 
 def _check_warm(pb: _Problem, warm: Sequence[Sequence[int]] | None) -> None:
@@ -765,7 +848,9 @@ def _heuristic(
 # public API
 
 
-def _choose(pb: _Problem, method: str, time_limit: float | None, calibration: Any) -> str:
+def _choose(
+    pb: _Problem, method: str, time_limit: float | None, calibration: CalibrationSpec
+) -> str:
     if method not in ("auto", "exact", "heuristic", "ils", "anneal"):
         raise InputError(
             f"unknown method {method!r}: expected auto, exact, heuristic, ils or anneal"
@@ -784,7 +869,7 @@ def _choose(pb: _Problem, method: str, time_limit: float | None, calibration: An
         return "ils"
     from grammps.planner.calibrate import get_calibration
 
-    cal = calibration if calibration is not None else get_calibration()
+    cal = get_calibration(calibration)
     weighted = pb.metric.alpha > 0 and pb.metric.beta > 0
     if pb.m == 1:
         ok = cal.use_exact_tsp(pb.n, time_limit)
@@ -811,7 +896,7 @@ def solve_mtsp(
     warm_start: Sequence[Sequence[int]] | None = None,
     params: SearchParams | None = None,
     max_iterations: int | None = None,
-    calibration: Any = None,
+    calibration: CalibrationSpec = None,
 ) -> Solution:
     """Solve an open-path MTSP: each goal visited once by one robot.
 
@@ -845,7 +930,9 @@ def solve_mtsp(
     params
         Heuristic parameters; ``max_iterations`` overrides ``params.max_iterations``.
     calibration
-        A :class:`~grammps.planner.calibrate.Calibration` (default: this machine's, cached).
+        What decides ``"auto"``: a :class:`~grammps.planner.calibrate.Calibration`,
+        ``"default"``, ``"machine"`` or a calibration file (default: ``$GRAMMPS_CALIBRATION``,
+        else the built-in table; see :func:`~grammps.planner.calibrate.get_calibration`).
 
     Returns
     -------
@@ -914,7 +1001,7 @@ def solve_mtsp_closed(
     warm_start: Sequence[Sequence[int]] | None = None,
     params: SearchParams | None = None,
     max_iterations: int | None = None,
-    calibration: Any = None,
+    calibration: CalibrationSpec = None,
 ) -> Solution:
     """MTSP with closed tours: ``m`` robots leave node ``depot`` of ``D`` and return to it.
 

@@ -15,15 +15,24 @@ Each :meth:`MissionPlanner.plan` traverses the live part of the structure:
   (:func:`grammps.planner.flat.solve_exact`) when that finishes within its share of the time
   limit, and otherwise part by part in order, each from the state the previous leaves.
 
+The time limit bounds the whole plan: one deadline for the plan, and each part of the tree
+(the parts of an ``&`` or ``->``, the branches of an ``|``) gets a share of the time left in
+proportion to its slots, so whatever a part does not use passes to the next. Heuristics stop at
+their share, exact dynamic programs run only when the calibration predicts they fit, the branch
+and bound stops at its deadline, and an ``|`` whose time is up keeps the best branch so far (the
+plan is then not optimal). Compiling or loading the kernels before the first plan of a process
+is not plan time.
+
 Component solutions are cached by the costs they were computed from, so a replan after a
 change re-optimizes only the components whose costs changed, warm-started from their last
 solution. Every plan's cost is computed by the spec's timeline from its routes
-(:func:`grammps.planner.flat.evaluate`), whatever found it; ``optimal`` is true only when every
+(:func:`grammps.planner.flat.timeline`), whatever found it; ``optimal`` is true only when every
 part of the search was exact.
 """
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import time
@@ -37,9 +46,18 @@ from grammps.mission.ast import Mission
 from grammps.mission.compile import compile_mission
 from grammps.mission.metric import INF, Metric, TravelCosts
 from grammps.mission.plannable import Component, PAnd, Plannable, PNode, POr, PThen, SlotRef
+from grammps.planner import _kernels
 from grammps.planner import components as comp_solvers
 from grammps.planner import gtsp as choice_solvers
-from grammps.planner.flat import FlatProblem, FlatSolution, SearchTimeout, evaluate, solve_exact
+from grammps.planner.calibrate import Calibration, CalibrationSpec, check_spec, get_calibration
+from grammps.planner.flat import (
+    CostRangeError,
+    FlatProblem,
+    FlatSolution,
+    SearchTimeout,
+    solve_exact,
+    timeline,
+)
 from grammps.planner.result import Event, EventKind, Plan, Unreachable
 
 __all__ = ["MissionPlanner", "PlannerParams"]
@@ -52,7 +70,7 @@ class PlannerParams:
     Parameters
     ----------
     time_limit
-        Seconds for one plan (the search stops and returns its best plan).
+        Seconds for one whole plan (the search stops and returns its best plan).
     seed
         Seed of the annealing (plans are reproducible for a given seed).
     exact_slots
@@ -60,12 +78,19 @@ class PlannerParams:
         components still are, where their solvers can).
     replan_share
         Share of ``time_limit`` a warm-started replan of an annealed component may use.
+    calibration
+        What decides between exact and heuristic search for TSP and MTSP components: a
+        :class:`~grammps.planner.calibrate.Calibration`, ``"default"`` (the built-in table),
+        ``"machine"`` (this machine's cached measurement) or a calibration file's path.
+        ``None``: ``$GRAMMPS_CALIBRATION``, else the built-in table
+        (:func:`~grammps.planner.calibrate.get_calibration`).
     """
 
     time_limit: float = 2.0
     seed: int = 0
     exact_slots: int = 12
     replan_share: float = 0.1
+    calibration: CalibrationSpec = None
 
     def __post_init__(self) -> None:
         if not (self.time_limit > 0 and math.isfinite(self.time_limit)):
@@ -74,6 +99,7 @@ class PlannerParams:
             raise ValueError("exact_slots must be >= 0")
         if not 0 < self.replan_share <= 1:
             raise ValueError("replan_share must be in (0, 1]")
+        check_spec(self.calibration)
 
 
 # -- the live view of the structure ---------------------------------------------------------
@@ -152,22 +178,16 @@ def _count_choices(n: _LNode) -> int:
     return sum(counts) if n.op == "or" else math.prod(counts)
 
 
-def _precedences(n: _LNode, chosen: set[SlotRef]) -> list[tuple[SlotRef, SlotRef]]:
-    """The precedences among the chosen slots of a live tree."""
-    out: list[tuple[SlotRef, SlotRef]] = []
+def _weight(n: _LNode) -> int:
+    """A part's claim on the time left: its slots."""
+    return len(n.slots) if isinstance(n, _LComp) else sum(_weight(p) for p in n.parts)
+
+
+def _needs_kernels(n: _LNode) -> bool:
+    """Whether solving ``n`` may call the compiled TSP / MTSP kernels."""
     if isinstance(n, _LComp):
-        refs = n.refs
-        out.extend((refs[a], refs[b]) for a, b in n.before if refs[a] in chosen)
-        return [(a, b) for a, b in out if b in chosen]
-    for p in n.parts:
-        out.extend(_precedences(p, chosen))
-    if n.op == "then":
-        sets = [[r for r in _refs(p) if r in chosen] for p in n.parts]
-        for i, a in enumerate(sets):
-            for b in sets[i + 1 :]:
-                out.extend((x, y) for x in a for y in b)
-    out.extend((a, b) for a, b in n.edges if a in chosen and b in chosen)
-    return out
+        return len(n.slots) > comp_solvers.EXACT_BNB_SLOTS and not n.one_of
+    return any(_needs_kernels(p) for p in n.parts)
 
 
 # -- solutions -------------------------------------------------------------------------------
@@ -232,9 +252,10 @@ class MissionPlanner:
         self._memo_gg: dict[tuple[str, str], float] = {}
         self._reported: set[Unreachable] = set()
         self._last: Plan | None = None
-        self._deadline = 0.0
+        self._deadline = 0.0  # the current part's deadline (never past the plan's)
         self._exact = True
         self._warm = False
+        self._calibration: Calibration | None = None
 
     # -- structure bookkeeping --------------------------------------------------------------
 
@@ -385,13 +406,18 @@ class MissionPlanner:
         reach: dict[str, set[str]] = {}
         for r in {r for rs in robots_of.values() for r in rs}:
             seen = {g for g in goals if math.isfinite(self._rg(r, g))}
+            unseen = [g for g in goals if g not in seen]
             frontier = list(seen)
-            while frontier:
+            while frontier and unseen:  # each goal pair is looked at once at most
                 a = frontier.pop()
-                for b in goals:
-                    if b not in seen and math.isfinite(self._gg(a, b)):
+                left = []
+                for b in unseen:
+                    if math.isfinite(self._gg(a, b)):
                         seen.add(b)
                         frontier.append(b)
+                    else:
+                        left.append(b)
+                unseen = left
             reach[r] = seen
         return {s for s, rs in robots_of.items() if not any(self._goal(s) in reach[r] for r in rs)}
 
@@ -483,13 +509,62 @@ class MissionPlanner:
         """The timeline of ``routes`` under the precedences of ``n`` (None: infeasible).
 
         The solution's slot indices count the routes' slots robot by robot, in route order.
+        Only the legs the routes drive are looked up, and "all of A before all of B" is one
+        barrier, so this is linear in the size of the plan.
         """
-        chosen = {s for rt in routes.values() for s in rt}
-        slots = [s for r in self.robots for s in routes.get(r, [])]
-        robots_of = {s: [r] for r, rt in routes.items() for s in rt}
-        p, _ = self._problem(slots, _precedences(n, chosen), robots_of, entry, release)
-        idx = {s: k for k, s in enumerate(slots)}
-        return evaluate(p, [[idx[s] for s in routes.get(r, [])] for r in self.robots], self.metric)
+        entry = entry or {}
+        index: dict[SlotRef, int] = {}
+        legs: list[list[tuple[int, float]]] = []
+        clocks: list[float] = []
+        for r in self.robots:
+            at, clock = entry.get(r, (None, 0.0))
+            speed = float(self.costs.speed(r))
+            out: list[tuple[int, float]] = []
+            for ref in routes.get(r, []):
+                g = self._goal(ref)
+                c = self._rg(r, g) if at is None else self._gg(at, g)
+                leg = c / speed
+                if math.isinf(leg) and math.isfinite(c):
+                    raise CostRangeError(
+                        f"robot {r}: cost {c:.3g} at speed {speed:.3g} takes longer than the "
+                        "float range holds; scale the costs down or the speeds up"
+                    )
+                index[ref] = len(index)
+                out.append((index[ref], leg))
+                at = g
+            legs.append(out)
+            clocks.append(clock)
+        preds: dict[int, list[int]] = {}
+        self._timeline_preds(n, index, preds, [len(index)])
+        return timeline(legs, preds, clocks, release, self.metric)
+
+    def _timeline_preds(
+        self, n: _LNode, index: dict[SlotRef, int], preds: dict[int, list[int]], next_id: list[int]
+    ) -> list[int]:
+        """Add the precedences of ``n`` among the visits in ``index`` to ``preds`` (barrier
+        nodes numbered from ``next_id``); return the visits of ``n``."""
+        if isinstance(n, _LComp):
+            refs = n.refs
+            for a, b in n.before:
+                if refs[a] in index and refs[b] in index:
+                    preds.setdefault(index[refs[b]], []).append(index[refs[a]])
+            return [index[r] for r in refs if r in index]
+        out: list[int] = []
+        barrier = -1
+        for p in n.parts:
+            mine = self._timeline_preds(p, index, preds, next_id)
+            if n.op == "then" and mine:
+                if barrier >= 0:
+                    for v in mine:
+                        preds.setdefault(v, []).append(barrier)
+                barrier = next_id[0]
+                next_id[0] += 1
+                preds[barrier] = list(mine)
+            out.extend(mine)
+        for before, after in n.edges:
+            if before in index and after in index:
+                preds.setdefault(index[after], []).append(index[before])
+        return out
 
     def _cheapest(
         self,
@@ -499,16 +574,39 @@ class MissionPlanner:
         release: float = 0.0,
     ) -> _Sol | None:
         """Solve each alternative (the branches of an ``|``) and keep the one whose timeline
-        costs least; None when none is feasible."""
+        costs least; None when none is feasible.
+
+        Each alternative gets its share of the time left; once the time is up the best so far
+        is kept (and the plan is no longer optimal)."""
         best: tuple[float, _Sol] | None = None
-        for alt in alternatives:
-            s = solve(alt)
+        weights = [_weight(a) for a in alternatives]
+        rest = sum(weights)
+        for alt, w in zip(alternatives, weights, strict=True):
+            if best is not None and time.perf_counter() >= self._deadline:
+                self._exact = False  # the branches left were never looked at
+                break
+            with self._share(w, rest):
+                s = solve(alt)
+            rest -= w
             if s is None:
                 continue
             ev = self._evaluate(alt, s.routes, entry, release)
             if ev is not None and (best is None or ev.cost < best[0]):
                 best = (ev.cost, s)
         return None if best is None else best[1]
+
+    @contextlib.contextmanager
+    def _share(self, weight: int, rest: int) -> Iterator[None]:
+        """Within the block the deadline is ``weight / rest`` of the time left (``rest``: the
+        weight of this part and of every part still to come after it)."""
+        outer = self._deadline
+        now = time.perf_counter()
+        frac = 1.0 if rest <= weight else weight / rest
+        self._deadline = now + max(0.0, outer - now) * frac
+        try:
+            yield
+        finally:
+            self._deadline = outer
 
     def _solve(self, n: _LNode) -> _Sol | None:
         """Best solution of a live subtree, all its robots entering from where they are."""
@@ -520,9 +618,15 @@ class MissionPlanner:
             n.op == "and" and not n.edges and (self.metric.alpha == 0 or self.metric.beta == 0)
         )
         if separable:
-            sols = [self._solve(p) for p in n.parts]
-            if any(s is None for s in sols):
-                return None
+            sols: list[_Sol | None] = []
+            weights = [_weight(p) for p in n.parts]
+            rest = sum(weights)
+            for p, w in zip(n.parts, weights, strict=True):
+                with self._share(w, rest):
+                    sols.append(self._solve(p))
+                rest -= w
+                if sols[-1] is None:
+                    return None
             routes: dict[str, list[SlotRef]] = {}
             for s in sols:
                 assert s is not None
@@ -566,8 +670,8 @@ class MissionPlanner:
         cached = self._cache.get(key)
         if cached is not None and cached[0] == fingerprint:
             return cached[1], True
-        share = max(0.05, 0.5 * (self._deadline - time.perf_counter()))
-        deadline = time.perf_counter() + share
+        # half the time left: the piecewise search after a cut-off search needs the rest
+        deadline = time.perf_counter() + 0.5 * max(0.0, self._deadline - time.perf_counter())
         best: tuple[float, _Sol] | None = None
         timed_out = False
         for slots, p in problems:
@@ -603,29 +707,35 @@ class MissionPlanner:
                 n.parts, lambda p: self._sequential(p, entry, release), entry, release
             )
         routes: dict[str, list[SlotRef]] = {}
+        weights = [_weight(p) for p in n.parts]
+        rest = sum(weights)
         if n.op == "and":
-            for p in n.parts:
-                s = self._sequential(p, entry, release)
+            for p, w in zip(n.parts, weights, strict=True):
+                with self._share(w, rest):
+                    s = self._sequential(p, entry, release)
+                rest -= w
                 if s is None:
                     return None
                 for r, rt in s.routes.items():
                     routes.setdefault(r, []).extend(rt)
             return _Sol(routes, False)
-        done_parts: list[_LNode] = []
-        for p in n.parts:
-            s = self._sequential(p, entry, release)
+        for p, w in zip(n.parts, weights, strict=True):
+            with self._share(w, rest):
+                s = self._sequential(p, entry, release)
+            rest -= w
             if s is None:
                 return None
             for r, rt in s.routes.items():
                 routes.setdefault(r, []).extend(rt)
-            done_parts.append(p)
-            ev = self._evaluate(_LGroup("then", done_parts, n.node), routes)
+            # the part's own timeline from the state the previous parts left (not the whole
+            # prefix again: that made a long sequence quadratic)
+            ev = self._evaluate(p, s.routes, entry, release)
             if ev is None:
                 return None
-            release = ev.makespan
+            release = max(release, ev.makespan)
             for ri, r in enumerate(self.robots):
-                if routes.get(r):
-                    last = routes[r][-1]
+                if s.routes.get(r):
+                    last = s.routes[r][-1]
                     g = self.plannable.components[last[0]].slots[last[1]].goal
                     entry[r] = (g, ev.exit_clock[ri])
         return _Sol(routes, False)
@@ -655,7 +765,9 @@ class MissionPlanner:
         if cached is not None:
             idx = {s: k for k, s in enumerate(refs)}
             warm = [[idx[s] for s in cached[1].routes.get(r, []) if s in idx] for r in self.robots]
-        remaining = max(1e-3, self._deadline - time.perf_counter())
+        # its share of the time left (a heuristic needs a positive limit; past the deadline
+        # it only builds and polishes its first solution)
+        remaining = max(1e-6, self._deadline - time.perf_counter())
         budget = (
             remaining
             if warm is None
@@ -667,6 +779,7 @@ class MissionPlanner:
             time_limit=budget,
             seed=self.params.seed,
             warm_start=warm,
+            calibration=self._calibration,
             groups=c.groups or None,
         )
         if res is None:
@@ -682,11 +795,21 @@ class MissionPlanner:
     # -- the public life cycle ---------------------------------------------------------------
 
     def plan(self) -> Plan:
-        """Plan the rest of the mission from the robots' current positions."""
+        """Plan the rest of the mission from the robots' current positions.
+
+        The whole call takes about ``params.time_limit`` at most (each part gets a share of
+        the time left), plus, on a process's first plan that needs them, the time to compile
+        or load the kernels and, with ``calibration="machine"``, to measure this machine.
+        """
+        self._calibration = get_calibration(self.params.calibration)
         t0 = time.perf_counter()
+        live = self._live(self.plannable.root)
+        if live is not None and not self._warm and _needs_kernels(live):
+            _kernels.warmup()  # numba compiles or loads the kernels: not plan time
+            self._warm = True
+            t0 = time.perf_counter()
         self._deadline = t0 + self.params.time_limit
         self._exact = True
-        live = self._live(self.plannable.root)
         if live is None:
             self._last = Plan({r: [] for r in self.robots}, {r: [] for r in self.robots},
                               0.0, 0.0, 0.0, True, (), time.perf_counter() - t0)  # fmt: skip

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -51,6 +51,9 @@ from grammps.planner.mtsp import (
     _relabel,
     _time_limit,
 )
+
+if TYPE_CHECKING:
+    from grammps.planner.calibrate import CalibrationSpec
 
 __all__ = ["MAX_EXACT_TSP", "solve_tsp", "solve_tsp_closed"]
 
@@ -141,7 +144,7 @@ def solve_tsp(
     warm_start: Sequence[int] | None = None,
     params: SearchParams | None = None,
     max_iterations: int | None = None,
-    calibration: Any = None,
+    calibration: CalibrationSpec = None,
 ) -> Solution:
     """Solve an open-path TSP from the robot's position through every goal.
 
@@ -166,7 +169,9 @@ def solve_tsp(
     warm_start
         A goal order to start the heuristic from.
     calibration
-        Decides ``"auto"`` (default: this machine's calibration).
+        What decides ``"auto"``: a :class:`~grammps.planner.calibrate.Calibration`,
+        ``"default"``, ``"machine"`` or a calibration file (default: ``$GRAMMPS_CALIBRATION``,
+        else the built-in table).
 
     Returns
     -------
@@ -233,7 +238,7 @@ def solve_tsp_closed(
     warm_start: Sequence[int] | None = None,
     params: SearchParams | None = None,
     max_iterations: int | None = None,
-    calibration: Any = None,
+    calibration: CalibrationSpec = None,
 ) -> Solution:
     """A closed tour through every node of ``D``, from and back to ``depot`` (TSPLIB form).
 
