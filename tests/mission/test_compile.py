@@ -15,7 +15,15 @@ from grammps.mission.metric import Metric
 from grammps.mission.plannable import Component, Kind, PAnd, POr, PThen
 from grammps.mission.reduce import reduce_mission
 from grammps.mission.reference import optimum
-from mission_gen import METRICS, ROBOTS, costs_for, small_missions, visits, work
+from mission_gen import (
+    METRICS,
+    ROBOTS,
+    choice_missions,
+    costs_for,
+    small_missions,
+    visits,
+    work,
+)
 
 
 def r(name: str) -> Robot:
@@ -141,3 +149,132 @@ def test_reduced_mission_has_the_same_optimum(seed: int) -> None:
     assert (a is None) == (b is None)
     if a and b:
         assert a.cost == b.cost
+
+
+# -- choices inside conjunctions with shared robots: choice groups, never enumerated ---------
+
+
+def visit(robot: str, goal: str) -> Task:
+    return Task(r(robot), g(goal))
+
+
+def choice(robot: str, *goals: str) -> Task:
+    return Task(r(robot), make(Or, [g(x) for x in goals]))  # type: ignore[arg-type]
+
+
+def test_choices_sharing_a_robot_are_one_gtsp_not_one_component_per_combination() -> None:
+    m = make(And, [choice("R1", f"G{2 * i + 1}", f"G{2 * i + 2}") for i in range(12)])
+    p = compile_mission(m)  # type: ignore[arg-type]
+    assert is_plannable(p)
+    assert [c.kind for c in p.components] == [Kind.GTSP]  # (4096 tsp components before)
+    (c,) = p.components
+    assert len(c.slots) == 24 and c.groups == tuple(((2 * i,), (2 * i + 1,)) for i in range(12))
+    assert c.to_dict()["groups"][0] == [[0], [1]]
+
+
+def test_choices_of_several_robots_split_per_robot_with_edges() -> None:
+    m = And((choice("R1", "G1", "G2"), choice("R2", "G1", "G2"), Then((visit("R1", "G3"),
+             visit("R2", "G4")))))  # fmt: skip
+    p = compile_mission(m)
+    assert is_plannable(p) and isinstance(p.root, PAnd)
+    assert [c.kind for c in p.components] == [Kind.GTSP, Kind.GTSP]
+    assert [c.text() for c in p.components] == ["R1((G1 | G2) & G3)", "R2((G1 | G2) & G4)"]
+    (e,) = p.root.edges
+    assert (e.before, e.after) == ((0, 2), (1, 2))
+
+
+def test_an_order_across_robots_into_a_choice_keeps_one_gmtsp() -> None:
+    m = And((Then((choice("R1", "G1", "G2"), visit("R2", "G3"))), visit("R1", "G4")))
+    (c,) = compile_mission(m).components
+    assert c.kind is Kind.GMTSP and c.groups == (((0,), (1,)),)
+    assert set(c.before) == {(0, 2), (1, 2)}
+
+
+def test_a_chain_of_choices_on_one_robot_is_one_gtsp() -> None:
+    m = make(Then, [choice("R1", f"G{2 * i + 1}", f"G{2 * i + 2}") for i in range(3)])
+    p = compile_mission(m)  # type: ignore[arg-type]
+    assert [c.kind for c in p.components] == [Kind.GTSP]
+    c = p.components[0]
+    assert c.text() == "R1((G1 | G2) -> (G3 | G4) -> (G5 | G6))"
+    assert len(c.before) == 8  # every member of a step before every member of the next
+
+
+def test_a_choice_of_sequences_sharing_robots_is_a_group_of_options() -> None:
+    seq = Then((visit("R1", "G1"), visit("R2", "G2")))
+    m = And((Or((seq, visit("R2", "G3"))), visit("R2", "G4")))
+    p = compile_mission(m)
+    (c,) = p.components
+    assert c.kind is Kind.GMTSP and c.groups == (((0, 1), (2,)),) and c.before == ((0, 1),)
+    assert c.text() == "((R1(G1) & R2(G2)) | R2(G3)) & R2(G4) with G1 before G2"
+
+
+def test_a_choice_nested_in_a_branch_expands_locally() -> None:
+    m = And((Task(r("R1"), Or((Then((g("G1"), Or((g("G2"), g("G3"))))), g("G4")))),
+             visit("R1", "G5")))  # fmt: skip
+    (c,) = compile_mission(m).components
+    assert c.kind is Kind.GTSP
+    assert [[[c.slots[i].goal for i in o] for o in grp] for grp in c.groups] == [
+        [["G1", "G2"], ["G1", "G3"], ["G4"]]
+    ]
+
+
+def test_too_many_nested_options_distribute_then_are_refused() -> None:
+    from grammps.mission.compile import MAX_ALTERNATIVES, MissionTooLargeError
+
+    k = MAX_ALTERNATIVES.bit_length()  # 2**k > MAX_ALTERNATIVES combinations in one option
+    many = make(And, [choice("R1", f"H{2 * i}", f"H{2 * i + 1}") for i in range(k)])
+    one = And((Or((many, visit("R2", "X"))), visit("R1", "G")))  # type: ignore[arg-type]
+    p = compile_mission(one)
+    assert isinstance(p.root, POr) and is_plannable(p)
+    assert sum(len(c.slots) for c in p.components) == 2 * k + 3
+    wide = make(Or, [many, *(visit("R2", f"X{j}") for j in range(9))])
+    worse = make(And, [wide, wide, visit("R1", "G")])  # 10 * 10 branches > MAX_BRANCHES
+    with pytest.raises(MissionTooLargeError, match="too large"):
+        compile_mission(worse)  # type: ignore[arg-type]
+
+
+def test_orders_are_stated_minimally() -> None:
+    # consecutive parts on one robot: last visits of one part before the first of the next
+    m = Then((Task(r("R1"), And((g("G1"), g("G2")))), visit("R1", "G3"),
+              Task(r("R1"), And((g("G4"), g("G5"))))))  # fmt: skip
+    (c,) = compile_mission(m).components
+    assert c.kind is Kind.ORDERED_TSP
+    assert sorted(c.before) == [(0, 2), (1, 2), (2, 3), (2, 4)]  # (8 pairs before)
+
+
+def test_a_robots_order_through_another_robot_is_its_hasse_diagram() -> None:
+    m = And((Then((visit("R1", "G1"), visit("R2", "G2"), visit("R1", "G3"))), visit("R1", "G4")))
+    p = compile_mission(m)
+    assert is_plannable(p) and isinstance(p.root, PAnd)
+    r1 = next(c for c in p.components if c.robots == ("R1",))
+    assert r1.kind is Kind.ORDERED_TSP and r1.goals == ("G1", "G3", "G4")
+    assert r1.before == ((0, 1),)  # G1 before G3, through R2's visit
+    assert len(p.root.edges) == 2
+
+
+def test_long_sequences_and_conjunctions_compile_in_linear_time() -> None:
+    # generous bounds (the benchmark measures the goals): the earlier compiler took hours on
+    # the sequence (n**4) and minutes on the conjunction (n**2)
+    import time
+
+    seq = make(Then, [visit("R1", f"G{i}") for i in range(2000)])
+    conj = make(And, [visit("R1", f"G{i}") for i in range(20_000)])
+    t = time.perf_counter()
+    p = compile_mission(seq)  # type: ignore[arg-type]
+    assert [c.kind for c in p.components] == [Kind.ROUTE]
+    q = compile_mission(conj)  # type: ignore[arg-type]
+    assert [c.kind for c in q.components] == [Kind.TSP]
+    assert time.perf_counter() - t < 10.0
+
+
+@settings(
+    max_examples=250,
+    deadline=None,
+    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
+)
+@given(choice_missions(), st.integers(0, 10_000))
+def test_compile_preserves_optimum_with_shared_choices(m: Mission, seed: int) -> None:
+    from hypothesis import assume
+
+    assume(visits(m) <= 7 and work(m) <= 3000)
+    _assert_same_optimum(m, seed)

@@ -9,8 +9,11 @@ It follows the paper's three steps, on the reduced mission (:mod:`grammps.missio
    not distributed out of the ``&`` (``X[A | B] ≡ X[A] | X[B]`` would multiply the mission's
    size by the number of choices): it stays a choice inside the component, one option per
    branch, exactly one option visited. Only a ``|`` nested inside a branch of another ``|`` is
-   expanded, locally (``(A -> (B | C)) | D ≡ (A -> B) | (A -> C) | D``), and never into more
-   than :data:`MAX_ALTERNATIVES` options.
+   expanded, locally (``(A -> (B | C)) | D ≡ (A -> B) | (A -> C) | D``), into at most
+   :data:`MAX_ALTERNATIVES` options; beyond that, that ``|`` alone is distributed out of the
+   conjunction, within a budget of :data:`MAX_BRANCHES` branches for the whole mission, and a
+   mission that needs more is refused (:class:`MissionTooLargeError`, bad input) rather than
+   enumerated.
 3. *Recombine compatible parts into components as large as possible*: a group of visits with
    fixed robots becomes one component per robot (go, route, TSP, a TSP with precedences, a
    GTSP when it has choices), with explicit edges for the orders between robots that the tree
@@ -47,7 +50,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from grammps.errors import InputError
-from grammps.mission.ast import And, Goal, Mission, Or, Robot, Task, Then, robots_of
+from grammps.mission.ast import And, Goal, Mission, Or, Robot, Task, Then, make, robots_of
 from grammps.mission.plannable import (
     Component,
     Edge,
@@ -62,11 +65,22 @@ from grammps.mission.plannable import (
 from grammps.mission.printer import format_mission
 from grammps.mission.reduce import is_visit, reduce_mission
 
-__all__ = ["MAX_ALTERNATIVES", "MissionTooLargeError", "compile_mission", "is_plannable"]
+__all__ = [
+    "MAX_ALTERNATIVES",
+    "MAX_BRANCHES",
+    "MissionTooLargeError",
+    "compile_mission",
+    "is_plannable",
+]
 
 #: Most options one ``|`` inside a conjunction with shared robots may expand into, when
 #: choices are nested inside its branches (each combination of the inner choices is an option).
 MAX_ALTERNATIVES = 256
+
+#: Beyond that, such a ``|`` is distributed out of its conjunction instead
+#: (``(A | B) & C ≡ (A & C) | (B & C)``), as long as the whole mission's form keeps at most this
+#: many branches from distributions.
+MAX_BRANCHES = 64
 
 _Pair = tuple[int, int]
 _Groups = list[list[list[int]]]
@@ -74,6 +88,39 @@ _Groups = list[list[list[int]]]
 
 class MissionTooLargeError(InputError):
     """A mission whose plannable form would exceed a size limit (exit status 2)."""
+
+
+class _TooManyOptions(Exception):
+    """A ``|`` (``where``) whose nested choices expand into too many options."""
+
+    def __init__(self, where: Or) -> None:
+        super().__init__("too many options")
+        self.where = where
+
+
+def _too_large(where: Or) -> MissionTooLargeError:
+    text = format_mission(where)
+    if len(text) > 80:
+        text = text[:77] + "..."
+    return MissionTooLargeError(
+        f"the mission is too large to plan: the choice {text} shares robots with other parts "
+        f"of a conjunction and nests further choices, which would make more than "
+        f"{MAX_ALTERNATIVES} options (or, distributed out of the conjunction, more than "
+        f"{MAX_BRANCHES} branches); state the nested choices at the top level of the mission, "
+        f"or split the conjunction"
+    )
+
+
+def _substitute(e: Mission, target: Or, by: Mission) -> Mission:
+    """``e`` with the node ``target`` (by identity) replaced by ``by``."""
+    if e is target:
+        return by
+    if isinstance(e, And | Or | Then):
+        parts = [_substitute(p, target, by) for p in e.parts]  # type: ignore[arg-type]
+        if all(a is b for a, b in zip(parts, e.parts, strict=True)):
+            return e
+        return make(type(e), parts)  # type: ignore[return-value]
+    return e
 
 
 @dataclass(eq=False)
@@ -214,15 +261,7 @@ def _expand(sub: _Form, src: list[int], snk: list[int], room: int, where: Or) ->
         return [_Alt(sub, src, snk)]
     count = math.prod(len(grp) for grp in sub.groups)
     if count > room:
-        text = format_mission(where)
-        if len(text) > 80:
-            text = text[:77] + "..."
-        raise MissionTooLargeError(
-            f"the mission is too large to plan: the choice {text} shares robots with other "
-            f"parts of a conjunction and nests further choices, which would make more than "
-            f"{MAX_ALTERNATIVES} options; state the nested choices at the top level of the "
-            f"mission, or split the conjunction"
-        )
+        raise _TooManyOptions(where)
     in_group = {i for grp in sub.groups for opt in grp for i in opt}
     fixed = [i for i in range(len(sub.slots)) if i not in in_group]
     out = []
@@ -408,6 +447,9 @@ def _and_node(parts: list[_Node]) -> _Node:
 
 
 class _Compiler:
+    def __init__(self) -> None:
+        self.branches = 1  # branches the distributions so far have made of the mission
+
     def node(self, e: Mission) -> _Node:
         if isinstance(e, Task):
             r, g = _visit(e)
@@ -503,8 +545,11 @@ class _Compiler:
     def _group(self, parts: list[Mission]) -> _Node:
         """Parts of an ``&`` that (transitively) share robots."""
         f = _Form()
-        for p in parts:
-            _gather(p, f)
+        try:
+            for p in parts:
+                _gather(p, f)
+        except _TooManyOptions as t:
+            return self._distribute(parts, t.where)
         slots, groups = f.slots, f.groups
         before = _dedupe(f.before)
         if all(len(s.robots) == 1 for s in slots):
@@ -524,6 +569,17 @@ class _Compiler:
         if not before and all(set(s.robots) == robot_set for s in slots):
             return _Proto(Kind.MTSP, slots)
         return _Proto(Kind.CONSTRAINED_MTSP, slots, before)
+
+    def _distribute(self, parts: list[Mission], where: Or) -> _Node:
+        """``X[A | B] ≡ X[A] | X[B]`` for the one ``|`` whose options would be too many,
+        within the mission's budget of branches."""
+        k = len(where.parts)
+        if self.branches * k > MAX_BRANCHES:
+            raise _too_large(where)
+        self.branches *= k
+        whole = make(And, parts)
+        branches = [_substitute(whole, where, alt) for alt in where.parts]  # type: ignore[arg-type]
+        return self.node(make(Or, branches))  # type: ignore[arg-type]
 
     def _split_fixed(
         self, slots: list[Slot], before: list[_Pair], groups: _Groups, robot_names: list[str]
@@ -584,7 +640,8 @@ def compile_mission(mission: Mission) -> Plannable:
 
     Raises :class:`MissionTooLargeError` when a choice nested inside another, in a
     conjunction with shared robots, would expand into more than :data:`MAX_ALTERNATIVES`
-    options.
+    options and distributing it out of the conjunction would make the form more than
+    :data:`MAX_BRANCHES` branches.
     """
     return _finish(_Compiler().node(reduce_mission(mission)))
 
