@@ -110,6 +110,9 @@ def test_decisions_follow_the_crossover_and_the_time_limit(
     assert cal.use_exact_tsp(n) and not cal.use_exact_tsp(n + 1)
     assert not cal.use_exact_tsp(n, time_limit=1e-9)
     assert cal.use_exact_tsp(1, time_limit=1e-9)  # a single goal is a lookup
+    # up to 4 goals exact search is always taken (reproducible whatever the time left)
+    assert cal.use_exact_tsp(4, time_limit=1e-9) and cal.use_exact_mtsp(4, 12, time_limit=1e-9)
+    assert not cal.use_exact_tsp(5, time_limit=1e-9)
     m, nm = cal.mtsp_crossover[1]
     assert cal.use_exact_mtsp(nm, m) and not cal.use_exact_mtsp(nm + 1, m)
     assert cal.crossover(12) >= 4  # robot counts beyond the table come from the models

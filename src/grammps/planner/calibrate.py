@@ -246,8 +246,8 @@ class Calibration:
         return self._use(n, m, weighted, time_limit)
 
     def _use(self, n: int, m: int, weighted: bool, time_limit: float | None) -> bool:
-        if n <= 1:
-            return True
+        if n <= _ALWAYS_EXACT:
+            return True  # well under a millisecond, whatever the time left
         if n > self.crossover(m, weighted):
             return False
         return time_limit is None or EXACT_SAFETY * self.exact_seconds(n, m, weighted) <= time_limit
