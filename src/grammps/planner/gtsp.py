@@ -73,6 +73,13 @@ PATIENCE = 60
 #: chosen members between its own moves (its iterated local search is the stronger there).
 POLISH_ITEMS = 12
 
+#: Places of an inserted visit the timeline judges (ranked by the detour they add).
+INSERT_CANDIDATES = 6
+
+#: Up to this many slots the one-robot heuristic prices moves from Python lists of the legs;
+#: beyond, it only alternates member choice (numpy) and the TSP solver's order.
+LIST_SLOTS = 1200
+
 #: The component solver for a plain flat problem: ``(problem, metric, time_limit, seed,
 #: warm_start) -> (routes, proved)``: routes None when it found none, ``proved`` whether the
 #: routes are optimal (or, without routes, whether none is feasible).
@@ -301,9 +308,11 @@ def _dp_applies(p: FlatProblem, r: int, metric: Metric) -> bool:
     return others <= max(p.entry_clock[r], p.release)
 
 
-def _items(p: FlatProblem, gs: Groups) -> tuple[list[list[int]], list[int], list[int]]:
+def _items(
+    p: FlatProblem, gs: Groups
+) -> tuple[list[list[int]], list[int], list[int], list[list[int]]]:
     """Items (an always-visited slot, or a group's members), the item of each slot, and each
-    item's predecessor items as a bitmask."""
+    item's predecessor items, as a bitmask and as a list."""
     items = [[s] for s in _mandatory(p, gs)] + [[o[0] for o in g] for g in gs]
     item_of = [0] * len(p.slot_goal)
     for k, members in enumerate(items):
@@ -314,7 +323,11 @@ def _items(p: FlatProblem, gs: Groups) -> tuple[list[list[int]], list[int], list
         ia, ib = item_of[a], item_of[b]
         if ia != ib:
             pred[ib] |= 1 << ia
-    return items, item_of, pred
+    pred_list: list[list[int]] = [[] for _ in items]
+    for a, b in dict.fromkeys((item_of[a], item_of[b]) for a, b in p.prec):
+        if a != b:
+            pred_list[b].append(a)
+    return items, item_of, pred, pred_list
 
 
 def _one_robot_dp(
@@ -322,10 +335,12 @@ def _one_robot_dp(
 ) -> tuple[bool, list[int]] | None:
     """The best route of robot ``r``: ``(True, route)``, ``(False, [])`` when none is feasible,
     None when the table would be too large or time ran out."""
-    items, item_of, pred = _items(p, gs)
+    items, item_of, pred, _ = _items(p, gs)
     K, n = len(items), len(p.slot_goal)
     if K == 0:
         return True, []
+    if sum(1 for k in pred if k == 0) * n > DP_STATES:
+        return None
     first, D = _legs(p, r)
     a, b = metric.alpha, metric.beta
     t0 = p.entry_clock[r]
@@ -586,8 +601,8 @@ def _one_robot_heuristic(
     best: _Best,
 ) -> None:
     """Iterated local search over the item order and each group's member."""
-    items, item_of, pred_mask = _items(p, gs)
-    K = len(items)
+    items, item_of, _, preds = _items(p, gs)
+    K, n = len(items), len(p.slot_goal)
     first, D = _legs(p, r)
     a, b = metric.alpha, metric.beta
     t0 = p.entry_clock[r]
@@ -596,9 +611,14 @@ def _one_robot_heuristic(
         Wm = (a + b) * D
     big = float(np.nanmax(np.where(np.isfinite(Wm), Wm, 0.0), initial=0.0)) * 4 * (K + 1) + 1e6
     # unreachable legs: a big finite cost (the timeline judges the answer)
-    wf_l: list[float] = np.where(np.isfinite(wf), wf, big).tolist()
-    W: list[list[float]] = np.where(np.isfinite(Wm), Wm, big).tolist()
-    preds = [[j for j in range(K) if pred_mask[i] >> j & 1] for i in range(K)]
+    wf_np = np.where(np.isfinite(wf), wf, big)
+    W_np = np.where(np.isfinite(Wm), Wm, big)
+    del first, D, wf, Wm
+    # the moves below price legs from Python lists (fast per leg, but n * n objects): past
+    # LIST_SLOTS slots only the members are chosen (numpy) and the TSP solver orders them
+    large = n > LIST_SLOTS
+    wf_l: list[float] = [] if large else wf_np.tolist()
+    W: list[list[float]] = [] if large else W_np.tolist()
     succs: list[list[int]] = [[] for _ in range(K)]
     for i in range(K):
         for j in preds[i]:
@@ -606,31 +626,52 @@ def _one_robot_heuristic(
     rng = random.Random(seed)
 
     def cost(seq: list[int]) -> float:
+        if large:
+            return float(wf_np[seq[0]] + W_np[seq[:-1], seq[1:]].sum())
         c = wf_l[seq[0]]
         for x, y in itertools.pairwise(seq):
             c += W[x][y]
         return c
 
     def topo_start() -> list[int]:
-        """A feasible order: items by precedence, nearest member first (greedy)."""
+        """A feasible order, greedily: the nearest member of an item whose predecessors are
+        all placed (one vectorized step per item)."""
         indeg = [len(ps) for ps in preds]
-        ready = [i for i in range(K) if indeg[i] == 0]
+        avail = np.zeros(n, dtype=bool)
+        for i in range(K):
+            if indeg[i] == 0:
+                avail[items[i]] = True
         seq: list[int] = []
-        while ready:
-            last = seq[-1] if seq else -1
-            best_i, best_s, best_c = 0, 0, INF
-            for qi, it in enumerate(ready):
-                for s in items[it]:
-                    c = wf_l[s] if last < 0 else W[last][s]
-                    if c < best_c:
-                        best_i, best_s, best_c = qi, s, c
-            it = ready.pop(best_i)
-            seq.append(best_s)
+        row = wf_np
+        while len(seq) < K:
+            s = int(np.argmin(np.where(avail, row, np.inf)))
+            it = item_of[s]
+            seq.append(s)
+            avail[items[it]] = False
             for w in succs[it]:
                 indeg[w] -= 1
                 if indeg[w] == 0:
-                    ready.append(w)
+                    avail[items[w]] = True
+            row = W_np[s]
         return seq
+
+    def choose_members_np(seq: list[int]) -> list[int]:
+        """:func:`choose_members` with numpy, one step per item."""
+        layers = [np.asarray(items[item_of[s]], dtype=np.int64) for s in seq]
+        dist = wf_np[layers[0]]
+        backs: list[npt.NDArray[np.int64]] = []
+        for prev, cur in itertools.pairwise(layers):
+            tot = dist[:, None] + W_np[np.ix_(prev, cur)]
+            bi = tot.argmin(axis=0)
+            dist = tot[bi, np.arange(len(cur))]
+            backs.append(bi)
+        j = int(dist.argmin())
+        out = [int(layers[-1][j])]
+        for k in range(len(backs) - 1, -1, -1):
+            j = int(backs[k][j])
+            out.append(int(layers[k][j]))
+        out.reverse()
+        return out
 
     def choose_members(seq: list[int]) -> list[int]:
         """The best member of every item for the item order of ``seq`` (layered shortest path)."""
@@ -766,7 +807,7 @@ def _one_robot_heuristic(
             return seq
         for k, s in enumerate(new):
             pos[item_of[s]] = k
-        new = local_search(new)
+        new = improve(new)
         return new if cost(new) < cost(seq) else seq
 
     pos = [0] * K
@@ -776,7 +817,8 @@ def _one_robot_heuristic(
     seq = start if start is not None else topo_start()
     for k, s in enumerate(seq):
         pos[item_of[s]] = k
-    seq = local_search(seq)
+    improve = choose_members_np if large else local_search
+    seq = improve(seq)
     if K >= POLISH_ITEMS:
         seq = polish(seq)
     offer(seq)
@@ -788,7 +830,7 @@ def _one_robot_heuristic(
             _kick(trial, items, item_of, preds, rng)
         for k, s in enumerate(trial):
             pos[item_of[s]] = k
-        trial = local_search(trial)
+        trial = improve(trial)
         if K >= POLISH_ITEMS:
             trial = polish(trial)
         c = cost(trial)
@@ -962,24 +1004,23 @@ def _initial_choice(p: FlatProblem, gs: Groups, warm: Sequence[Sequence[int]] | 
     """Options from the warm start where it has them, else the cheapest to reach (by the
     nearest leg into each of their slots)."""
     on = {s for rt in warm or [] for s in rt}
-    fixed = _mandatory(p, gs)
+    fixed = np.asarray(_mandatory(p, gs), dtype=np.int64)
+    n = len(p.slot_goal)
+    near = np.full(n, INF)  # each slot's nearest leg in: from a robot's entry or a fixed slot
+    for r in range(p.n_robots):
+        mine = np.array([r in rs for rs in p.slot_robots], dtype=bool)
+        if not mine.any():
+            continue
+        first, D = _legs(p, r)
+        best = first if len(fixed) == 0 else np.minimum(first, D[fixed].min(axis=0))
+        near = np.where(mine, np.minimum(near, best), near)
     out = []
     for grp in gs:
         taken = [o for o, opt in enumerate(grp) if all(s in on for s in opt)]
         if taken:
             out.append(taken[0])
             continue
-        scores = []
-        for opt in grp:
-            sc = 0.0
-            for s in opt:
-                g = p.slot_goal[s]
-                near = min(p.leg(r, p.entry_pos[r], g) for r in p.slot_robots[s])
-                for f in fixed:
-                    for r in p.slot_robots[s]:
-                        near = min(near, p.leg(r, p.slot_goal[f], g))
-                sc += near
-            scores.append(sc)
+        scores = [float(near[list(opt)].sum()) for opt in grp]
         out.append(min(range(len(grp)), key=scores.__getitem__))
     return out
 
@@ -997,18 +1038,42 @@ def _swap_option(
 
 
 def _insert_all(p: FlatProblem, metric: Metric, routes: Routes, slots: list[int]) -> Routes | None:
-    """Insert ``slots`` one by one, each where the timeline costs least (None: nowhere)."""
+    """Insert ``slots`` one by one, each where the timeline costs least (None: nowhere).
+
+    Places are ranked by the detour they add (to the robot's finish time for the min-max part
+    of the metric); the timeline judges the :data:`INSERT_CANDIDATES` best of them, and all of
+    them only when none of those is feasible.
+    """
     routes = [list(rt) for rt in routes]
+    a, b = metric.alpha, metric.beta
     for s in slots:
-        best_c, best_at = INF, None
+        ev = evaluate(p, routes, metric)
+        finish = ev.exit_clock if ev is not None else list(p.entry_clock)
+        g = p.slot_goal[s]
+        ranked: list[tuple[float, int, int]] = []
         for r in p.slot_robots[s]:
             rt = routes[r]
+            x = p.entry_pos[r]
             for j in range(len(rt) + 1):
-                rt.insert(j, s)
+                y = p.slot_goal[rt[j]] if j < len(rt) else None
+                detour = p.leg(r, x, g)
+                if y is not None:
+                    detour += p.leg(r, g, y) - p.leg(r, x, y)
+                if math.isfinite(detour):
+                    ranked.append((a * (finish[r] + detour) + b * detour, r, j))
+                if y is not None:
+                    x = y
+        ranked.sort()
+        best_c, best_at = INF, None
+        for tier in (ranked[:INSERT_CANDIDATES], ranked[INSERT_CANDIDATES:]):
+            for _, r, j in tier:
+                routes[r].insert(j, s)
                 c = _cost(p, routes, metric)
-                rt.pop(j)
+                routes[r].pop(j)
                 if c < best_c:
                     best_c, best_at = c, (r, j)
+            if best_at is not None:
+                break
         if best_at is None:
             return None
         routes[best_at[0]].insert(best_at[1], s)
