@@ -102,13 +102,28 @@ def _too_large(where: Or) -> MissionTooLargeError:
     text = format_mission(where)
     if len(text) > 80:
         text = text[:77] + "..."
+    spans = [t.span for t in _tasks(where) if t.span is not None]
+    at = f" (from line {spans[0].line}, column {spans[0].column})" if spans else ""
     return MissionTooLargeError(
-        f"the mission is too large to plan: the choice {text} shares robots with other parts "
-        f"of a conjunction and nests further choices, which would make more than "
-        f"{MAX_ALTERNATIVES} options (or, distributed out of the conjunction, more than "
-        f"{MAX_BRANCHES} branches); state the nested choices at the top level of the mission, "
-        f"or split the conjunction"
+        f"the mission is too large to plan: a choice between {len(where.parts)} branches{at}, "
+        f"{text!r}, shares robots with other parts of a conjunction and nests further choices, "
+        f"which would make more than {MAX_ALTERNATIVES} options (or, distributed out of the "
+        f"conjunction, more than {MAX_BRANCHES} branches); state the nested choices at the top "
+        f"level of the mission, or split the conjunction"
     )
+
+
+def _tasks(e: Mission) -> list[Task]:
+    """The tasks of ``e``, left to right."""
+    out: list[Task] = []
+    stack: list[Mission] = [e]
+    while stack:
+        n = stack.pop()
+        if isinstance(n, Task):
+            out.append(n)
+        else:
+            stack.extend(reversed(n.parts))  # type: ignore[arg-type]
+    return out
 
 
 def _substitute(e: Mission, target: Or, by: Mission) -> Mission:
