@@ -1,0 +1,922 @@
+"""The Zenoh transport: :class:`~grammps.intercom.transport.Transport` between processes.
+
+:class:`ZenohTransport` carries messages on an Eclipse Zenoh session with explicit endpoints and
+scouting off (:class:`ZenohParams`). Bodies are :mod:`grammps.intercom.wire` envelopes on the
+keys ``grammps/<mission>/<topic>``. It keeps the protocol's semantics — every subscriber of a
+topic gets each message once, in publication order per publisher, and only inside
+:meth:`ZenohTransport.deliver` — with these network rules:
+
+* Zenoh calls back on its own threads; the callbacks only decode, check and queue (under one
+  lock). Handlers, liveliness callbacks and re-requests all run inside ``deliver()``.
+* A body that fails :func:`~grammps.intercom.wire.decode` (or carries a type the topic does not
+  allow) is dropped with one warning naming the sender and the reason, and counted; it changes
+  no state.
+* *Latest-wins* topics (``pose``, ``votes/<robot>``: :attr:`ZenohParams.latest_topics`) keep at
+  most :attr:`ZenohParams.latest_capacity` queued messages per sender, dropping the oldest, and
+  drop a message older than one already delivered.
+* Every other topic is *reliable* (map changes, arrivals, assignments, arcs): nothing is dropped
+  for being old or many until :attr:`ZenohParams.reliable_capacity` messages wait (then the
+  newest is dropped and counted, and recovered like a lost one). Each stream (sender, topic) is
+  numbered; a gap in ``seq`` holds later messages back for at most
+  :attr:`ZenohParams.reorder_timeout` seconds while the missing ones are asked for with a
+  Zenoh query (:meth:`ZenohTransport.request`) on ``grammps/<mission>/history/<sender>/<topic>``.
+  Every node answers such queries from a bounded history of the reliable messages it sent or
+  received. A missing message that comes after its successors were released is delivered late
+  (and counted); one still missing after :attr:`ZenohParams.request_attempts` requests is given
+  up (counted).
+* A sender's ``run`` (its session's start, in ns) renumbers it: a larger run restarts its
+  streams, messages of a smaller one are dropped.
+
+Liveliness: :meth:`ZenohTransport.declare_alive` holds the token ``grammps/<mission>/alive/
+<robot>``; :meth:`ZenohTransport.watch_alive` calls back (inside ``deliver()``) when a token
+appears or disappears (closed session, or lease expired).
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import re
+import threading
+import time
+from collections import OrderedDict, defaultdict, deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any, Final
+
+import zenoh
+
+from grammps.errors import InputError
+from grammps.intercom.messages import Message
+from grammps.intercom.transport import Handler
+from grammps.intercom.wire import (
+    MAX_BODY_BYTES,
+    MAX_SEQ,
+    Envelope,
+    GapTracker,
+    SeqVerdict,
+    WireError,
+    alive_key,
+    alive_pattern,
+    check_mission_id,
+    check_name,
+    check_topic,
+    check_topic_message,
+    decode,
+    encode,
+    history_key,
+    history_pattern,
+    parse_key,
+    topic_key,
+)
+
+__all__ = [
+    "LATEST_TOPICS",
+    "AliveCallback",
+    "TransportConfigError",
+    "TransportError",
+    "ZenohParams",
+    "ZenohTransport",
+    "zenoh_config",
+]
+
+_log = logging.getLogger(__name__)
+
+#: topics (first chunk) whose messages may be dropped under load: the latest wins
+LATEST_TOPICS: Final = ("pose", "votes")
+#: a liveliness callback: called with the robot's name
+AliveCallback = Callable[[str], None]
+
+_ENDPOINT_RE: Final = re.compile(r"[a-z][a-z0-9-]*/\S+\Z")
+_MODES: Final = ("peer", "client", "router")
+
+
+class TransportConfigError(InputError, ValueError):
+    """Bad transport parameters (a mission id, an endpoint, a bound): bad input."""
+
+
+class TransportError(RuntimeError):
+    """The Zenoh session could not be opened (an endpoint in use or unreachable)."""
+
+
+@dataclass(frozen=True)
+class ZenohParams:
+    """How a :class:`ZenohTransport` connects and how much it holds.
+
+    Parameters
+    ----------
+    mission
+        The mission id: every key is under ``grammps/<mission>/``; transports of different
+        missions on one network never see each other's messages.
+    listen, connect
+        Zenoh endpoints (``tcp/127.0.0.1:7447``) to listen on and to connect to. Nothing else:
+        multicast and gossip scouting are off, and with no ``listen`` the session accepts no
+        connection.
+    mode
+        The Zenoh mode: ``peer`` (default), ``client`` or ``router``.
+    lease_ms
+        The Zenoh lease: a peer silent this long (killed, hung, link lost) is gone, and so are
+        its liveliness tokens.
+    max_body_bytes
+        The size limit of a body, sent or received.
+    latest_topics
+        Topics (first chunk) where the latest message wins.
+    latest_capacity
+        Queued messages kept per (latest-wins topic, sender) between two ``deliver()``.
+    reliable_capacity
+        Queued reliable messages before new ones are dropped (and later re-requested).
+    history_per_stream, history_bytes
+        The history kept to answer re-requests: messages per (sender, topic), bytes in all.
+    reorder_timeout
+        Seconds a gap holds back a stream's later messages.
+    request_interval
+        Seconds from seeing a gap to the first re-request; each retry waits twice as long.
+    request_attempts
+        Re-requests of a gap before it is given up.
+    request_timeout
+        Seconds a re-request waits for replies.
+    max_request_span
+        The most seqs one re-request asks for (larger gaps are asked for from their newest
+        end).
+    max_streams
+        Distinct (sender, topic) streams followed; messages of further ones are dropped.
+    latency_window
+        Latency samples kept per topic for the statistics.
+    """
+
+    mission: str
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    mode: str = "peer"
+    lease_ms: int = 10_000
+    max_body_bytes: int = MAX_BODY_BYTES
+    latest_topics: tuple[str, ...] = LATEST_TOPICS
+    latest_capacity: int = 8
+    reliable_capacity: int = 100_000
+    history_per_stream: int = 4096
+    history_bytes: int = 64 << 20
+    reorder_timeout: float = 1.0
+    request_interval: float = 0.2
+    request_attempts: int = 6
+    request_timeout: float = 2.0
+    max_request_span: int = 4096
+    max_streams: int = 4096
+    latency_window: int = 2048
+
+    def __post_init__(self) -> None:
+        def bad(text: str) -> TransportConfigError:
+            return TransportConfigError(f"Zenoh transport: {text}")
+
+        try:
+            check_mission_id(self.mission)
+        except WireError as exc:
+            raise bad(f"mission: {exc.detail}") from None
+        for name in ("listen", "connect"):
+            eps = getattr(self, name)
+            if not isinstance(eps, tuple) or not all(isinstance(e, str) for e in eps):
+                raise bad(f"{name} must be a tuple of endpoint strings")
+            for e in eps:
+                if len(e) > 512 or not _ENDPOINT_RE.match(e):
+                    raise bad(
+                        f"{name}: {e[:60]!r} is not a Zenoh endpoint (like tcp/127.0.0.1:7447)"
+                    )
+        if self.mode not in _MODES:
+            raise bad(f"mode must be one of {', '.join(_MODES)}, not {self.mode!r}")
+        for name, lo, hi in (
+            ("lease_ms", 100, 3_600_000),
+            ("max_body_bytes", 64, 64 << 20),
+            ("latest_capacity", 1, 1 << 20),
+            ("reliable_capacity", 1, 1 << 24),
+            ("history_per_stream", 0, 1 << 24),
+            ("history_bytes", 0, 1 << 34),
+            ("request_attempts", 0, 1000),
+            ("max_request_span", 1, 1 << 20),
+            ("max_streams", 1, 1 << 20),
+            ("latency_window", 1, 1 << 20),
+        ):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise bad(f"{name} must be a whole number in [{lo}, {hi}], got {v!r}")
+        for name in ("reorder_timeout", "request_interval", "request_timeout"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 3600:
+                raise bad(f"{name} must be a number of seconds in [0, 3600], got {v!r}")
+        for t in self.latest_topics:
+            try:
+                check_topic(t)
+            except WireError as exc:
+                raise bad(f"latest_topics: {exc.detail}") from None
+
+
+def zenoh_config(params: ZenohParams) -> zenoh.Config:
+    """The Zenoh configuration of ``params``: mode, explicit endpoints, scouting off, lease.
+
+    Sets ``mode``, ``listen/endpoints``, ``connect/endpoints``,
+    ``scouting/multicast/enabled = false``, ``scouting/gossip/enabled = false`` and
+    ``transport/link/tx/lease``.
+    """
+    import json
+
+    cfg = zenoh.Config()
+    cfg.insert_json5("mode", json.dumps(params.mode))
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("scouting/gossip/enabled", "false")
+    cfg.insert_json5("listen/endpoints", json.dumps(list(params.listen)))
+    cfg.insert_json5("connect/endpoints", json.dumps(list(params.connect)))
+    cfg.insert_json5("transport/link/tx/lease", str(params.lease_ms))
+    return cfg
+
+
+# ----------------------------------------------------------------------------- internals
+
+
+@dataclass
+class _Item:
+    """One thing for ``deliver()``: a checked message, or a liveliness event."""
+
+    order: int
+    topic: str
+    env: Envelope | None = None
+    body: bytes = b""
+    recovered: bool = False
+    event: str = ""  # "appear" / "disappear" for liveliness
+    robot: str = ""
+
+    def __lt__(self, other: _Item) -> bool:
+        return self.order < other.order
+
+
+@dataclass
+class _Stream:
+    """What ``deliver()`` knows of one (sender, topic)."""
+
+    run: int
+    latest: bool
+    last: int = 0  # latest-wins: the newest seq delivered
+    tracker: GapTracker = field(default_factory=GapTracker)
+    next_release: int = 1  # reliable: the next seq in order
+    held: dict[int, Envelope] = field(default_factory=dict)
+    held_since: float = 0.0
+    next_request: float = 0.0
+    attempts: int = 0
+
+
+@dataclass
+class _History:
+    run: int
+    bodies: OrderedDict[int, bytes] = field(default_factory=OrderedDict)
+
+
+def _percentile(sorted_values: list[float], q: float) -> float:
+    if not sorted_values:
+        return float("nan")
+    i = min(len(sorted_values) - 1, max(0, round(q * (len(sorted_values) - 1))))
+    return sorted_values[i]
+
+
+class ZenohTransport:
+    """The :class:`~grammps.intercom.transport.Transport` protocol over a Zenoh session.
+
+    ``__init__`` does no I/O; :meth:`setup` opens the session, :meth:`shutdown` closes it.
+    See the module docstring for the delivery rules.
+
+    Parameters
+    ----------
+    params
+        Endpoints, mission id and bounds.
+
+    Examples
+    --------
+    >>> t = ZenohTransport(ZenohParams("demo", listen=("tcp/127.0.0.1:0",)))
+    >>> t.stats()["sent"]
+    {}
+    """
+
+    def __init__(self, params: ZenohParams) -> None:
+        self.params = params
+        self._session: zenoh.Session | None = None
+        self._lock = threading.Lock()
+        self._ready = threading.Event()
+        self._subs: dict[str, list[Handler]] = {}
+        self._zsubs: dict[str, Any] = {}
+        self._publishers: dict[str, Any] = {}
+        self._queryable: Any = None
+        self._tokens: dict[str, Any] = {}
+        self._watchers: list[tuple[AliveCallback, AliveCallback]] = []
+        self._alive_sub: Any = None
+        self._alive: set[str] = set()
+        self._run = 0
+        self._seq: dict[tuple[str, str], int] = {}
+        # inbox (shared with zenoh threads, under _lock)
+        self._order = 0
+        self._reliable: deque[_Item] = deque()
+        self._latest: dict[tuple[str, str], deque[_Item]] = {}
+        self._events: deque[_Item] = deque()
+        # deliver()'s own state (main thread)
+        self._backlog: deque[_Item] = deque()
+        self._streams: dict[tuple[str, str], _Stream] = {}
+        self._holding: set[tuple[str, str]] = set()
+        self._gappy: set[tuple[str, str]] = set()
+        # history (under _lock: queries are answered on zenoh threads)
+        self._history: dict[tuple[str, str], _History] = {}
+        self._history_size = 0
+        # statistics (under _lock)
+        self._sent: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+        self._received: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+        self._drops: dict[str, int] = defaultdict(int)
+        self._latency: dict[str, deque[float]] = {}
+        self._counts: dict[str, int] = defaultdict(int)
+        self.sent = 0
+        self.delivered = 0
+
+    # ------------------------------------------------------------------ lifecycle
+
+    @property
+    def is_open(self) -> bool:
+        """Whether the session is open."""
+        return self._session is not None
+
+    @property
+    def run(self) -> int:
+        """This session's run number (its start in ns; 0 before :meth:`setup`)."""
+        return self._run
+
+    def peers(self) -> list[str]:
+        """The Zenoh ids of the peers and routers this session is connected to now."""
+        session = self._session
+        if session is None:
+            return []
+        info = session.info
+        return [str(z) for z in (*info.peers_zid(), *info.routers_zid())]
+
+    def setup(self) -> None:
+        """Open the Zenoh session and declare what was subscribed, watched or held so far.
+
+        Raises
+        ------
+        TransportError
+            When Zenoh refuses the configuration (an endpoint in use, malformed).
+        """
+        if self._session is not None:
+            return
+        self._run = max(time.time_ns(), self._run + 1)
+        self._seq.clear()
+        try:
+            session = zenoh.open(zenoh_config(self.params))
+        except zenoh.ZError as exc:
+            raise TransportError(
+                f"Zenoh transport: cannot open a session listening on "
+                f"{list(self.params.listen)} and connecting to {list(self.params.connect)}: "
+                f"{str(exc).split(' at ')[0]}"
+            ) from None
+        self._session = session
+        self._queryable = session.declare_queryable(
+            history_pattern(self.params.mission), self._on_query
+        )
+        for topic in self._subs:
+            self._declare_subscriber(topic)
+        for robot in list(self._tokens):
+            self._tokens[robot] = session.liveliness().declare_token(
+                alive_key(self.params.mission, robot)
+            )
+        if self._watchers:
+            self._declare_alive_watch()
+
+    def shutdown(self) -> None:
+        """Close the session (its liveliness tokens go with it); later publications are
+        dropped and counted as ``closed``; pending messages are dropped."""
+        session, self._session = self._session, None
+        if session is not None:
+            session.close()  # type: ignore[no-untyped-call]
+        self._zsubs.clear()
+        self._publishers.clear()
+        self._queryable = None
+        self._alive_sub = None
+        self._tokens = dict.fromkeys(self._tokens)
+        with self._lock:
+            self._reliable.clear()
+            self._latest.clear()
+            self._events.clear()
+        self._backlog.clear()
+        self._holding.clear()
+        self._gappy.clear()
+        self._streams.clear()
+        self._alive.clear()
+
+    # ------------------------------------------------------------------ publish / subscribe
+
+    def _is_latest(self, topic: str) -> bool:
+        return topic.partition("/")[0] in self.params.latest_topics
+
+    def publish(self, topic: str, message: Message) -> None:
+        """Send ``message`` on ``topic`` (numbered per sender and topic, stamped).
+
+        A message that would fail a receiver's checks is not sent: it is logged and counted
+        as ``send:<code>``. A bad topic raises :class:`~grammps.intercom.wire.WireError`.
+        """
+        check_topic(topic)
+        check_topic_message(topic, message)
+        session = self._session
+        if session is None:
+            with self._lock:
+                self._drops["closed"] += 1
+            return
+        key = (message.sender, topic)
+        seq = self._seq.get(key, 0) + 1
+        try:
+            body = encode(
+                message,
+                seq=seq,
+                run=self._run,
+                stamp=time.time(),
+                max_bytes=self.params.max_body_bytes,
+            )
+        except WireError as exc:
+            _log.error(
+                "not sending a %s from %s on %s: %s",
+                message.type_name,
+                message.sender,
+                topic,
+                exc.reason,
+            )
+            with self._lock:
+                self._drops[f"send:{exc.code}"] += 1
+            return
+        self._seq[key] = seq
+        latest = self._is_latest(topic)
+        if not latest:
+            with self._lock:
+                self._remember(key, self._run, seq, body)
+        pub = self._publishers.get(topic)
+        if pub is None:
+            pub = session.declare_publisher(
+                topic_key(self.params.mission, topic),
+                congestion_control=(
+                    zenoh.CongestionControl.DROP if latest else zenoh.CongestionControl.BLOCK
+                ),
+                reliability=zenoh.Reliability.RELIABLE,
+            )
+            self._publishers[topic] = pub
+        pub.put(body)  # not under the lock: local subscribers are called back right here
+        with self._lock:
+            s = self._sent[topic]
+            s[0] += 1
+            s[1] += len(body)
+        self.sent += 1
+
+    def subscribe(self, topic: str, handler: Handler) -> None:
+        """Call ``handler`` (inside :meth:`deliver`) with every message later received on
+        ``topic``, this session's own publications included."""
+        check_topic(topic)
+        first = topic not in self._subs
+        self._subs.setdefault(topic, []).append(handler)
+        if first and self._session is not None:
+            self._declare_subscriber(topic)
+
+    def _declare_subscriber(self, topic: str) -> None:
+        assert self._session is not None
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            self._on_sample(topic, sample)
+
+        self._zsubs[topic] = self._session.declare_subscriber(
+            topic_key(self.params.mission, topic), on_sample
+        )
+
+    # ------------------------------------------------------------------ zenoh threads
+
+    def _on_sample(self, topic: str, sample: zenoh.Sample) -> None:
+        if sample.kind != zenoh.SampleKind.PUT:
+            with self._lock:
+                self._drops["delete"] += 1
+            return
+        self._arrive(topic, sample.payload.to_bytes(), recovered=False)
+
+    def _arrive(self, topic: str, body: bytes, *, recovered: bool, sender: str = "") -> None:
+        """Check ``body`` and queue it (any thread)."""
+        env: Envelope | None = None
+        try:
+            env = decode(body, max_bytes=self.params.max_body_bytes)
+            check_topic_message(topic, env.message)
+            if sender and env.sender != sender:
+                raise WireError("schema", f"a reply for {sender}'s history came from {env.sender}")
+        except WireError as exc:
+            with self._lock:
+                r = self._received[topic]
+                r[0] += 1
+                r[1] += len(body)
+                self._drops[f"wire:{exc.code}"] += 1
+            _log.warning(
+                "dropped a message from %s on %s: %s",
+                exc.sender or (env.sender if env is not None else "an unknown sender"),
+                topic_key(self.params.mission, topic),
+                exc.reason,
+            )
+            return
+        now = time.time()
+        with self._lock:
+            r = self._received[topic]
+            r[0] += 1
+            r[1] += len(body)
+            if env.stamp is not None:
+                lat = self._latency.get(topic)
+                if lat is None:
+                    lat = self._latency[topic] = deque(maxlen=self.params.latency_window)
+                lat.append(now - env.stamp)
+            self._order += 1
+            item = _Item(self._order, topic, env, body, recovered)
+            if self._is_latest(topic):
+                key = (env.sender, topic)
+                q = self._latest.get(key)
+                if q is None:
+                    if len(self._latest) >= self.params.max_streams:
+                        self._drops["streams"] += 1
+                        return
+                    q = self._latest[key] = deque()
+                if len(q) >= self.params.latest_capacity:
+                    q.popleft()
+                    self._drops["latest-wins"] += 1
+                q.append(item)
+            elif len(self._reliable) >= self.params.reliable_capacity:
+                self._drops["overflow"] += 1
+                return
+            else:
+                self._reliable.append(item)
+        self._ready.set()
+
+    def _on_query(self, query: zenoh.Query) -> None:
+        """Answer a re-request from the history (a zenoh thread)."""
+        try:
+            parsed = parse_key(str(query.key_expr))
+            if parsed.kind != "history" or parsed.mission != self.params.mission:
+                raise WireError("key", "not a history key of this mission")
+            params = query.parameters
+            lo = _seq_param(params.get("from"))
+            hi = _seq_param(params.get("to"))
+            run_text = params.get("run")
+            run = None if run_text is None else _seq_param(run_text, low=0)
+            if hi < lo or hi - lo >= self.params.max_request_span:
+                raise WireError("key", f"bad range {lo}..{hi}")
+        except WireError as exc:
+            with self._lock:
+                self._drops["bad-query"] += 1
+            _log.warning("refused a history query %s: %s", str(query.selector)[:120], exc.reason)
+            query.reply_err(exc.reason.encode())
+            return
+        assert parsed.robot is not None and parsed.topic is not None
+        with self._lock:
+            h = self._history.get((parsed.robot, parsed.topic))
+            bodies = (
+                []
+                if h is None or (run is not None and h.run != run)
+                else [b for s, b in h.bodies.items() if lo <= s <= hi]
+            )
+            self._counts["answered"] += len(bodies)
+        for b in bodies:
+            query.reply(query.key_expr, b)
+
+    def _remember(self, key: tuple[str, str], run: int, seq: int, body: bytes) -> None:
+        """Keep a reliable body for re-requests (under the lock)."""
+        if self.params.history_per_stream == 0:
+            return
+        h = self._history.get(key)
+        if h is None or run > h.run:
+            if h is not None:
+                self._history_size -= sum(len(b) for b in h.bodies.values())
+            h = self._history[key] = _History(run)
+        elif run < h.run or seq in h.bodies:
+            return
+        h.bodies[seq] = body
+        self._history_size += len(body)
+        while len(h.bodies) > self.params.history_per_stream or (
+            self._history_size > self.params.history_bytes and h.bodies
+        ):
+            _, old = h.bodies.popitem(last=False)
+            self._history_size -= len(old)
+
+    # ------------------------------------------------------------------ delivery
+
+    def wait(self, timeout: float) -> bool:
+        """Block until something arrived (or ``timeout`` seconds); whether anything did."""
+        return self._ready.wait(timeout)
+
+    def _drain(self) -> list[_Item]:
+        with self._lock:
+            self._ready.clear()
+            queues: list[Iterable[_Item]] = [self._reliable, self._events]
+            queues.extend(self._latest.values())
+            items = list(heapq.merge(*queues))
+            self._reliable = deque()
+            self._events = deque()
+            self._latest = {}
+        return items
+
+    def deliver(self) -> int:
+        """Hand what arrived to the subscribers, in arrival order per publisher; call
+        liveliness callbacks; release held-back messages whose gap timed out; send due
+        re-requests. Returns how many handler calls were made."""
+        n = 0
+        for _ in range(8):  # what handlers publish meanwhile, but never forever
+            self._backlog.extend(self._drain())
+            if not self._backlog:
+                break
+            while self._backlog:
+                item = self._backlog.popleft()
+                if item.event:
+                    self._on_event(item)
+                else:
+                    n += self._process(item)
+        now = time.monotonic()
+        for key in list(self._holding):
+            st = self._streams.get(key)
+            if st is not None and now - st.held_since >= self.params.reorder_timeout:
+                n += self._release_held(key, st)
+        self._request_due(now)
+        self.delivered += n
+        return n
+
+    def _call(self, topic: str, message: Message) -> int:
+        hs = self._subs.get(topic, ())
+        for h in hs:
+            h(message)
+        return len(hs)
+
+    def _process(self, item: _Item) -> int:
+        env = item.env
+        assert env is not None
+        key = (env.sender, item.topic)
+        st = self._streams.get(key)
+        if st is None or env.run > st.run:
+            if st is None and len(self._streams) >= self.params.max_streams:
+                self._count_drop("streams")
+                return 0
+            if st is not None:
+                self._counts["restarts"] += 1
+                self._holding.discard(key)
+                self._gappy.discard(key)
+            st = self._streams[key] = _Stream(env.run, self._is_latest(item.topic))
+        elif env.run < st.run:
+            self._count_drop("old-run")
+            return 0
+        if st.latest:
+            if env.seq <= st.last:
+                self._count_drop("stale")
+                return 0
+            st.last = env.seq
+            return self._call(item.topic, env.message)
+        verdict = st.tracker.feed(env.seq)
+        if verdict is SeqVerdict.DUPLICATE:
+            self._count_drop("duplicate")
+            return 0
+        with self._lock:
+            self._remember(key, env.run, env.seq, item.body)
+            if item.recovered:
+                self._counts["recovered"] += 1
+        if st.tracker.missing():
+            if key not in self._gappy:
+                self._gappy.add(key)
+                st.attempts = 0
+                st.next_request = time.monotonic() + self.params.request_interval
+        else:
+            self._gappy.discard(key)
+        if env.seq < st.next_release:
+            with self._lock:
+                self._counts["late"] += 1
+            return self._call(item.topic, env.message)
+        if env.seq > st.next_release:
+            if not st.held:
+                st.held_since = time.monotonic()
+                self._holding.add(key)
+            st.held[env.seq] = env
+            return 0
+        n = self._call(item.topic, env.message)
+        st.next_release += 1
+        return n + self._flush(key, st)
+
+    def _flush(self, key: tuple[str, str], st: _Stream) -> int:
+        n = 0
+        while st.next_release in st.held:
+            env = st.held.pop(st.next_release)
+            st.next_release += 1
+            n += self._call(key[1], env.message)
+        if not st.held:
+            self._holding.discard(key)
+        elif n:
+            st.held_since = time.monotonic()
+        return n
+
+    def _release_held(self, key: tuple[str, str], st: _Stream) -> int:
+        """The gap below held messages timed out: deliver them in order."""
+        n = 0
+        for seq in sorted(st.held):
+            n += self._call(key[1], st.held.pop(seq).message)
+            st.next_release = seq + 1
+        self._holding.discard(key)
+        with self._lock:
+            self._counts["released"] += 1
+        return n
+
+    def _count_drop(self, reason: str) -> None:
+        with self._lock:
+            self._drops[reason] += 1
+
+    # ------------------------------------------------------------------ re-requests
+
+    def missing(self) -> dict[tuple[str, str], list[tuple[int, int]]]:
+        """The missing seqs of every reliable stream that has a gap, by (sender, topic)."""
+        return {
+            key: st.tracker.missing()
+            for key, st in self._streams.items()
+            if not st.latest and st.tracker.missing()
+        }
+
+    def _request_due(self, now: float) -> None:
+        for key in list(self._gappy):
+            st = self._streams.get(key)
+            if st is None or not st.tracker.missing():
+                self._gappy.discard(key)
+                continue
+            if now < st.next_request:
+                continue
+            if st.attempts >= self.params.request_attempts:
+                n = st.tracker.give_up()
+                self._gappy.discard(key)
+                with self._lock:
+                    self._counts["given_up"] += n
+                continue
+            st.attempts += 1
+            st.next_request = now + self.params.request_interval * 2**st.attempts
+            budget = self.params.max_request_span
+            for lo, hi in reversed(st.tracker.missing()):
+                if budget <= 0:
+                    break
+                lo = max(lo, hi - budget + 1)
+                budget -= hi - lo + 1
+                self.request(key[0], key[1], lo, hi, run=st.run)
+
+    def request(self, sender: str, topic: str, lo: int, hi: int, *, run: int | None = None) -> None:
+        """Ask every other node for ``sender``'s messages ``lo..hi`` on ``topic`` (of ``run``).
+
+        The replies arrive like publications (decoded and checked, on the reliable path) and
+        are delivered by :meth:`deliver` once, whoever answers. Does nothing when closed.
+        """
+        check_name(sender, "sender")
+        if not 1 <= lo <= hi <= MAX_SEQ or hi - lo >= self.params.max_request_span:
+            raise ValueError(f"request: bad range {lo}..{hi}")
+        session = self._session
+        if session is None:
+            return
+        selector = f"{history_key(self.params.mission, sender, topic)}?from={lo};to={hi}"
+        if run is not None:
+            selector += f";run={run}"
+
+        def on_reply(reply: zenoh.Reply) -> None:
+            sample = reply.ok
+            if sample is None:
+                with self._lock:
+                    self._drops["bad-reply"] += 1
+                return
+            self._arrive(topic, sample.payload.to_bytes(), recovered=True, sender=sender)
+
+        with self._lock:
+            self._counts["requests"] += 1
+        session.get(
+            selector,
+            on_reply,
+            target=zenoh.QueryTarget.ALL,
+            consolidation=zenoh.ConsolidationMode.NONE,
+            timeout=self.params.request_timeout,
+            allowed_destination=zenoh.Locality.REMOTE,
+        )
+
+    # ------------------------------------------------------------------ liveliness
+
+    def declare_alive(self, robot: str) -> None:
+        """Hold the liveliness token ``grammps/<mission>/alive/<robot>`` (from :meth:`setup`
+        on, if called before)."""
+        key = alive_key(self.params.mission, robot)
+        if self._session is not None and self._tokens.get(robot) is None:
+            self._tokens[robot] = self._session.liveliness().declare_token(key)
+        else:
+            self._tokens.setdefault(robot, None)
+
+    def retract_alive(self, robot: str) -> None:
+        """Drop the token of ``robot`` (watchers see it disappear)."""
+        token = self._tokens.pop(robot, None)
+        if token is not None:
+            token.undeclare()
+
+    def watch_alive(self, on_appear: AliveCallback, on_disappear: AliveCallback) -> None:
+        """Call ``on_appear(robot)`` / ``on_disappear(robot)`` (inside :meth:`deliver`) when a
+        robot's token of this mission appears (tokens alive already included) or disappears."""
+        self._watchers.append((on_appear, on_disappear))
+        if self._session is not None and self._alive_sub is None:
+            self._declare_alive_watch()
+
+    def alive(self) -> frozenset[str]:
+        """The robots whose tokens are alive, as far as :meth:`deliver` has seen."""
+        return frozenset(self._alive)
+
+    def _declare_alive_watch(self) -> None:
+        assert self._session is not None
+
+        def on_token(sample: zenoh.Sample) -> None:
+            try:
+                parsed = parse_key(str(sample.key_expr))
+                if parsed.kind != "alive" or parsed.robot is None:
+                    raise WireError("key", "not an alive key")
+            except WireError as exc:
+                with self._lock:
+                    self._drops["bad-token"] += 1
+                _log.warning("ignored a liveliness token: %s", exc.reason)
+                return
+            event = "appear" if sample.kind == zenoh.SampleKind.PUT else "disappear"
+            with self._lock:
+                self._order += 1
+                if len(self._events) >= self.params.reliable_capacity:
+                    self._drops["events-overflow"] += 1
+                    return
+                self._events.append(_Item(self._order, "", event=event, robot=parsed.robot))
+            self._ready.set()
+
+        self._alive_sub = self._session.liveliness().declare_subscriber(
+            alive_pattern(self.params.mission), on_token, history=True
+        )
+
+    def _on_event(self, item: _Item) -> None:
+        if item.event == "appear":
+            if item.robot in self._alive:
+                return
+            self._alive.add(item.robot)
+            for on_appear, _ in self._watchers:
+                on_appear(item.robot)
+        else:
+            if item.robot not in self._alive:
+                return
+            self._alive.discard(item.robot)
+            for _, on_disappear in self._watchers:
+                on_disappear(item.robot)
+
+    # ------------------------------------------------------------------ statistics
+
+    def stats(self) -> dict[str, Any]:
+        """Counters (plain data):
+
+        ``sent`` / ``received``: per topic ``{"messages", "bytes"}`` (received counts every
+        body that arrived, dropped ones included); ``delivered``: handler calls;
+        ``dropped``: per reason (``wire:<code>``, ``latest-wins``, ``stale``, ``duplicate``,
+        ``old-run``, ``overflow``, ``streams``, ``closed``, ``send:<code>``, ``bad-query``,
+        ``bad-reply``, ``bad-token``, ``delete``); ``latency``: per topic, seconds from the
+        sender's stamp to arrival (``count``, ``mean``, ``p50``, ``p99``, ``max`` over the last
+        samples); ``recovery``: ``requests`` sent, ``answered`` (bodies sent in replies),
+        ``recovered`` (delivered from replies), ``late``, ``released`` (gaps that timed out),
+        ``given_up`` (seqs), ``restarts``; ``queued``, ``held``, ``missing``: now.
+        """
+        with self._lock:
+            latency = {}
+            for topic, samples in self._latency.items():
+                vals = sorted(samples)
+                latency[topic] = {
+                    "count": len(vals),
+                    "mean": sum(vals) / len(vals) if vals else float("nan"),
+                    "p50": _percentile(vals, 0.5),
+                    "p99": _percentile(vals, 0.99),
+                    "max": vals[-1] if vals else float("nan"),
+                }
+            queued = len(self._reliable) + sum(len(q) for q in self._latest.values())
+            return {
+                "mission": self.params.mission,
+                "run": self._run,
+                "sent": {t: {"messages": m, "bytes": b} for t, (m, b) in self._sent.items()},
+                "received": {
+                    t: {"messages": m, "bytes": b} for t, (m, b) in self._received.items()
+                },
+                "delivered": self.delivered,
+                "dropped": dict(self._drops),
+                "latency": latency,
+                "recovery": {
+                    k: self._counts.get(k, 0)
+                    for k in (
+                        "requests",
+                        "answered",
+                        "recovered",
+                        "late",
+                        "released",
+                        "given_up",
+                        "restarts",
+                    )
+                },
+                "queued": queued + len(self._backlog),
+                "held": sum(len(s.held) for s in self._streams.values()),
+                "missing": sum(s.tracker.missing_count() for s in self._streams.values()),
+                "history_bytes": self._history_size,
+            }
+
+
+def _seq_param(text: str | None, *, low: int = 1) -> int:
+    if text is None or not text.isdigit() or len(text) > 19:
+        raise WireError("key", f"{text!r} is not a sequence number")
+    v = int(text)
+    if not low <= v <= MAX_SEQ:
+        raise WireError("key", f"{v} is out of range")
+    return v
