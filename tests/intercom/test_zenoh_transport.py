@@ -453,6 +453,34 @@ def test_a_new_run_restarts_a_senders_numbering(net: Net) -> None:
     assert net.hub.stats()["dropped"].get("old-run", 0) >= 1
 
 
+def test_a_reply_is_bounded_in_bytes() -> None:
+    one = GoalArrival("R_cap", 1.0, robot="R_cap", goal="G1")
+    body_size = len(encode(one, seq=1, run=time.time_ns(), stamp=1.0))  # as the holder sends
+    for _ in range(10):
+        ep = f"tcp/127.0.0.1:{_free_port()}"
+        holder = ZenohTransport(ZenohParams(MISSION, listen=(ep,), max_reply_bytes=5 * body_size))
+        try:
+            holder.setup()
+        except TransportError:
+            continue
+        break
+    asker = _connected(ep, reorder_timeout=60.0, request_attempts=0)
+    try:
+        for m in _arrivals("R_cap", 10):  # nobody hears these
+            holder.publish("capped", m)
+        got: list[Message] = []
+        asker.subscribe("capped", got.append)
+        for _ in range(50):  # until the holder's queryable is known
+            asker.request("R_cap", "capped", 1, 10)
+            if pump(asker, until=lambda: bool(got), timeout=0.1):
+                break
+        settle(asker, seconds=0.2)
+        assert [m.time for m in got] == [0.0, 1.0, 2.0, 3.0, 4.0]  # the oldest first, 5 bodies
+    finally:
+        asker.shutdown()
+        holder.shutdown()
+
+
 @pytest.mark.parametrize(
     "selector",
     [

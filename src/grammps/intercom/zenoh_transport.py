@@ -138,6 +138,9 @@ class ZenohParams:
     max_request_span
         The most seqs one re-request asks for (larger gaps are asked for from their newest
         end).
+    max_reply_bytes
+        The most body bytes this node sends in answer to one re-request (the oldest asked for
+        first; the requester asks again for the rest).
     max_streams
         Distinct (sender, topic) streams followed; messages of further ones are dropped.
     latency_window
@@ -160,6 +163,7 @@ class ZenohParams:
     request_attempts: int = 6
     request_timeout: float = 2.0
     max_request_span: int = 4096
+    max_reply_bytes: int = 8 << 20
     max_streams: int = 4096
     latency_window: int = 2048
 
@@ -191,6 +195,7 @@ class ZenohParams:
             ("history_bytes", 0, 1 << 34),
             ("request_attempts", 0, 1000),
             ("max_request_span", 1, 1 << 20),
+            ("max_reply_bytes", 1, 1 << 34),
             ("max_streams", 1, 1 << 20),
             ("latency_window", 1, 1 << 20),
         ):
@@ -566,11 +571,15 @@ class ZenohTransport:
         assert parsed.robot is not None and parsed.topic is not None
         with self._lock:
             h = self._history.get((parsed.robot, parsed.topic))
-            bodies = (
-                []
-                if h is None or (run is not None and h.run != run)
-                else [b for s, b in h.bodies.items() if lo <= s <= hi]
-            )
+            bodies: list[bytes] = []
+            if h is not None and (run is None or h.run == run):
+                size = 0
+                for s, b in sorted(h.bodies.items()):
+                    if lo <= s <= hi:
+                        size += len(b)
+                        if size > self.params.max_reply_bytes:
+                            break
+                        bodies.append(b)
             self._counts["answered"] += len(bodies)
         for b in bodies:
             query.reply(query.key_expr, b)
