@@ -137,13 +137,17 @@ def make(op: type[And] | type[Or] | type[Then], parts: Sequence[Expr]) -> Expr:
 
 
 def _walk(e: Expr) -> Iterator[Expr]:
-    yield e
-    if isinstance(e, Task):
-        yield from _walk(e.robots)
-        yield from _walk(e.goals)
-    elif isinstance(e, And | Or | Then):
-        for p in e.parts:
-            yield from _walk(p)
+    """Every node of ``e``, parents before their parts, left to right (an explicit stack:
+    a tree of any depth is walked without a RecursionError)."""
+    stack: list[Expr] = [e]
+    while stack:
+        node = stack.pop()
+        yield node
+        if isinstance(node, Task):
+            stack.append(node.goals)
+            stack.append(node.robots)
+        elif isinstance(node, And | Or | Then):
+            stack.extend(reversed(node.parts))
 
 
 def robots_of(e: Expr) -> list[str]:

@@ -53,7 +53,10 @@ __all__ = ["MAX_DEPTH", "RESERVED_WORDS", "parse_mission", "read_mission_arg"]
 #: Words that spell operators and therefore cannot be robot or goal names.
 RESERVED_WORDS: frozenset[str] = frozenset({"and", "or", "then"})
 
-#: How deeply a mission may nest (parentheses, tasks and operators together).
+#: How deeply a mission may nest (parentheses, tasks and operators together). Deeper text is
+#: refused with a :class:`~grammps.mission.errors.MissionSyntaxError`: at once, before it is
+#: parsed, when its parentheses alone nest deeper; in the semantic pass otherwise. Either way
+#: no walk of the parser, the compiler or the planner ever recurses deeper than this.
 MAX_DEPTH = 100
 
 #: Every spelling of an operator -> its canonical ASCII form.
@@ -76,6 +79,8 @@ _NARY: dict[str, type[And] | type[Or] | type[Then]] = {
     "sequence": Then,
 }
 _MAX_SNIPPET = 32
+#: A parenthesis, or a whole ``#`` comment (skipped: parentheses in it do not count)
+_PAREN_OR_COMMENT = re.compile(r"[()]|#[^\n]*")
 
 _Node = Tree[Token] | Token
 
@@ -124,10 +129,13 @@ def parse_mission(
     ------
     MissionSyntaxError
         The text is not a mission; :class:`MissionNameError` when only the names are wrong.
+        A mission nested more than :data:`MAX_DEPTH` levels deep (parentheses, tasks and
+        operators counted together) is an error too ("the mission is nested too deeply").
     """
     if not isinstance(text, str):
         raise TypeError(f"mission text must be a str, not {type(text).__name__}")
     reader = _Reader(text, source, robots, goals)
+    reader.check_parentheses()
     try:
         tree = _lark().parse(text)
     except UnexpectedCharacters as exc:
@@ -201,17 +209,22 @@ def _render_tokens(tokens: Iterable[Token]) -> str:
 
 
 def _render(node: _Node) -> str:
-    """A parse-tree node as compact text, as written (spelling and parentheses kept)."""
+    """A parse-tree node as compact text, as written (spelling and parentheses kept).
+
+    Iterative (an explicit stack), so that an error message can quote a subtree of any depth.
+    """
     if isinstance(node, Token):
         return str(node.value)
     parts: list[str] = []
-    for child in node.children:
-        if isinstance(child, Token):
-            parts.append(f" {child.value} " if _is_op(child) else str(child.value))
-        elif child.data in _OP_RULES:
-            parts.append(f" {child.children[0]} ")
+    stack: list[_Node] = [node]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, Token):
+            parts.append(f" {item.value} " if _is_op(item) else str(item.value))
+        elif item.data in _OP_RULES:
+            parts.append(f" {item.children[0]} ")
         else:
-            parts.append(_render(child))
+            stack.extend(reversed(item.children))
     return "".join(parts)
 
 
@@ -435,13 +448,42 @@ class _Reader:
             raise self.name_errors[0]
         return result
 
+    def check_parentheses(self) -> None:
+        """Refuse parentheses nested deeper than :data:`MAX_DEPTH`, before parsing.
+
+        One scan of the text (``#`` comments skipped, as the lexer does). Only pairs that
+        close count: an unclosed ``(`` is left to the parser, which reports it as unbalanced.
+        The caret marks the first ``(`` of a pair deeper than the limit.
+        """
+        text = self.text
+        if text.count("(") <= MAX_DEPTH:
+            return
+        opened: list[int] = []
+        first = len(text)
+        for m in _PAREN_OR_COMMENT.finditer(text):
+            c = m.group()
+            if c == "(":
+                opened.append(m.start())
+            elif c == ")" and opened:
+                start = opened.pop()
+                if len(opened) >= MAX_DEPTH:
+                    first = min(first, start)
+        if first < len(text):
+            self._too_deep(first, first + 1)
+
+    def _too_deep(self, start: int, end: int) -> NoReturn:
+        self.fail(
+            f"the mission is nested too deeply (more than {MAX_DEPTH} levels)",
+            start,
+            end,
+            f"at most {MAX_DEPTH} levels of parentheses, tasks and operators: "
+            "write it with fewer parentheses",
+        )
+
     def _depth(self, node: _Node, depth: int) -> None:
         if depth > MAX_DEPTH:
-            self.fail_at(
-                f"the mission is nested too deeply (more than {MAX_DEPTH} levels)",
-                node,
-                "write it with fewer parentheses",
-            )
+            start, end, *_ = _node_pos(node)
+            self._too_deep(start, end)
 
     def _mission(self, node: _Node, depth: int) -> Mission:
         self._depth(node, depth)
@@ -592,8 +634,8 @@ class _Reader:
     def _check_name(self, tok: Token, role: Literal["robot", "goal"]) -> None:
         known, other = (self.robots, self.goals) if role == "robot" else (self.goals, self.robots)
         name = tok.value
-        if known is None or name in known:
-            return
+        if known is None or name in known or self.name_errors:
+            return  # only the first wrong name is reported: build one message, not thousands
         other_role = "goal" if role == "robot" else "robot"
         start, _, line, column, end_column = _node_pos(tok)
         _, _, line_text = self._where(start)
