@@ -29,11 +29,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from grammps.errors import InputError
 from grammps.paths.dstar import DStarLite
-from grammps.paths.grid import GridMap
+from grammps.paths.grid import MAX_COORDINATE, MAX_RESOLUTION, MIN_RESOLUTION, GridMap
 from grammps.paths.movingai import read_map, read_scen
 
 __all__ = ["add_arguments", "load_map", "run"]
@@ -75,23 +73,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def load_map(
     path: str, resolution: float = 1.0, origin: tuple[float, float] = (0.0, 0.0)
 ) -> GridMap:
-    """Read a map by its extension; raise :class:`InputError` when that fails."""
+    """Read a map by its extension; raise :class:`InputError` when that fails.
+
+    Maps larger than :data:`~grammps.paths.grid.MAX_CELLS` cells are refused before anything
+    is allocated; ``resolution`` must lie in ``[MIN_RESOLUTION, MAX_RESOLUTION]``.
+    """
     if not (math.isfinite(resolution) and resolution > 0):
         raise InputError(f"--resolution must be a positive number, got {resolution}")
+    if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+        raise InputError(
+            f"--resolution must be from {MIN_RESOLUTION:g} to {MAX_RESOLUTION:g} "
+            f"(world units a cell), got {resolution:g}"
+        )
+    if not all(abs(v) <= MAX_COORDINATE for v in origin):
+        raise InputError(
+            f"--origin must lie within +-{MAX_COORDINATE:g}, got {origin[0]:g},{origin[1]:g}"
+        )
     suffix = Path(path).suffix.lower()
     if suffix == ".map":
         return read_map(path, resolution=resolution)
     if suffix == ".png":
         return GridMap.from_png(path, resolution=resolution, origin=origin)
     if suffix == ".npy":
-        try:
-            array = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            raise InputError(f"{path}: cannot read the numpy array ({exc})") from None
-        try:
-            return GridMap.from_array(array, resolution=resolution, origin=origin)
-        except (ValueError, TypeError) as exc:
-            raise InputError(f"{path}: not a cost map: {exc}") from None
+        return GridMap.from_npy(path, resolution=resolution, origin=origin)
     raise InputError(f"{path}: unknown map format {suffix or '(none)'!r}: use .map, .png or .npy")
 
 
@@ -149,10 +153,16 @@ def _scenario(grid: GridMap, args: argparse.Namespace) -> int:
             raise InputError(f"--limit must be >= 0, got {args.limit}")
         problems = problems[: args.limit]
     for i, p in enumerate(problems, start=1):
+        where = f"{args.scen}, line {p.line}: problem {i}"
+        if (p.width, p.height) != (grid.cols, grid.rows):
+            raise InputError(
+                f"{where} is for a {p.width} x {p.height} map, but {args.map} is "
+                f"{grid.cols} x {grid.rows}"
+            )
         for what, cell in (("start", p.start_cell), ("goal", p.goal_cell)):
             if not grid.in_bounds(cell):
                 raise InputError(
-                    f"{args.scen}: problem {i}: {what} {cell[1]},{cell[0]} is off the "
+                    f"{where}: {what} {cell[1]},{cell[0]} is off the "
                     f"{grid.cols} x {grid.rows} map {args.map}"
                 )
     if not args.json:

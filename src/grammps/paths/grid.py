@@ -22,6 +22,8 @@ as the Moving AI benchmarks assume). Moves are symmetric. :func:`grid_edges` lis
 from __future__ import annotations
 
 import math
+import os
+import stat
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +34,33 @@ import numpy.typing as npt
 
 from grammps.errors import InputError
 
-__all__ = ["Cell", "Changes", "GridMap", "Point", "grid_edges"]
+__all__ = [
+    "MAX_CELLS",
+    "MAX_COORDINATE",
+    "MAX_COST",
+    "MAX_RESOLUTION",
+    "MIN_RESOLUTION",
+    "Cell",
+    "Changes",
+    "GridMap",
+    "Point",
+    "grid_edges",
+]
+
+#: The most cells a map read from a file may have (``4096 x 4096``): the loaders refuse
+#: larger ones before allocating anything (D* Lite needs about 60 bytes a cell).
+MAX_CELLS = 4096 * 4096
+#: The largest finite cell cost the loaders accept: a path across ``MAX_CELLS`` cells at
+#: this cost stays far from floating-point overflow.
+MAX_COST = 1e12
+#: Bounds of a map's cell size (world units).
+MIN_RESOLUTION = 1e-9
+MAX_RESOLUTION = 1e9
+#: Bound of every world coordinate of a map's corners.
+MAX_COORDINATE = 1e15
+#: A cell is at least this fraction of the map's largest corner coordinate, so that nearby
+#: world points still fall into distinct cells (thousands of doubles across each cell).
+_MIN_RELATIVE_CELL = 1e-12
 
 #: a grid cell, ``(row, col)``
 Cell: TypeAlias = tuple[int, int]
@@ -48,6 +76,41 @@ def _check_costs(costs: FArr, what: str) -> None:
         raise ValueError(f"{what}: costs must not be NaN")
     if costs.size and float(costs.min()) < 1.0:
         raise ValueError(f"{what}: costs must be >= 1 (1 = free, inf = obstacle)")
+
+
+def _check_placement(rows: int, cols: int, origin: tuple[float, float], res: float) -> None:
+    """Raise :class:`ValueError` unless a ``rows x cols`` map at ``origin`` with cells of
+    ``res`` has well-defined world coordinates (finite, bounded, cells distinguishable)."""
+    ox, oy = origin
+    if not (math.isfinite(ox) and math.isfinite(oy)):
+        raise ValueError(f"GridMap: origin must be finite, got ({ox}, {oy})")
+    if not (math.isfinite(res) and MIN_RESOLUTION <= res <= MAX_RESOLUTION):
+        raise ValueError(
+            f"GridMap: resolution must be a number from {MIN_RESOLUTION:g} to "
+            f"{MAX_RESOLUTION:g}, got {res}"
+        )
+    far = max(abs(ox), abs(oy), abs(ox + cols * res), abs(oy + rows * res))
+    if not far <= MAX_COORDINATE:
+        raise ValueError(
+            f"GridMap: the map reaches coordinate {far:g}, beyond +-{MAX_COORDINATE:g}"
+        )
+    if res < _MIN_RELATIVE_CELL * far:
+        raise ValueError(
+            f"GridMap: cells of {res:g} are too small to tell apart at coordinate {far:g} "
+            f"(at least {_MIN_RELATIVE_CELL:g} of it)"
+        )
+
+
+def _regular_file(path: str | Path) -> None:
+    """Raise :class:`InputError` unless ``path`` is a regular file (a FIFO or a device would
+    block or never end)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
+        raise InputError(f"{path}: cannot read the file ({kind})")
 
 
 def _readonly(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
@@ -180,10 +243,7 @@ class GridMap:
         _check_costs(costs, "GridMap")
         ox, oy = (float(v) for v in self.origin)
         res = float(self.resolution)
-        if not (math.isfinite(ox) and math.isfinite(oy)):
-            raise ValueError("GridMap: origin must be finite")
-        if not (math.isfinite(res) and res > 0):
-            raise ValueError("GridMap: resolution must be finite and > 0")
+        _check_placement(costs.shape[0], costs.shape[1], (ox, oy), res)
         object.__setattr__(self, "costs", _readonly(costs))
         object.__setattr__(self, "origin", (ox, oy))
         object.__setattr__(self, "resolution", res)
@@ -328,11 +388,60 @@ class GridMap:
         """From a numpy array: a boolean array marks obstacles (``True``); numbers are costs.
 
         ``obstacle_cost`` is what a ``True`` becomes (``inf`` by default). Row 0 of the array
-        is row 0 of the map (lowest ``y``).
+        is row 0 of the map (lowest ``y``). Only booleans, integers and real floats are
+        costs; finite costs above :data:`MAX_COST` are refused. Raises :class:`ValueError`
+        (or :class:`TypeError` for other kinds of array).
         """
         a = np.asarray(array)
-        costs = np.where(a, obstacle_cost, 1.0) if a.dtype == np.bool_ else a.astype(np.float64)
+        if a.dtype == np.bool_:
+            costs = np.where(a, obstacle_cost, 1.0)
+        elif a.dtype.kind in "iuf":
+            costs = a.astype(np.float64)
+        else:
+            raise TypeError(f"costs must be booleans or real numbers, not {a.dtype} values")
+        if costs.ndim == 2 and bool((np.isfinite(costs) & (costs > MAX_COST)).any()):
+            raise ValueError(f"finite costs must be at most {MAX_COST:g} (inf is an obstacle)")
         return cls(costs, origin, resolution)
+
+    @classmethod
+    def from_npy(
+        cls,
+        path: str | Path,
+        *,
+        resolution: float = 1.0,
+        origin: tuple[float, float] = (0.0, 0.0),
+        max_cells: int = MAX_CELLS,
+    ) -> GridMap:
+        """Read a ``.npy`` array (see :meth:`from_array`); raise :class:`InputError` when the
+        file is not a 2-D cost array of at most ``max_cells`` cells.
+
+        The header is checked (shape, kind of values, file size) before the data is read:
+        a header that declares a huge array allocates nothing.
+        """
+        _regular_file(path)
+        try:
+            array = np.load(path, mmap_mode="r", allow_pickle=False)
+        except (OSError, ValueError, EOFError, SyntaxError) as exc:
+            raise InputError(f"{path}: cannot read the numpy array ({exc})") from None
+        if not isinstance(array, np.ndarray):
+            raise InputError(f"{path}: not a single numpy array (an .npz archive?)")
+        if array.ndim != 2 or array.size == 0:
+            raise InputError(
+                f"{path}: not a cost map: expected a non-empty 2-D array, got shape {array.shape}"
+            )
+        if array.size > max_cells:
+            raise InputError(
+                f"{path}: a {array.shape[0]} x {array.shape[1]} array has {array.size} cells, "
+                f"more than the {max_cells} a map may have"
+            )
+        try:
+            _check_placement(array.shape[0], array.shape[1], origin, resolution)
+        except ValueError as exc:
+            raise InputError(f"{path}: cannot place the map: {exc}") from None
+        try:
+            return cls.from_array(np.array(array), resolution=resolution, origin=origin)
+        except (ValueError, TypeError) as exc:
+            raise InputError(f"{path}: not a cost map: {exc}") from None
 
     @classmethod
     def from_movingai(cls, path: str | Path, *, resolution: float = 1.0) -> GridMap:
@@ -349,23 +458,72 @@ class GridMap:
         resolution: float = 1.0,
         origin: tuple[float, float] = (0.0, 0.0),
         threshold: float = 0.5,
+        max_cells: int = MAX_CELLS,
     ) -> GridMap:
         """Read an occupancy image: dark pixels are obstacles, one pixel a cell.
 
         A pixel is an obstacle when its occupancy ``1 - luminance / 255`` exceeds
         ``threshold``. The image's top row becomes the map's last row (highest ``y``), so the
         map looks like the image when drawn with ``y`` up. Raises :class:`InputError` when the
-        file cannot be read as an image.
+        file cannot be read as an image, or has more than ``max_cells`` pixels (checked from
+        the image's header, before anything is decoded: a decompression bomb is refused).
         """
-        from PIL import Image, UnidentifiedImageError
+        import warnings
 
+        from PIL import Image
+
+        _regular_file(path)
         try:
-            with Image.open(path) as img:
-                lum = np.asarray(img.convert("L"), dtype=np.float64)
-        except (OSError, UnidentifiedImageError) as exc:
-            raise InputError(f"{path}: cannot read the image ({exc})") from None
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", Image.DecompressionBombWarning)
+                with Image.open(path) as img:
+                    width, height = img.size
+                    if width * height > max_cells:
+                        raise InputError(
+                            f"{path}: a {width} x {height} image has {width * height} "
+                            f"pixels, more than the {max_cells} cells a map may have"
+                        )
+                    if width * height == 0:
+                        raise InputError(f"{path}: the image has no pixels")
+                    try:
+                        _check_placement(height, width, origin, resolution)
+                    except ValueError as exc:
+                        raise InputError(f"{path}: cannot place the map: {exc}") from None
+                    lum = np.asarray(img.convert("L"), dtype=np.float64)
+        except InputError:
+            raise
+        except _image_errors() as exc:
+            reason = str(exc) or type(exc).__name__
+            raise InputError(f"{path}: cannot read the image ({reason})") from None
+        if lum.shape != (height, width):
+            raise InputError(
+                f"{path}: cannot read the image (decoded {lum.shape}, not {height} x {width})"
+            )
         occupancy = 1.0 - lum / 255.0
         return cls(np.where(occupancy[::-1] > threshold, math.inf, 1.0), origin, resolution)
+
+
+def _image_errors() -> tuple[type[BaseException], ...]:
+    """What decoding a broken or hostile image may raise (Pillow, zlib, struct)."""
+    import struct
+    import zlib
+
+    from PIL import Image
+
+    return (
+        OSError,  # UnidentifiedImageError, truncated files
+        ValueError,
+        SyntaxError,  # Pillow's "not a PNG file" and similar
+        EOFError,
+        IndexError,
+        KeyError,
+        TypeError,
+        struct.error,
+        zlib.error,
+        MemoryError,
+        Image.DecompressionBombError,
+        Image.DecompressionBombWarning,
+    )
 
 
 def grid_edges(grid: GridMap) -> tuple[IArr, IArr, FArr]:
