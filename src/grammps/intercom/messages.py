@@ -155,12 +155,17 @@ class Votes(Message):
 
 @dataclass(frozen=True)
 class Assignment(Message):
-    """The mission planner's word to one robot: its next goal (None: stand by) and the route."""
+    """The mission planner's word to one robot: its next goal (None: stand by) and the route.
+
+    ``aside``: with no goal, a point ``[x, y]`` to move to, out of the other robots' way
+    (their goals and paths); None: stand where it is.
+    """
 
     type_name: ClassVar[str] = "assignment"
     robot: str = ""
     goal: str | None = None
     route: list[str] = field(default_factory=list)
+    aside: list[float] | None = None
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import time as _time
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
@@ -103,7 +104,16 @@ class BaseStation:
         Cost difference (world units) between two arcs' mean costs to the goal that spans the
         whole vote range (:func:`~grammps.paths.votes.arc_votes`' ``scale``); default: each
         robot's longest arc.
+    goal_tolerance
+        Goal name -> how close to it counts as there (default 1.5 each): how much room a robot
+        needs around a goal it is sent to, which idle robots keep clear.
     """
+
+    #: clearance (metres) an idle robot keeps from another robot's goal or path, beyond bodies
+    give_way_margin = 0.5
+    #: how far along another robot's path (metres, plus two of its body lengths) an idle robot
+    #: keeps clear of it (the farther part still changes as the map is found)
+    path_horizon = 12.0
 
     def __init__(
         self,
@@ -118,6 +128,7 @@ class BaseStation:
         metric: Metric,
         planner_params: PlannerParams,
         vote_scale: float | None = None,
+        goal_tolerance: dict[str, float] | None = None,
     ) -> None:
         self.mission = mission
         self.mission_text = mission_text
@@ -129,6 +140,7 @@ class BaseStation:
         self.metric = metric
         self.planner_params = planner_params
         self.vote_scale = vote_scale
+        self.goal_tolerance = {g: (goal_tolerance or {}).get(g, 1.5) for g in goals}
         self.start = dict(start)
         self.positions: dict[str, tuple[float, float]] = dict(start)
         self.poses: dict[str, Pose] = {}
@@ -136,6 +148,10 @@ class BaseStation:
         self.routes: dict[str, list[str]] = {r: [] for r in self.robots}
         self.assigned: dict[str, str | None] = {r: None for r in self.robots}
         self.waiting: dict[str, str] = {}
+        #: robot -> the goal it reported standing on, while its assignments keep naming it
+        self.holding: dict[str, str] = {}
+        #: idle robot -> the point it was sent to, out of the others' way
+        self.aside: dict[str, tuple[float, float]] = {}
         self.failed: set[str] = set()
         self.reached: list[dict[str, object]] = []
         self.events: list[dict[str, object]] = []
@@ -204,16 +220,36 @@ class BaseStation:
         self.events.append(ev)
 
     def _arrival(self, robot: str, goal: str, t: float) -> None:
+        """``robot`` reports standing on ``goal``: it holds there until sent elsewhere."""
+        if robot in self.failed:
+            return
+        self.holding[robot] = goal
+        if self._credit(robot, t):
+            self._assign(robot, t)
+
+    def _credit(self, robot: str, t: float) -> bool:
+        """Complete every visit ``robot`` can complete where it stands; whether it did any.
+
+        One planner visit per :meth:`~grammps.planner.MissionPlanner.goal_reached`: a robot
+        whose next visit is to the goal it stands on completes that one too, at once (a
+        repeated visit costs nothing), or waits there for the visits that must come first
+        (retried every path planner cycle).
+        """
         assert self.planner is not None
         t0 = _time.perf_counter()
-        evs = self.planner.goal_reached(robot, goal, t)
-        kinds = {e.kind for e in evs}
-        if EventKind.WAITING in kinds:
-            if self.waiting.get(robot) != goal:
-                self._emit({**evs[0].to_dict(), "time": t})
-            self.waiting[robot] = goal
-        elif EventKind.GOAL_REACHED in kinds:
+        credited = False
+        while (goal := self.holding.get(robot)) is not None:
+            evs = self.planner.goal_reached(robot, goal, t)
+            kinds = {e.kind for e in evs}
+            if EventKind.WAITING in kinds:
+                if self.waiting.get(robot) != goal:
+                    self._emit({**evs[0].to_dict(), "time": t})
+                self.waiting[robot] = goal
+                break
             self.waiting.pop(robot, None)
+            if EventKind.GOAL_REACHED not in kinds:
+                break  # nothing of this goal left for this robot
+            credited = True
             for e in evs:
                 self._emit({**e.to_dict(), "time": t})
             self.reached.append({"goal": goal, "robot": robot, "time": t})
@@ -222,8 +258,11 @@ class BaseStation:
                 rt.remove(goal)
             if self.planner.finished:
                 self.complete_time = t
-            self._assign(robot, t)
+                break
+            if not rt or rt[0] != goal:
+                break  # the robot leaves for its next goal
         self.timing["mission planner"] += _time.perf_counter() - t0
+        return credited
 
     def _failure(self, robot: str, t: float) -> None:
         assert self.planner is not None
@@ -234,6 +273,8 @@ class BaseStation:
             self._emit({**e.to_dict(), "time": t})
         self.failed.add(robot)
         self.waiting.pop(robot, None)
+        self.holding.pop(robot, None)
+        self.aside.pop(robot, None)
         self.timing["mission planner"] += _time.perf_counter() - t0
         self.replan(t, "failure")
 
@@ -242,13 +283,28 @@ class BaseStation:
             return
         rt = self.routes.get(robot, [])
         goal = rt[0] if rt else None
+        if self.holding.get(robot, goal) != goal:
+            # sent elsewhere: the robot leaves the goal it held (and stops waiting there)
+            del self.holding[robot]
+            self.waiting.pop(robot, None)
+        if goal is not None:
+            self.aside.pop(robot, None)
         if goal != self.assigned.get(robot):
             self._emit(
                 {"event": "assign", "time": t, "robot": robot, "goal": goal, "route": list(rt)}
             )
         self.assigned[robot] = goal
+        spot = self.aside.get(robot)
         self.transport.publish(
-            "assign", Assignment("base", t, robot=robot, goal=goal, route=list(rt))
+            "assign",
+            Assignment(
+                "base",
+                t,
+                robot=robot,
+                goal=goal,
+                route=list(rt),
+                aside=None if spot is None else [spot[0], spot[1]],
+            ),
         )
 
     def replan(self, t: float, reason: str = "cycle") -> Plan:
@@ -273,7 +329,7 @@ class BaseStation:
                 "event": "plan",
                 "time": t,
                 "reason": reason,
-                "routes": routes,
+                "routes": {r: list(rt) for r, rt in routes.items()},
                 "cost": plan.cost if plan.cost is not None and math.isfinite(plan.cost) else None,
                 "optimal": plan.optimal,
                 "plan_seconds": plan.plan_seconds,
@@ -290,6 +346,9 @@ class BaseStation:
             self.complete_time = t
         self.timing["mission planner"] += _time.perf_counter() - t0
         for r in self.robots:
+            held = self.holding.get(r)
+            if held is not None and r not in self.waiting and routes[r][:1] == [held]:
+                self._credit(r, t)  # the plan sends a robot to the goal it stands on
             self._assign(r, t)
         return plan
 
@@ -336,8 +395,182 @@ class BaseStation:
                 Votes("base", t, robot=r, goal=g, pose=[pose.x, pose.y, pose.heading], votes=votes),
             )
         self.timing["path planners"] += _time.perf_counter() - t0
-        for r, g in list(self.waiting.items()):
-            self._arrival(r, g, t)
+        for r in list(self.waiting):
+            if self._credit(r, t):
+                self._assign(r, t)
+        t0 = _time.perf_counter()
+        self._give_way(t)
+        self.timing["path planners"] += _time.perf_counter() - t0
+
+    # -- idle robots keep out of the way -------------------------------------------------------
+
+    def _idle(self, robot: str) -> bool:
+        return (
+            robot not in self.failed
+            and self.assigned.get(robot) is None
+            and robot not in self.waiting
+            and robot in self.poses
+        )
+
+    def _give_way(self, t: float) -> None:
+        """Send each idle robot that stands on or next to another robot's goals or path to the
+        nearest point out of everyone's way (a robot's body is never terrain: it moves)."""
+        idle = [r for r in self.robots if self._idle(r)]
+        busy = [r for r in self.robots if r not in self.failed and self.routes.get(r)]
+        if not idle or not busy:
+            return
+        paths = self.current_paths()
+        for r in idle:
+            pose = self.poses[r]
+            spot = self.aside.get(r)
+            if spot is not None and math.dist((pose.x, pose.y), spot) > 0.5:
+                at_spot = replace(pose, x=spot[0], y=spot[1])
+                if not self._in_way(r, at_spot, paths):
+                    continue  # on its way to a good spot
+            blocking = self._in_way(r, pose, paths)
+            if not blocking:
+                continue
+            new = self._aside_spot(r, paths)
+            if new is None or new == spot:
+                continue
+            self.aside[r] = new
+            self._emit(
+                {
+                    "event": "give_way",
+                    "time": t,
+                    "robot": r,
+                    "to": [round(new[0], 3), round(new[1], 3)],
+                    "for": blocking,
+                }
+            )
+            self._assign(r, t)
+
+    def _keep_clear(
+        self, robot: str, paths: dict[str, list[tuple[float, float]]]
+    ) -> list[tuple[str, FArr, FArr]]:
+        """What ``robot`` must keep clear of: per other robot with a route, points and the
+        room each needs (its goals: its body standing on them; its path: its half-width),
+        plus :attr:`give_way_margin`."""
+        out: list[tuple[str, FArr, FArr]] = []
+        for o in self.robots:
+            if o == robot or o in self.failed or not self.routes.get(o):
+                continue
+            po = self.poses.get(o)
+            rad = po.radius if po is not None else 0.0
+            half_w = po.width / 2 if po is not None else 0.0
+            goals = list(dict.fromkeys(self.routes[o]))
+            path = self._path_ahead(paths.get(o, []), self.path_horizon + 4.0 * rad)
+            pts = [self.goals[g] for g in goals] + path
+            need = [rad] * len(goals) + [half_w] * len(path)
+            out.append(
+                (
+                    o,
+                    np.array(pts, dtype=np.float64).reshape(-1, 2),
+                    np.array(need) + self.give_way_margin,
+                )
+            )
+        return out
+
+    @staticmethod
+    def _path_ahead(path: list[tuple[float, float]], length: float) -> list[tuple[float, float]]:
+        """The first ``length`` metres of a path (its points)."""
+        out: list[tuple[float, float]] = []
+        for i, p in enumerate(path):
+            if i and length <= 0:
+                break
+            if i:
+                length -= math.dist(path[i - 1], p)
+            out.append(p)
+        return out
+
+    def _in_way(
+        self, robot: str, pose: Pose, paths: dict[str, list[tuple[float, float]]]
+    ) -> list[str]:
+        """The robots whose goals or path the body of ``robot`` at ``pose`` is in the way of."""
+        c, s = math.cos(pose.heading), math.sin(pose.heading)
+        hl, hw = pose.length / 2, pose.width / 2
+        out = []
+        for o, pts, need in self._keep_clear(robot, paths):
+            if not pts.shape[0]:
+                continue
+            dx, dy = pts[:, 0] - pose.x, pts[:, 1] - pose.y
+            lx = np.maximum(np.abs(c * dx + s * dy) - hl, 0.0)
+            ly = np.maximum(np.abs(-s * dx + c * dy) - hw, 0.0)
+            if bool((np.hypot(lx, ly) < need).any()):
+                out.append(o)
+        return out
+
+    def _aside_spot(
+        self, robot: str, paths: dict[str, list[tuple[float, float]]]
+    ) -> tuple[float, float] | None:
+        """The nearest cell centre of the planning map, reachable in a straight line over
+        traversable cells, where the robot's body (any heading) is clear of everyone's goals,
+        paths and bodies (None: nowhere near)."""
+        assert self._grid is not None
+        grid = self._grid
+        res = grid.resolution
+        pose = self.poses[robot]
+        here = (pose.x, pose.y)
+        reach = 4.0 * pose.radius + 8.0
+        r0, c0 = grid.world_to_cell(here) if grid.contains(here) else (0, 0)
+        k = math.ceil(reach / res)
+        rows, cols = grid.shape
+        rs = np.arange(max(0, r0 - k), min(rows, r0 + k + 1))
+        cs = np.arange(max(0, c0 - k), min(cols, c0 + k + 1))
+        rr, cc = (a.ravel() for a in np.meshgrid(rs, cs, indexing="ij"))
+        ox, oy = grid.origin
+        px = ox + (cc + 0.5) * res
+        py = oy + (rr + 0.5) * res
+        d_here = np.hypot(px - here[0], py - here[1])
+        ok = np.isfinite(grid.costs[rr, cc]) & (d_here <= reach)
+        # clear by a little more than needed, so that a path's small shifts leave it clear
+        extra = pose.radius + 0.5 * res
+        for _, pts, need in self._keep_clear(robot, paths):
+            for (gx, gy), n in zip(pts.tolist(), need.tolist(), strict=True):
+                ok &= np.hypot(px - gx, py - gy) >= n + extra
+        for o, po in self.poses.items():
+            if o != robot:
+                ok &= np.hypot(px - po.x, py - po.y) >= po.radius + extra + self.give_way_margin
+        order = d_here
+        if pose.length > pose.width:
+            # a car: a spot ahead is nearer to drive to than one behind, and both than one
+            # beside it (which takes a loop as wide as two turning circles)
+            c, s = math.cos(pose.heading), math.sin(pose.heading)
+            ahead = c * (px - here[0]) + s * (py - here[1])
+            side = np.abs(-s * (px - here[0]) + c * (py - here[1]))
+            cone = side <= 0.7 * np.abs(ahead)
+            order = np.where(
+                cone & (ahead > 0), d_here, np.where(cone, 2.0 * d_here + 10.0, 3.0 * d_here + 20.0)
+            )
+        for i in np.flatnonzero(ok)[np.argsort(order[ok], kind="stable")].tolist():
+            spot = (float(px[i]), float(py[i]))
+            if self._straight_free(here, spot, pose.radius):
+                return spot
+        return None
+
+    def _straight_free(self, a: tuple[float, float], b: tuple[float, float], radius: float) -> bool:
+        """Whether the segment ``a``-``b`` and a disc of ``radius`` at ``b`` cross only
+        traversable cells of the planning map."""
+        assert self._grid is not None
+        grid = self._grid
+        res = grid.resolution
+        n = max(2, math.ceil(math.dist(a, b) / (0.5 * res)) + 1)
+        s = np.linspace(0.0, 1.0, n)
+        pts = np.stack([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])], axis=1)
+        ang = np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
+        for rad in (0.5 * radius, radius):
+            ring = np.stack([b[0] + rad * np.cos(ang), b[1] + rad * np.sin(ang)], axis=1)
+            pts = np.concatenate([pts, ring])
+        ox, oy = grid.origin
+        cols = np.floor((pts[:, 0] - ox) / res).astype(np.int64)
+        rows = np.floor((pts[:, 1] - oy) / res).astype(np.int64)
+        nr, nc = grid.shape
+        inside = (rows >= 0) & (rows < nr) & (cols >= 0) & (cols < nc)
+        if not inside.all():
+            return False
+        # the robot's own cell may be grown around (it escapes from there): skip the start
+        start = np.hypot(pts[:, 0] - a[0], pts[:, 1] - a[1]) < res
+        return bool(np.isfinite(grid.costs[rows[~start], cols[~start]]).all())
 
     def votes(self, robot: str, goal: str, pose: tuple[float, float, float]) -> FArr:
         """The votes of ``goal``'s planner on the arcs of ``robot`` at ``pose`` (NaN: vetoed)."""

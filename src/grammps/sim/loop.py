@@ -262,6 +262,7 @@ class Simulation:
             shared,
             metric,
             PlannerParams(time_limit=p.plan_time_limit, seed=sc.seed),
+            goal_tolerance=tol,
         )
         self.transport.setup()
         try:

@@ -19,7 +19,7 @@ import numpy.typing as npt
 from grammps.sim import _kernels as K
 from grammps.sim.vehicle import STOP, Arc, Command, VehicleParams, make_arcs
 
-__all__ = ["ArcNavigator", "ArcNavigatorParams", "LocalNavigator", "NavigatorView"]
+__all__ = ["ArcNavigator", "ArcNavigatorParams", "LocalNavigator", "NavigatorView", "body_cells"]
 
 FArr = npt.NDArray[np.float64]
 I8Arr = npt.NDArray[np.int8]
@@ -52,6 +52,9 @@ class NavigatorView:
     others
         The other robots' bodies as shared over the Intercom, rows ``x, y, heading,
         half_length, half_width``: obstacles too, wherever the sensor looks.
+    aside
+        The goal is a point out of the other robots' way, not a mission goal: no path planner
+        advises on it, and how the vehicle ends up facing does not matter.
     """
 
     time: float
@@ -64,6 +67,7 @@ class NavigatorView:
     votes: FArr | None
     goal_tolerance: float = 1.0
     others: FArr | None = None
+    aside: bool = False
 
 
 @runtime_checkable
@@ -451,6 +455,14 @@ class ArcNavigator:
         assert view.goal is not None
         gx, gy = view.goal
         d = np.hypot(poses[..., 0] - gx, poses[..., 1] - gy).min(axis=1)
+        veh = self._vehicle
+        if view.aside and veh is not None and veh.turn_radius > 0:
+            # a car sent out of the others' way: also how far from facing the point each arc
+            # leaves it (a point behind is reached by turning, not by rocking straight back
+            # and forth)
+            end = poses[np.arange(n), self._nsamp - 1]
+            bearing = np.arctan2(gy - end[:, 1], gx - end[:, 0])
+            d = d + 0.5 * veh.turn_radius * np.abs(_wrap(bearing - end[:, 2]))
         out = d - d.min()
         return out
 
@@ -485,26 +497,48 @@ def _cut(arc: Arc, fraction: float) -> Arc:
     return Arc(arc.curvature, arc.direction, arc.reverse, arc.samples[keep])
 
 
+def body_cells(
+    shape: tuple[int, int],
+    origin: tuple[float, float],
+    resolution: float,
+    body: tuple[float, float, float, float, float],
+    grow: float = 0.0,
+) -> tuple[slice, slice, npt.NDArray[np.bool_]] | None:
+    """The raster cells a body covers: its bounding window and the mask within it.
+
+    ``body`` is ``(x, y, heading, half_length, half_width)``; a cell counts when its centre
+    lies within the rectangle grown by ``grow`` plus half a cell (so every cell the body
+    touches counts). None when the body is off the raster.
+    """
+    rows, cols = shape
+    ox, oy = origin
+    res = resolution
+    x, y, h, hl, hw = body
+    hl, hw = hl + grow + res / 2, hw + grow + res / 2
+    reach = hl + hw
+    r0 = max(0, math.floor((y - reach - oy) / res))
+    r1 = min(rows, math.ceil((y + reach - oy) / res) + 1)
+    c0 = max(0, math.floor((x - reach - ox) / res))
+    c1 = min(cols, math.ceil((x + reach - ox) / res) + 1)
+    if r0 >= r1 or c0 >= c1:
+        return None
+    rr, cc = np.mgrid[r0:r1, c0:c1]
+    px = ox + (cc + 0.5) * res - x
+    py = oy + (rr + 0.5) * res - y
+    lx = math.cos(h) * px + math.sin(h) * py
+    ly = -math.sin(h) * px + math.cos(h) * py
+    inside: npt.NDArray[np.bool_] = (np.abs(lx) <= hl) & (np.abs(ly) <= hw)
+    return slice(r0, r1), slice(c0, c1), inside
+
+
 def _with_bodies(view: NavigatorView, bodies: FArr) -> I8Arr:
     """A copy of the view's map with the other robots' bodies marked as obstacles."""
     local = view.local_map.copy()
-    rows, cols = local.shape
-    ox, oy = view.origin
-    res = view.resolution
     for x, y, h, hl, hw in bodies.tolist():
-        r0 = max(0, math.floor((y - hl - hw - oy) / res))
-        r1 = min(rows, math.ceil((y + hl + hw - oy) / res) + 1)
-        c0 = max(0, math.floor((x - hl - hw - ox) / res))
-        c1 = min(cols, math.ceil((x + hl + hw - ox) / res) + 1)
-        if r0 >= r1 or c0 >= c1:
-            continue
-        rr, cc = np.mgrid[r0:r1, c0:c1]
-        px = ox + (cc + 0.5) * res - x
-        py = oy + (rr + 0.5) * res - y
-        lx = math.cos(h) * px + math.sin(h) * py
-        ly = -math.sin(h) * px + math.cos(h) * py
-        inside = (np.abs(lx) <= hl + res / 2) & (np.abs(ly) <= hw + res / 2)
-        local[r0:r1, c0:c1][inside] = K.OBSTACLE
+        cells = body_cells(local.shape, view.origin, view.resolution, (x, y, h, hl, hw))
+        if cells is not None:
+            rs, cs, inside = cells
+            local[rs, cs][inside] = K.OBSTACLE
     return local
 
 

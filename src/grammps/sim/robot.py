@@ -21,6 +21,7 @@ from grammps.intercom.messages import (
     Assignment,
     ClearFootprint,
     GoalArrival,
+    MapUpdate,
     Message,
     Pose,
     RobotStatus,
@@ -29,21 +30,27 @@ from grammps.intercom.messages import (
 from grammps.intercom.stop_wait import StopAndWait, StopState
 from grammps.intercom.transport import Transport
 from grammps.sim import _kernels as K
-from grammps.sim.navigator import LocalNavigator, NavigatorView
+from grammps.sim.navigator import LocalNavigator, NavigatorView, body_cells
 from grammps.sim.vehicle import STOP, Command, Vehicle, VehicleParams
 
-__all__ = ["Robot", "RobotState", "Sensor"]
+__all__ = ["HEARD", "Robot", "RobotState", "Sensor"]
 
 FArr = npt.NDArray[np.float64]
 BArr = npt.NDArray[np.bool_]
 I8Arr = npt.NDArray[np.int8]
 U8Arr = npt.NDArray[np.uint8]
 
+#: a cell of a robot's own map that other robots reported as an obstacle (their claims in the
+#: shared map), and that it has not seen itself: an obstacle to its navigator (codes from
+#: :data:`~grammps.sim._kernels.OBSTACLE` up are), but not a claim it makes
+HEARD = np.int8(K.OBSTACLE + 1)
+
 
 class RobotState(StrEnum):
     """What a robot is doing."""
 
     IDLE = "idle"  # nothing assigned
+    ASIDE = "aside"  # nothing assigned, moving out of the others' way
     DRIVING = "driving"
     STOPPED = "stopped"  # stop-and-wait for a higher-priority robot
     AT_GOAL = "at_goal"  # arrived, waiting for the next assignment (or for others)
@@ -114,17 +121,26 @@ class Robot:
         self.resolution = resolution
         self.factor = factor
         self.local: I8Arr = np.where(prior, K.OBSTACLE, K.UNKNOWN).astype(np.int8)
+        self._prior = np.asarray(prior, dtype=bool)
         rows, cols = prior.shape
         self._coarse_shape = (-(-rows // factor), -(-cols // factor))
+        #: the other robots' obstacle claims per shared-map cell (one bit per sender)
+        self._heard = np.zeros(self._coarse_shape, dtype=np.int64)
+        self._heard_bits: dict[str, int] = {}
         self.publisher = MapPublisher(name, self._coarse_shape, factor)
         self.stop_wait = StopAndWait(name, priority, stop_distance)
         self.goal_positions = goal_positions
         self.goal_tolerance = goal_tolerance
         self.state = RobotState.IDLE
         self.goal: str | None = None
+        #: with no goal: where to stand out of the others' way (None: where it is)
+        self.aside: tuple[float, float] | None = None
+        #: how close to ``aside`` is there
+        self.aside_tolerance = 0.5
         self.route: list[str] = []
         self.votes: FArr | None = None
         self.others: dict[str, Pose] = {}
+        self.failed_others: set[str] = set()
         self.fail_at: float | None = None
         self.fail_on_goal: set[str] = set()
         self.arrived: str | None = None
@@ -157,6 +173,7 @@ class Robot:
         self.transport.subscribe(f"votes/{self.name}", self._on_votes)
         self.transport.subscribe("pose", self._on_pose)
         self.transport.subscribe("map", self._on_map)
+        self.transport.subscribe("status", self._on_status)
         self.transport.publish("arcs", ArcSet(self.name, 0.0, arcs=geometry))
         self._publish_pose(0.0)
 
@@ -177,10 +194,23 @@ class Robot:
             self.votes = None
         self.goal = m.goal
         self.arrived = None
+        aside = None
+        if m.goal is None and m.aside is not None and len(m.aside) == 2:
+            aside = (float(m.aside[0]), float(m.aside[1]))
+        self.aside = aside if aside is not None and not self._near(aside) else None
         if self.goal is None:
-            self.state = RobotState.IDLE
-        elif self.state in (RobotState.IDLE, RobotState.AT_GOAL, RobotState.BLOCKED):
+            self.state = RobotState.IDLE if self.aside is None else RobotState.ASIDE
+        elif self.state in (
+            RobotState.IDLE,
+            RobotState.ASIDE,
+            RobotState.AT_GOAL,
+            RobotState.BLOCKED,
+        ):
             self.state = RobotState.DRIVING
+
+    def _near(self, point: tuple[float, float]) -> bool:
+        v = self.vehicle
+        return math.hypot(v.x - point[0], v.y - point[1]) <= self.aside_tolerance
 
     def _on_votes(self, m: Message) -> None:
         assert isinstance(m, Votes)
@@ -192,20 +222,48 @@ class Robot:
         if m.sender != self.name:
             self.others[m.sender] = m
 
+    def _on_status(self, m: Message) -> None:
+        if isinstance(m, RobotStatus) and m.state == "failed" and m.robot != self.name:
+            self.failed_others.add(m.robot)
+
     def _on_map(self, m: Message) -> None:
         if isinstance(m, ClearFootprint):
             self.clear_footprint(m)
+        elif isinstance(m, MapUpdate) and m.sender != self.name:
+            self._hear(m)
+
+    def _hear(self, m: MapUpdate) -> None:
+        """Another robot's claims: its obstacles are obstacles here too where this robot has
+        seen nothing itself (so it never backs into a wall only the others saw)."""
+        bit = self._heard_bits.setdefault(m.sender, len(self._heard_bits) % 63)
+        mask = np.int64(1) << np.int64(bit)
+        rows, cols = self._coarse_shape
+        f = self.factor
+        for (r, c), obstacle in zip(m.cells, m.obstacle, strict=False):
+            if not (0 <= r < rows and 0 <= c < cols):
+                continue
+            before = self._heard[r, c] != 0
+            self._heard[r, c] = self._heard[r, c] | mask if obstacle else self._heard[r, c] & ~mask
+            after = self._heard[r, c] != 0
+            if before != after:
+                blk = self.local[r * f : (r + 1) * f, c * f : (c + 1) * f]
+                if after:
+                    blk[blk == K.UNKNOWN] = HEARD
+                else:
+                    blk[blk == HEARD] = K.UNKNOWN
 
     def clear_footprint(self, m: ClearFootprint) -> None:
         """Forget what was mapped under a robot that leaves (every fine cell of the shared
-        cells the shared map clears)."""
+        cells the shared map clears, but the prior's obstacles), and what was heard there."""
         res = self.resolution * self.factor
         cells = cells_in_polygon(m.polygon, self._coarse_shape, self.origin, res, 0.75 * res)
         if cells.shape[0] == 0:
             return
         f = self.factor
         for r, c in cells.tolist():
-            self.local[r * f : (r + 1) * f, c * f : (c + 1) * f] = K.UNKNOWN
+            win = (slice(r * f, (r + 1) * f), slice(c * f, (c + 1) * f))
+            self.local[win] = np.where(self._prior[win], K.OBSTACLE, K.UNKNOWN)
+        self._heard[cells[:, 0], cells[:, 1]] = 0
         self.publisher.forget(cells)
 
     # -- the cycle --------------------------------------------------------------------------
@@ -230,6 +288,7 @@ class Robot:
         self._last_look = (t, v.x, v.y, v.heading)
         t0 = _time.perf_counter()
         self._tag += 1
+        shields = self._shields(t)
         n = K.perceive(
             truth,
             bodies,
@@ -247,12 +306,36 @@ class Robot:
             self._tag,
             self._dirty,
         )
+        for rs, cs, inside, before in shields:
+            # a ray that ends on another robot saw the robot, not the ground: leave the cell
+            # as it was (robots are not terrain, and their bodies never reach the shared map)
+            sub = self.local[rs, cs]
+            back = inside & (sub == K.OBSTACLE) & (before != K.OBSTACLE)
+            sub[back] = before[back]
         if n:
             upd = self.publisher.update(self.local == K.OBSTACLE, self._dirty[:n].copy(), t)
             if upd is not None:
                 self.transport.publish("map", upd)
                 self.seen_blocks += len(upd.cells)
         self.timing["perception"] += _time.perf_counter() - t0
+
+    def _shields(self, t: float) -> list[tuple[slice, slice, BArr, I8Arr]]:
+        """The cells under the working robots in sensor range (from their shared poses,
+        grown by a cell and by how far each may have moved since), with their states now."""
+        v = self.vehicle
+        out: list[tuple[slice, slice, BArr, I8Arr]] = []
+        for name, p in self.others.items():
+            if name in self.failed_others:
+                continue  # a broken-down robot stays where it is: an obstacle like any other
+            if math.hypot(p.x - v.x, p.y - v.y) > self.sensor.range + p.radius + 1.0:
+                continue
+            grow = self.resolution + abs(p.speed) * max(0.0, t - p.time)
+            body = (p.x, p.y, p.heading, p.length / 2, p.width / 2)
+            cells = body_cells(self.local.shape, self.origin, self.resolution, body, grow)
+            if cells is not None:
+                rs, cs, inside = cells
+                out.append((rs, cs, inside, self.local[rs, cs].copy()))
+        return out
 
     def fail(self, t: float) -> None:
         """The robot breaks down where it stands."""
@@ -273,7 +356,8 @@ class Robot:
             return
         t0 = _time.perf_counter()
         me = self._pose_message(t)
-        decision = self.stop_wait.update(me, self.others)
+        yielding = self.goal is None and self.aside is not None
+        decision = self.stop_wait.update(me, self.others, yielding=yielding)
         if decision.changed and decision.state is StopState.STOPPED:
             self.notes.append(
                 {"event": "stop", "robot": self.name, "for": decision.because, "time": t}
@@ -286,8 +370,19 @@ class Robot:
                 self.state = RobotState.STOPPED
             self.command = STOP
         elif self.state is RobotState.STOPPED:
-            self.state = RobotState.DRIVING if self.goal is not None else RobotState.IDLE
-        if self.state in (RobotState.DRIVING, RobotState.BLOCKED) and self.goal is not None:
+            self.state = (
+                RobotState.DRIVING
+                if self.goal is not None
+                else RobotState.ASIDE
+                if self.aside is not None
+                else RobotState.IDLE
+            )
+        target = self._target()
+        braking = self.state is RobotState.STOPPED and abs(self.vehicle.speed) > 0.05
+        if (
+            self.state in (RobotState.DRIVING, RobotState.BLOCKED, RobotState.ASIDE) or braking
+        ) and target is not None:
+            point, tolerance, votes = target
             view = NavigatorView(
                 t,
                 self.vehicle.pose,
@@ -295,14 +390,19 @@ class Robot:
                 self.local,
                 self.origin,
                 self.resolution,
-                self.goal_positions[self.goal],
-                self.votes,
-                self.goal_tolerance[self.goal],
+                point,
+                votes,
+                tolerance,
                 self._near_bodies(),
+                aside=self.goal is None,
             )
             self.command = self.navigator.tick(view)
-            blocked = self.command.speed == 0.0
-            self.state = RobotState.BLOCKED if blocked else RobotState.DRIVING
+            if braking:
+                # stopping for another robot: brake along the arc the navigator finds safe
+                self.command = Command(0.0, self.command.curvature, self.command.direction)
+            elif self.goal is not None:
+                blocked = self.command.speed == 0.0
+                self.state = RobotState.BLOCKED if blocked else RobotState.DRIVING
         elif self.state is not RobotState.STOPPED:
             self.command = STOP
         was_still = abs(self.vehicle.speed) < 0.05 and abs(self.command.speed) < 1e-9
@@ -316,7 +416,18 @@ class Robot:
             self.still_since = t
         self.timing["navigator"] += _time.perf_counter() - t0
         self._check_arrival(t)
+        if self.goal is None and self.aside is not None and self._near(self.aside):
+            self.aside = None  # out of the way: stand here
+            self.state = RobotState.IDLE
         self._publish_pose(t)
+
+    def _target(self) -> tuple[tuple[float, float], float, FArr | None] | None:
+        """Where the navigator drives: the goal (tolerance, votes), or the point aside."""
+        if self.goal is not None:
+            return self.goal_positions[self.goal], self.goal_tolerance[self.goal], self.votes
+        if self.aside is not None:
+            return self.aside, self.aside_tolerance, None
+        return None
 
     def _near_bodies(self) -> FArr:
         """The other robots' bodies from their shared poses (rows ``x, y, heading, hl, hw``),
@@ -331,21 +442,23 @@ class Robot:
         return np.array(rows, dtype=np.float64).reshape(-1, 5)
 
     def _mark_body_free(self) -> None:
-        """The cells under the body are free (the robot is there): what was unknown is known."""
+        """The cells under the body are free (the robot is there): what was unknown (or only
+        heard of) is known."""
         v = self.vehicle
-        K.mark_footprint(
-            self.local,
-            K.UNKNOWN,
-            K.FREE,
-            self.origin[0],
-            self.origin[1],
-            self.resolution,
-            v.x,
-            v.y,
-            v.heading,
-            v.params.half_length,
-            v.params.half_width,
-        )
+        for code in (K.UNKNOWN, HEARD):
+            K.mark_footprint(
+                self.local,
+                int(code),
+                K.FREE,
+                self.origin[0],
+                self.origin[1],
+                self.resolution,
+                v.x,
+                v.y,
+                v.heading,
+                v.params.half_length,
+                v.params.half_width,
+            )
 
     def _clear_self(self, t: float) -> None:
         poly = [[float(a), float(b)] for a, b in self.vehicle.footprint()]
