@@ -8,6 +8,9 @@ from pathlib import Path
 import pytest
 
 from grammps.cli import main
+from grammps.sim.loop import start_costs
+from grammps.sim.scenario import SimScenario
+from paths.paths_oracle import scipy_field
 
 
 def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
@@ -140,3 +143,78 @@ def test_unknown_command_and_flags_exit_2(capsys: pytest.CaptureFixture[str]) ->
     with pytest.raises(SystemExit) as e:
         main(["plan", "--no-such-flag"])
     assert e.value.code == 2
+
+
+# -- simulation scenarios: planned on the path planners' costs over the known map ------------
+
+SIM_SCENARIO = """
+name: walled
+world:
+  size: [30, 20]
+  obstacles:
+    - {{type: rect, center: [15, 10], size: [2, 16]}}
+{extra_obstacles}
+prior: {prior}
+robots: [{{name: R1, position: [5, 10], kind: omni, speed: 1.0}}]
+goals: [{{name: G1, position: [25, 10]}}]
+mission: "R1(G1)"
+"""
+
+
+def _sim_file(tmp_path: Path, prior: str = "world", extra: str = "") -> Path:
+    sc = tmp_path / "walled.yaml"
+    sc.write_text(SIM_SCENARIO.format(prior=prior, extra_obstacles=extra))
+    return sc
+
+
+def test_plan_on_a_simulation_scenario_goes_around_the_known_wall(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    path = _sim_file(tmp_path)
+    code, out, _ = run(capsys, "plan", "--scenario", str(path), "--json")
+    assert code == 0
+    cost = json.loads(out)["cost"]
+    # the oracle: scipy's Dijkstra on the grid the path planners plan on (speed 1)
+    costs = start_costs(SimScenario.load(path))
+    field = scipy_field(costs.grid, costs.goal_cell("G1"))
+    assert cost == pytest.approx(field[costs.robot_cell("R1")], rel=1e-9)
+    assert cost > 20.0 + 5.0  # well above the straight line through the wall
+
+
+def test_plan_on_a_simulation_scenario_knows_only_the_prior(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """Robots that know nothing at the start plan the straight line, as a run's first plan."""
+    code, out, _ = run(capsys, "plan", "--scenario", str(_sim_file(tmp_path, "none")), "--json")
+    assert code == 0
+    assert json.loads(out)["cost"] == pytest.approx(20.0, abs=0.6)
+
+
+def test_plan_on_a_simulation_scenario_with_a_walled_off_goal(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    box = "\n".join(
+        f"    - {{type: rect, center: {c}, size: {s}}}"
+        for c, s in [
+            ([25, 13], [8, 1]),
+            ([25, 7], [8, 1]),
+            ([21.5, 10], [1, 7]),
+            ([28.5, 10], [1, 7]),
+        ]
+    )
+    path = _sim_file(tmp_path, extra=box)
+    code, out, _ = run(capsys, "plan", "--scenario", str(path), "--json")
+    assert code == 1
+    data = json.loads(out)
+    assert data["unreachable"] == ["G1"] and data["cost"] is None
+    code, out, _ = run(capsys, "plan", "--scenario", str(path))
+    assert code == 1 and "unreachable: G1" in out
+
+
+def test_plan_on_a_simulation_scenario_refuses_a_goal_inside_an_obstacle(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    path = _sim_file(tmp_path, extra="    - {type: circle, center: [25, 10], radius: 2}")
+    code, out, err = run(capsys, "plan", "--scenario", str(path))
+    assert code == 2 and out == ""
+    assert "G1" in err and "inside" in err and "Traceback" not in err

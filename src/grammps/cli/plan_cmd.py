@@ -1,4 +1,9 @@
-"""``grammps plan``: plan a mission on a scenario's costs and print the plan."""
+"""``grammps plan``: plan a mission on a scenario's costs and print the plan.
+
+The costs are the scenario's: its cost tables, or straight lines between the positions; for a
+simulation scenario (one with a world) the path planners' costs over what the robots know at
+the start, as ``grammps run`` makes its first plan (:func:`grammps.sim.loop.start_costs`).
+"""
 
 from __future__ import annotations
 
@@ -11,9 +16,12 @@ from rich.table import Table
 
 from grammps.cli._common import load_mission, load_scenario
 from grammps.errors import InputError
-from grammps.mission.metric import Metric
+from grammps.mission.metric import Metric, TravelCosts
 from grammps.mission.printer import format_mission
 from grammps.planner.planner import MissionPlanner, PlannerParams
+from grammps.scenario import Scenario
+from grammps.sim.loop import start_costs
+from grammps.sim.scenario import SimScenario
 
 __all__ = ["add_arguments", "run"]
 
@@ -24,7 +32,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "mission", nargs="?", help="mission text or @FILE (default: the scenario's mission)"
     )
     p.add_argument(
-        "--scenario", metavar="FILE", help="scenario file (default: the built-in slide example)"
+        "--scenario",
+        metavar="FILE",
+        help="scenario file (default: the built-in slide example); a simulation scenario "
+        "(with a world) is planned on the path planners' costs over the map the robots know "
+        "at the start, as 'grammps run' makes its first plan",
     )
     p.add_argument("--metric", help="minmax (default), sum, or weighted:A,B")
     p.add_argument(
@@ -40,6 +52,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
 
 
+def _costs(scenario: Scenario) -> TravelCosts:
+    """The scenario's travel costs; a simulation scenario's on its known map, settled."""
+    if isinstance(scenario, SimScenario):
+        costs = start_costs(scenario)
+        costs.settle()  # the path planners search here, not against the planner's clock
+        return costs
+    return scenario.travel_costs()
+
+
 def run(args: argparse.Namespace) -> int:
     """Plan and print; exit 1 when a mandatory goal is unreachable."""
     scenario = load_scenario(args.scenario)
@@ -52,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     planner = MissionPlanner(
         mission,
         scenario.robot_names,
-        scenario.travel_costs(),
+        _costs(scenario),
         metric,
         PlannerParams(time_limit=args.time_limit, seed=args.seed, calibration=args.calibration),
     )

@@ -174,9 +174,8 @@ class BaseStation:
         self.transport.subscribe("pose", self._on_pose)
         self.transport.subscribe("arcs", self._on_arcs)
         self.transport.subscribe("status", self._on_status)
-        grid = self.shared.grid
-        costs = GridCostProvider(grid, self.goals, self.start, self.speeds)
-        self.costs, self._grid = costs, grid
+        costs = self.cost_provider(self.shared, self.goals, self.start, self.speeds)
+        self.costs, self._grid = costs, costs.grid
         self.planner = MissionPlanner(
             self.mission, self.robots, costs, self.metric, self.planner_params
         )
@@ -184,6 +183,16 @@ class BaseStation:
 
     def shutdown(self) -> None:
         """Nothing to close."""
+
+    @staticmethod
+    def cost_provider(
+        shared: SharedMap,
+        goals: dict[str, tuple[float, float]],
+        robots: dict[str, tuple[float, float]],
+        speeds: dict[str, float],
+    ) -> GridCostProvider:
+        """The path planners on a shared map: one D* Lite per goal (``GridCostProvider``)."""
+        return GridCostProvider(shared.grid, goals, robots, speeds)
 
     # -- messages ----------------------------------------------------------------------------
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import time as _time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any, Protocol
 
@@ -33,6 +34,7 @@ from grammps.intercom.transport import InProcessTransport, Transport
 from grammps.mission.metric import Metric
 from grammps.mission.parser import parse_mission
 from grammps.paths.processing import reduce_resolution
+from grammps.paths.provider import GridCostProvider
 from grammps.planner import PlannerParams
 from grammps.sim import _kernels as K
 from grammps.sim.base import BaseStation
@@ -43,7 +45,19 @@ from grammps.sim.scenario import FailEvent, ObstacleEvent, SimRobotSpec, SimScen
 from grammps.sim.vehicle import Vehicle, VehicleParams
 from grammps.sim.world import World, build_prior, build_world
 
-__all__ = ["NullObserver", "SimObserver", "SimStatus", "Simulation", "rects_gap"]
+__all__ = [
+    "NullObserver",
+    "SimObserver",
+    "SimStatus",
+    "Simulation",
+    "StartMap",
+    "goal_positions",
+    "rects_gap",
+    "robot_speeds",
+    "start_costs",
+    "start_map",
+    "start_positions",
+]
 
 FArr = npt.NDArray[np.float64]
 
@@ -128,6 +142,85 @@ def _vehicle_params(spec: SimRobotSpec) -> VehicleParams:
     )
 
 
+@dataclass(frozen=True)
+class StartMap:
+    """What the robots know of the world at the start, and the truth it was taken from.
+
+    Parameters
+    ----------
+    world
+        The true world.
+    prior_fine
+        The obstacle cells known at the start, on the world's raster.
+    prior_coarse
+        The same on the shared map's cells (a cell is an obstacle when any fine cell is).
+    factor
+        World raster cells per shared-map cell along each side.
+    shared
+        A shared map holding the prior (the base's replica at the start).
+    """
+
+    world: World
+    prior_fine: npt.NDArray[np.bool_]
+    prior_coarse: npt.NDArray[np.bool_]
+    factor: int
+    shared: SharedMap
+
+
+def start_map(scenario: SimScenario) -> StartMap:
+    """Build the true world and what the robots know of it at the start (the prior).
+
+    Raises :class:`~grammps.errors.InputError` when a robot or a goal is inside an obstacle.
+    """
+    sc, p = scenario, scenario.sim
+    world = build_world(sc)
+    prior_fine = build_prior(sc, world)
+    f = round(p.map_resolution / world.resolution)
+    rows, cols = world.shape
+    shared = SharedMap(
+        (-(-rows // f), -(-cols // f)),
+        world.origin,
+        p.map_resolution,
+        sc.robot_names,
+        grow=max(s.body[0] for s in sc.robots) / 2,
+        caution=p.caution,
+        caution_cost=p.caution_cost,
+    )
+    fine = obstacle_map(prior_fine, world.origin, world.resolution)
+    prior_coarse = np.isinf(reduce_resolution(fine, f).costs)
+    shared.set_prior(prior_coarse)
+    return StartMap(world, prior_fine, prior_coarse, f, shared)
+
+
+def goal_positions(scenario: SimScenario) -> dict[str, tuple[float, float]]:
+    """Goal name -> position."""
+    return {g.name: (float(g.position[0]), float(g.position[1])) for g in scenario.goals}
+
+
+def start_positions(scenario: SimScenario) -> dict[str, tuple[float, float]]:
+    """Robot name -> start position."""
+    return {r.name: (float(r.position[0]), float(r.position[1])) for r in scenario.robots}
+
+
+def robot_speeds(scenario: SimScenario) -> dict[str, float]:
+    """Robot name -> speed."""
+    return {r.name: float(r.speed) for r in scenario.robots}
+
+
+def start_costs(scenario: SimScenario) -> GridCostProvider:
+    """The path planners' costs over what the robots know at the start: the costs of the
+    first plan of a run (:meth:`BaseStation.cost_provider` on :func:`start_map`'s shared map),
+    for planning a simulation scenario without simulating it.
+
+    Raises :class:`~grammps.errors.InputError` for a robot or goal inside an obstacle or off
+    the map.
+    """
+    shared = start_map(scenario).shared
+    return BaseStation.cost_provider(
+        shared, goal_positions(scenario), start_positions(scenario), robot_speeds(scenario)
+    )
+
+
 class Simulation:
     """A whole mission in simulation (a Behaviour: ``setup``, ``tick``, ``shutdown``).
 
@@ -187,34 +280,19 @@ class Simulation:
             sc.mission, robots=robot_names, goals=goal_names, source="scenario mission"
         )
         metric = Metric.parse(sc.metric) if sc.metric else Metric()
-        self.world: World = build_world(sc)
+        known = start_map(sc)
+        self.world: World = known.world
         self.truth = self.world.occupancy.astype(np.uint8)
-        prior_fine = build_prior(sc, self.world)
-        self.factor = round(p.map_resolution / self.world.resolution)
-        rows, cols = self.world.shape
-        f = self.factor
-        cshape = (-(-rows // f), -(-cols // f))
-        specs = sorted(sc.robots, key=lambda s: s.priority if s.priority is not None else 0)
+        prior_fine = known.prior_fine
+        self.factor = f = known.factor
         order = sorted(
             range(len(sc.robots)),
             key=lambda i: (sc.robots[i].priority if sc.robots[i].priority is not None else i, i),
         )
         specs = [sc.robots[i] for i in order]
-        grow = max(s.body[0] for s in specs) / 2
-        shared = SharedMap(
-            cshape,
-            self.world.origin,
-            p.map_resolution,
-            robot_names,
-            grow=grow,
-            caution=p.caution,
-            caution_cost=p.caution_cost,
-        )
-        fine = obstacle_map(prior_fine, self.world.origin, self.world.resolution)
-        prior_coarse = np.isinf(reduce_resolution(fine, f).costs)
-        shared.set_prior(prior_coarse)
-        self.prior_coarse = prior_coarse
-        goals = {g.name: (float(g.position[0]), float(g.position[1])) for g in sc.goals}
+        shared = known.shared
+        self.prior_coarse = known.prior_coarse
+        goals = goal_positions(sc)
         tol = {g.name: g.tolerance or p.goal_tolerance for g in sc.goals}
         self.goals = goals
         ranges = [s.sensor_range for s in specs]
@@ -255,9 +333,9 @@ class Simulation:
             mission,
             sc.mission,
             [s.name for s in specs],
-            {s.name: s.speed for s in specs},
+            robot_speeds(sc),
             goals,
-            {s.name: (float(s.position[0]), float(s.position[1])) for s in specs},
+            start_positions(sc),
             self.transport,
             shared,
             metric,

@@ -39,7 +39,9 @@ class NavigatorView:
         Current speed (m/s, negative backward).
     local_map
         The robot's own perceived map: ``int8`` cells, ``2`` = obstacle, ``1`` = seen free,
-        ``0`` = unknown (see :mod:`grammps.sim._kernels`).
+        ``0`` = unknown (see :mod:`grammps.sim._kernels`), ``3`` = an obstacle other robots
+        reported that it has not seen itself (:data:`grammps.sim.robot.HEARD`); every code
+        from ``2`` up is an obstacle.
     origin, resolution
         Placement of ``local_map``.
     goal
