@@ -323,3 +323,12 @@ def test_hostile_numpy_files(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     ]:
         f = tmp_path / name
         _run_bad(["--map", str(f), "--from", "0,0", "--to", "0,0"], capsys, str(f), needle)
+
+
+@pytest.mark.parametrize("point", ["1e308,0", "0,1e308", "-1e308,-1e308", "1e300,1e300"])
+def test_far_points_are_off_the_map(
+    point: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    np.save(tmp_path / "m.npy", np.ones((4, 4)))
+    args = ["--map", str(tmp_path / "m.npy"), "--resolution", "0.5", "--from", "0,0"]
+    _run_bad([*args, f"--to={point}"], capsys, "is off the map")

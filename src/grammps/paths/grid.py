@@ -324,8 +324,11 @@ class GridMap:
         return 0 <= r < self.rows and 0 <= c < self.cols
 
     def contains(self, point: Point) -> bool:
-        """Whether the world point lies on the map."""
-        return self.in_bounds(self.world_to_cell(point))
+        """Whether the world point lies on the map (any float: NaN or ``1e308`` is off it)."""
+        x, y = point
+        ox, oy = self.origin
+        qx, qy = (float(x) - ox) / self.resolution, (float(y) - oy) / self.resolution
+        return 0 <= qx < self.cols and 0 <= qy < self.rows
 
     def cost(self, cell: Cell) -> float:
         """The cost of one cell."""
