@@ -4,14 +4,28 @@ SCENARIO is a scenario file or the name of a shipped scenario (``--list`` names 
 it the built-in default runs. While it runs a progress bar shows the simulated time and the goals
 reached (on stderr); at the end a summary table (or, with ``--json``, the run summary JSON) is
 printed, and ``final.png``, ``run.gif``, ``events.jsonl`` and ``summary.json`` are written to
-``--out DIR`` (default ``./grammps-out``). Exit status: 0 completed, 1 not completed, 2 bad input.
+``--out DIR`` (default ``./grammps-out``).
+
+The output folder is checked before the run: it is created when missing, and must be a folder
+this process can write (else exit 2 at once). The files are written into a hidden staging
+folder inside it and then replace the previous run's all together (a ``run.gif`` this run does
+not write is removed), so the folder never mixes two runs; an interrupted run, or one whose
+files cannot be written (a full disk), leaves the previous files as they were. In that last
+case the summary is still printed, with a message on stderr.
+
+Exit status: 0 completed, 1 not completed, 2 bad input or results that could not be written.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import json
+import os
+import shutil
+import signal
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -20,11 +34,19 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from grammps.errors import InputError
 from grammps.sim.loop import NullObserver, Simulation
 from grammps.sim.result import RunResult
 from grammps.sim.scenario import SimScenario, resolve_scenario, shipped_scenarios
 
-__all__ = ["DEFAULT_SCENARIO", "add_arguments", "run", "write_outputs"]
+__all__ = [
+    "DEFAULT_SCENARIO",
+    "OUTPUT_FILES",
+    "add_arguments",
+    "prepare_output",
+    "run",
+    "write_outputs",
+]
 
 #: the scenario ``grammps run`` runs when none is named
 DEFAULT_SCENARIO = "five-omni"
@@ -49,6 +71,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--fast", action="store_true", help="coarser time steps and shorter plans (quick checks)"
     )
+
+
+class _StderrConsole(Console):
+    """The progress bar's console: a closed stderr silences it, and the run goes on (rich's
+    default would end the process before the results are written)."""
+
+    def __init__(self) -> None:
+        super().__init__(stderr=True)
+
+    def on_broken_pipe(self) -> None:
+        self.quiet = True
+
+
+class _StdoutConsole(Console):
+    """The summary table's console: a closed stdout is an error for ``grammps.cli.main``
+    (exit status 2, no traceback), not rich's ``SystemExit(1)``."""
+
+    def on_broken_pipe(self) -> None:
+        self.quiet = True
+        raise BrokenPipeError(errno.EPIPE, os.strerror(errno.EPIPE))
 
 
 class _ProgressObserver(NullObserver):
@@ -81,24 +123,109 @@ def _list() -> int:
     return 0
 
 
-def write_outputs(result: RunResult, out: Path, *, gif: bool = True) -> dict[str, Path]:
-    """Write ``summary.json``, ``events.jsonl``, ``final.png`` and (``gif``) ``run.gif``."""
+#: every file ``grammps run`` writes into its output folder, in the order they are put in place
+#: (``summary.json`` last: when it is new, the whole set is)
+OUTPUT_FILES = ("events.jsonl", "final.png", "run.gif", "summary.json")
+
+_STAGING_PREFIX = ".grammps-run-"
+
+
+def prepare_output(out: Path) -> Path:
+    """Check that ``out`` can hold the results, before any run; return a staging folder in it.
+
+    ``out`` is created when missing (with its parents). It must be a folder that this process
+    can write: that is tested by creating the staging folder, a hidden temporary folder in
+    ``out`` where :func:`write_outputs` writes the files before it puts them in place.
+
+    Raises
+    ------
+    InputError
+        ``out`` is a file (or ``/dev/null``), cannot be created, or cannot be written.
+    """
+    where = f"--out {out}"
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{where}: exists and is not a folder; name a folder for the results")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{where}: cannot create the folder ({_reason(exc)})") from None
+    for name in OUTPUT_FILES:
+        if (out / name).is_dir():
+            raise InputError(f"{where}: {name} is a folder there; it would be overwritten")
+    try:
+        return Path(tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=out))
+    except OSError as exc:
+        raise InputError(f"{where}: cannot write in the folder ({_reason(exc)})") from None
+
+
+def _reason(exc: OSError) -> str:
+    return exc.strerror or str(exc) or type(exc).__name__
+
+
+class _SignalsHeld:
+    """Hold SIGINT and SIGTERM for a few system calls (delivered when the block ends), so
+    that the output files are replaced all together or not at all."""
+
+    _SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+
+    def __enter__(self) -> None:
+        if hasattr(signal, "pthread_sigmask"):
+            signal.pthread_sigmask(signal.SIG_BLOCK, self._SIGNALS)
+
+    def __exit__(self, *exc: object) -> None:
+        if hasattr(signal, "pthread_sigmask"):
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, self._SIGNALS)
+
+
+def write_outputs(
+    result: RunResult, out: Path, *, gif: bool = True, staging: Path | None = None
+) -> dict[str, Path]:
+    """Write ``summary.json``, ``events.jsonl``, ``final.png`` and (``gif``) ``run.gif``.
+
+    The files are written into ``staging`` (a folder inside ``out`` from
+    :func:`prepare_output`, made here when not given) and then moved into ``out`` in one
+    go, replacing the previous run's files; a previous ``run.gif`` that this run does not
+    write is removed. So ``out`` never mixes two runs: when writing fails (a full disk) or
+    the process is interrupted, the previous run's files stay as they were. The staging
+    folder is removed in every case.
+
+    Raises
+    ------
+    OSError
+        A file could not be written (the previous files are then unchanged).
+    """
     from grammps.viz import save_animation, save_figure
 
-    out.mkdir(parents=True, exist_ok=True)
-    files = {
-        "summary": out / "summary.json",
-        "events": out / "events.jsonl",
-        "figure": out / "final.png",
-    }
-    files["summary"].write_text(json.dumps(result.summary, indent=2) + "\n", encoding="utf-8")
-    with files["events"].open("w", encoding="utf-8") as fh:
-        for e in result.events:
-            fh.write(json.dumps(e) + "\n")
-    save_figure(result, files["figure"])
-    if gif and result.frames:
-        files["animation"] = save_animation(result, out / "run.gif")
-    return files
+    staging = prepare_output(out) if staging is None else staging
+    try:
+        names = {
+            "summary": "summary.json",
+            "events": "events.jsonl",
+            "figure": "final.png",
+        }
+        (staging / names["summary"]).write_text(
+            json.dumps(result.summary, indent=2) + "\n", encoding="utf-8"
+        )
+        with (staging / names["events"]).open("w", encoding="utf-8") as fh:
+            for e in result.events:
+                fh.write(json.dumps(e) + "\n")
+        save_figure(result, staging / names["figure"])
+        if gif and result.frames:
+            save_animation(result, staging / "run.gif")
+            names["animation"] = "run.gif"
+        written = set(names.values())
+        for name in OUTPUT_FILES:
+            if (out / name).is_dir() and not (out / name).is_symlink():
+                raise IsADirectoryError(errno.EISDIR, "a folder is in the way", str(out / name))
+        with _SignalsHeld():
+            for name in OUTPUT_FILES:
+                if name in written:
+                    os.replace(staging / name, out / name)
+                elif (out / name).is_file() or (out / name).is_symlink():
+                    (out / name).unlink()
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return {key: out / name for key, name in names.items()}
 
 
 def _table(result: RunResult) -> Table:
@@ -129,6 +256,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the scenario; exit status 0 when the mission was completed, else 1."""
     if args.list:
         return _list()
+    out = Path(args.out) if args.out else Path("grammps-out")
     path = resolve_scenario(args.scenario or DEFAULT_SCENARIO)
     scenario = SimScenario.load(path)
     if args.seed is not None:
@@ -137,7 +265,18 @@ def run(args: argparse.Namespace) -> int:
         scenario = scenario.with_sim(
             dt=max(scenario.sim.dt, 0.25), plan_time_limit=min(scenario.sim.plan_time_limit, 0.1)
         )
-    err = Console(stderr=True)
+    # The output folder is checked (and a staging folder made in it) before the run, so that
+    # a bad --out costs nothing; the staging folder goes away however the run ends.
+    staging = None if args.no_files else prepare_output(out)
+    try:
+        return _run(args, scenario, out, staging)
+    finally:
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
+
+
+def _run(args: argparse.Namespace, scenario: SimScenario, out: Path, staging: Path | None) -> int:
+    err = _StderrConsole()
     progress = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -159,15 +298,28 @@ def run(args: argparse.Namespace) -> int:
             total=max(1, len(result.summary["goals_reached"])),
             sim_time=f"{result.sim_time:7.1f}",
         )
-    if not args.no_files:
-        out = Path(args.out) if args.out else Path("grammps-out")
-        t0 = time.perf_counter()
-        files = write_outputs(result, out, gif=not args.no_gif)
-        result.timing["rendering"] = time.perf_counter() - t0
-        names = ", ".join(p.name for p in files.values())
-        err.print(f"wrote {names} to {out.resolve()}")
-    if args.json:
-        sys.stdout.write(json.dumps(result.summary, indent=2) + "\n")
-    else:
-        Console().print(_table(result))
+    write_error: OSError | None = None
+    try:
+        if staging is not None:
+            t0 = time.perf_counter()
+            try:
+                files = write_outputs(result, out, gif=not args.no_gif, staging=staging)
+            except OSError as exc:
+                write_error = exc
+            else:
+                result.timing["rendering"] = time.perf_counter() - t0
+                names = ", ".join(p.name for p in files.values())
+                err.print(f"wrote {names} to {out.resolve()}")
+    finally:  # the summary is printed whatever happened to the files
+        if args.json:
+            sys.stdout.write(json.dumps(result.summary, indent=2) + "\n")
+        else:
+            _StdoutConsole().print(_table(result))
+    if write_error is not None:
+        print(
+            f"grammps run: cannot write the results to {out} ({_reason(write_error)}): only "
+            "the summary is printed; the folder keeps the previous run's files, if any",
+            file=sys.stderr,
+        )
+        return 2
     return 0 if result.completed else 1
