@@ -415,3 +415,12 @@ def test_exit_statuses_are_documented(capsys: pytest.CaptureFixture[str]) -> Non
     readme = Path(__file__).resolve().parents[2] / "README.md"
     text = " ".join(readme.read_text(encoding="utf-8").split())
     assert "2 bad input" in text and "an output that cannot be written" in text
+
+
+def test_list_as_json(capsys: pytest.CaptureFixture[str]) -> None:
+    from grammps.sim.scenario import shipped_scenarios
+
+    assert main(["run", "--list", "--json"]) == 0
+    listing = json.loads(capsys.readouterr().out)
+    assert set(listing) == set(shipped_scenarios())
+    assert all(Path(v["path"]).is_file() and v["description"] for v in listing.values())

@@ -115,11 +115,18 @@ class _ProgressObserver(NullObserver):
         )
 
 
-def _list() -> int:
+def _list(as_json: bool) -> int:
+    """The shipped scenarios, one a line (name, first sentence); with ``--json`` one object
+    of name -> ``{"path", "description"}``."""
+    listing: dict[str, dict[str, str]] = {}
     for name, path in shipped_scenarios().items():
         sc = SimScenario.load(path)
-        first = (sc.description or "").strip().split(". ")[0]
-        print(f"{name:24s} {first}")
+        listing[name] = {"path": str(path), "description": (sc.description or "").strip()}
+    if as_json:
+        print(json.dumps(listing, indent=2))
+        return 0
+    for name, entry in listing.items():
+        print(f"{name:24s} {entry['description'].split('. ')[0]}")
     return 0
 
 
@@ -255,7 +262,7 @@ def _table(result: RunResult) -> Table:
 def run(args: argparse.Namespace) -> int:
     """Run the scenario; exit status 0 when the mission was completed, else 1."""
     if args.list:
-        return _list()
+        return _list(args.json)
     out = Path(args.out) if args.out else Path("grammps-out")
     path = resolve_scenario(args.scenario or DEFAULT_SCENARIO)
     scenario = SimScenario.load(path)
