@@ -424,3 +424,22 @@ def test_list_as_json(capsys: pytest.CaptureFixture[str]) -> None:
     listing = json.loads(capsys.readouterr().out)
     assert set(listing) == set(shipped_scenarios())
     assert all(Path(v["path"]).is_file() and v["description"] for v in listing.values())
+
+
+def test_full_stderr_does_not_stop_a_run(tiny_yaml: Path, tmp_path: Path) -> None:
+    """``2> /dev/full``: the progress bar is lost, the run and its files are not."""
+    import subprocess
+
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full here")
+    out = tmp_path / "out"
+    with open("/dev/full", "wb") as full:
+        proc = subprocess.run(
+            [sys.executable, "-m", "grammps", "run", str(tiny_yaml), "--fast", "--out", str(out)],
+            stdout=subprocess.DEVNULL,
+            stderr=full,
+            timeout=120,
+            check=False,
+        )
+    assert proc.returncode == 0
+    assert {p.name for p in out.iterdir()} == set(FILES)

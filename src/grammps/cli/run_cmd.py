@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import io
 import json
 import os
 import shutil
@@ -28,7 +29,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO, cast
 
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -73,12 +74,47 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+class _BestEffortStream(io.TextIOBase):
+    """A text stream that drops what it cannot write (a closed or full stderr): the progress
+    bar and notes are worth less than the run, whose results must still be written."""
+
+    def __init__(self, target: TextIO) -> None:
+        super().__init__()
+        self._target = target
+        self.lost = False
+
+    def write(self, text: str) -> int:
+        if not self.lost:
+            try:
+                self._target.write(text)
+            except OSError:
+                self.lost = True  # nothing more is shown; the exit status still tells
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.lost:
+            try:
+                self._target.flush()
+            except OSError:
+                self.lost = True
+
+    def isatty(self) -> bool:
+        return self._target.isatty()
+
+    def fileno(self) -> int:
+        return self._target.fileno()
+
+    @property
+    def encoding(self) -> str:  # type: ignore[override]
+        return getattr(self._target, "encoding", None) or "utf-8"
+
+
 class _StderrConsole(Console):
-    """The progress bar's console: a closed stderr silences it, and the run goes on (rich's
-    default would end the process before the results are written)."""
+    """The progress bar's console, on stderr: a closed or full stderr silences it and the run
+    goes on (rich's default would end the process before the results are written)."""
 
     def __init__(self) -> None:
-        super().__init__(stderr=True)
+        super().__init__(file=cast(TextIO, _BestEffortStream(sys.stderr)))
 
     def on_broken_pipe(self) -> None:
         self.quiet = True
@@ -323,10 +359,12 @@ def _run(args: argparse.Namespace, scenario: SimScenario, out: Path, staging: Pa
         else:
             _StdoutConsole().print(_table(result))
     if write_error is not None:
-        print(
+        err.print(
             f"grammps run: cannot write the results to {out} ({_reason(write_error)}): only "
             "the summary is printed; the folder keeps the previous run's files, if any",
-            file=sys.stderr,
+            markup=False,
+            highlight=False,
+            soft_wrap=True,
         )
         return 2
     return 0 if result.completed else 1
