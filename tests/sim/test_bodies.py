@@ -28,7 +28,8 @@ def _run(data: dict[str, Any]) -> tuple[Simulation, dict[str, Any], list[dict[st
 def test_the_trade_that_left_a_car_parked_next_to_the_other_cars_goal() -> None:
     """The tester's case: car R2 loses its goal to a trade and parks next to G3, which only
     R1 may visit; R1's sensor saw R2's body, the shared map took it for an obstacle and G3
-    became "unreachable" (exit 1)."""
+    became "unreachable" (exit 1). (How the run goes now depends on how the robots drive;
+    what must hold is that nothing is "unreachable" and the mission is done.)"""
     data = {
         "name": "trade-parked",
         "seed": 0,
@@ -50,7 +51,6 @@ def test_the_trade_that_left_a_car_parked_next_to_the_other_cars_goal() -> None:
     }
     _, s, events = _run(data)
     kinds = [e["event"] for e in events]
-    assert "trade" in kinds
     assert "unreachable" not in kinds, [e for e in events if e["event"] == "unreachable"]
     assert s["completed"], s
     assert s["unreachable"] == []
@@ -165,3 +165,30 @@ def test_a_robot_stopped_too_long_goes_on() -> None:
     assert states[0] is StopState.STOPPED
     assert StopState.GO in states[6:9]  # after 3 s
     assert states.count(StopState.GO) >= 5
+
+
+def test_the_votes_lead_around_a_robot_standing_in_the_way() -> None:
+    """The path planner's advice plans around a robot that stands still (a temporary
+    obstacle for the votes only: the costs of the mission planner do not change)."""
+    data = {
+        "name": "around",
+        "world": {"size": [20, 10]},
+        "robots": [
+            {"name": "R1", "position": [4, 5], "heading": 0, "kind": "omni", "speed": 1.0},
+            {"name": "R2", "position": [7, 5], "heading": 90, "kind": "omni", "speed": 1.0},
+        ],
+        "goals": [{"name": "G1", "position": [15, 5]}],
+        "mission": "R1(G1)",
+    }
+    sim = Simulation(SimScenario.model_validate(data), record_frames=False)
+    sim.setup()
+    base = sim.base
+    arcs = base.arcs["R1"]
+    votes = base.votes("R1", "G1", (4.0, 5.0, 0.0))
+    n = len(sim.robots[0].navigator.arcs)  # the driven arcs (their cuts follow)
+    heading = np.degrees(arcs[:n, 0])
+    ahead = int(np.argmin(np.abs(heading)))
+    best = int(np.nanargmax(votes[:n]))
+    assert votes[ahead] < votes[best]
+    assert 10 <= abs(heading[best]) <= 60  # past R2, not into it
+    assert base.costs.robot_to_goal("R1", "G1") == pytest.approx(11.0, abs=0.6)

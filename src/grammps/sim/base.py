@@ -14,6 +14,7 @@ over the transport and answers with assignments (mission planner) and votes (pat
 
 from __future__ import annotations
 
+import heapq
 import math
 import time as _time
 from collections.abc import Sequence
@@ -37,10 +38,12 @@ from grammps.intercom.messages import (
 from grammps.intercom.transport import Transport
 from grammps.mission.ast import Mission
 from grammps.mission.metric import Metric
-from grammps.paths.grid import Changes, GridMap
+from grammps.paths.dstar import PathPlanner
+from grammps.paths.grid import Cell, Changes, GridMap
 from grammps.paths.provider import GridCostProvider
 from grammps.paths.votes import arc_votes
 from grammps.planner import EventKind, MissionPlanner, Plan, PlannerParams
+from grammps.sim.navigator import body_cells
 
 __all__ = ["BaseStation", "route_changes"]
 
@@ -588,8 +591,27 @@ class BaseStation:
         if arcs.shape[0] == 0:
             return np.zeros(0)
         scale = self.vote_scale if self.vote_scale is not None else float(arcs[:, 2].max())
+        planner: PathPlanner = self.costs.planner(goal)
+        reach = float(arcs[:, 2].max()) + 1.0
+        standing = [
+            (p.x, p.y, p.heading, p.length / 2, p.width / 2)
+            for o, p in self.poses.items()
+            if o != robot
+            and not p.moving
+            and math.hypot(p.x - pose[0], p.y - pose[1]) < reach + p.radius
+        ]
+        if standing:
+            me = self.poses.get(robot)
+            planner = _AroundBodies.make(
+                planner,
+                self._grid,
+                (pose[0], pose[1]),
+                reach,
+                standing,
+                me.width / 2 if me else 0.0,
+            )
         return arc_votes(
-            self.costs.planner(goal),
+            planner,
             (pose[0], pose[1]),
             pose[2] + arcs[:, 0],
             arcs[:, 1],
@@ -615,3 +637,115 @@ class BaseStation:
             pts = [grid.cell_to_world(c) for c in cells[1:]]
             out[r] = [self.positions[r], *pts[:-1], self.goals[g]]
         return out
+
+
+_MOVES = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
+
+
+class _AroundBodies:
+    """A goal's planner with the robots that stand still near a robot planned around.
+
+    The costs to the goal inside a window around the robot are searched again (Dijkstra, the
+    grid's moves) with the standing bodies (grown by the robot's half-width) as obstacles,
+    from the window's edge, where they are the planner's own (and from the goal, if inside).
+    So the votes lead around a robot that stands in the way instead of into it; the bodies
+    never enter the map or the mission planner's costs. Outside the window, and when a body
+    covers the goal, the costs are the planner's.
+    """
+
+    def __init__(self, planner: PathPlanner, field: FArr, r0: int, c0: int) -> None:
+        self._planner = planner
+        self._field = field
+        self._r0, self._c0 = r0, c0
+
+    @classmethod
+    def make(
+        cls,
+        planner: PathPlanner,
+        grid: GridMap,
+        at: tuple[float, float],
+        reach: float,
+        bodies: list[tuple[float, float, float, float, float]],
+        grow: float,
+    ) -> PathPlanner:
+        """The planner seen around ``bodies`` within ``reach`` of ``at`` (or ``planner``)."""
+        res = grid.resolution
+        rows, cols = grid.shape
+        rc, cc = grid.world_to_cell(at) if grid.contains(at) else (-1, -1)
+        if rc < 0:
+            return planner
+        k = math.ceil(reach / res) + 1
+        r0, r1 = max(0, rc - k), min(rows, rc + k + 1)
+        c0, c1 = max(0, cc - k), min(cols, cc + k + 1)
+        costs = grid.costs[r0:r1, c0:c1]
+        blocked = np.zeros(costs.shape, dtype=bool)
+        origin = (grid.origin[0] + c0 * res, grid.origin[1] + r0 * res)
+        for body in bodies:
+            cells = body_cells(costs.shape, origin, res, body, grow)
+            if cells is not None:
+                rs, cs, inside = cells
+                blocked[rs, cs] |= inside
+        gr, gc = planner.goal
+        if not blocked.any() or (r0 <= gr < r1 and c0 <= gc < c1 and blocked[gr - r0, gc - c0]):
+            return planner
+        free = np.isfinite(costs) & ~blocked
+        h, w = costs.shape
+        field = np.full((h, w), math.inf)
+        edge = np.zeros((h, w), dtype=bool)
+        edge[0, :] = edge[-1, :] = edge[:, 0] = edge[:, -1] = True
+        edge &= free
+        er, ec = np.nonzero(edge)
+        if er.shape[0]:
+            cells_ = np.stack([er + r0, ec + c0], axis=1)
+            field[er, ec] = planner.costs_to_goal(cells_)
+        if r0 <= gr < r1 and c0 <= gc < c1 and free[gr - r0, gc - c0]:
+            field[gr - r0, gc - c0] = 0.0
+        heap = [
+            (float(field[r, c]), r, c) for r, c in zip(*np.nonzero(np.isfinite(field)), strict=True)
+        ]
+        heapq.heapify(heap)
+        while heap:
+            d, r, c = heapq.heappop(heap)
+            if d > field[r, c]:
+                continue
+            for dr, dc in _MOVES:
+                nr, nc = r + dr, c + dc
+                if not (0 <= nr < h and 0 <= nc < w) or not free[nr, nc]:
+                    continue
+                if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+                    continue
+                step = math.sqrt(2.0) if dr and dc else 1.0
+                nd = d + step * res * 0.5 * (costs[r, c] + costs[nr, nc])
+                if nd < field[nr, nc]:
+                    field[nr, nc] = nd
+                    heapq.heappush(heap, (nd, nr, nc))
+        return cls(planner, field, r0, c0)
+
+    @property
+    def goal(self) -> Cell:
+        """The goal cell."""
+        return self._planner.goal
+
+    def cost_to_goal(self, cell: Cell) -> float:
+        """The cost from ``cell`` to the goal, around the bodies."""
+        return float(self.costs_to_goal(np.array([cell]))[0])
+
+    def costs_to_goal(self, cells: npt.ArrayLike) -> FArr:
+        """:meth:`cost_to_goal` of an ``(k, 2)`` array of cells."""
+        cs = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        h, w = self._field.shape
+        lr, lc = cs[:, 0] - self._r0, cs[:, 1] - self._c0
+        inside = (lr >= 0) & (lr < h) & (lc >= 0) & (lc < w)
+        out = np.empty(cs.shape[0])
+        out[inside] = self._field[lr[inside], lc[inside]]
+        if (~inside).any():
+            out[~inside] = self._planner.costs_to_goal(cs[~inside])
+        return out
+
+    def path_from(self, cell: Cell) -> list[Cell]:
+        """The planner's path (bodies are not planned around beyond the votes)."""
+        return self._planner.path_from(cell)
+
+    def update(self, changes: Changes) -> None:
+        """Read only: change the map through the cost provider."""
+        raise TypeError("a view around bodies is read only")
