@@ -153,7 +153,7 @@ def he_hao(name: str) -> Instance:
     with zipfile.ZipFile(z) as zf:
         text = zf.read(f"{name}.txt").decode()
     lines = [ln.split() for ln in text.splitlines() if ln.strip()]
-    m = int(lines[0][3])
+    m = int(lines[0][-1])  # the header's last field (mtsp150_30 leaves out the size)
     coords = np.array([[float(p[1]), float(p[2])] for p in lines[1:]], dtype=np.float64)
     return Instance(name, coords, m)
 

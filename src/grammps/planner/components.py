@@ -27,6 +27,7 @@ from grammps.planner.calibrate import Calibration
 from grammps.planner.flat import FlatProblem, SearchTimeout, evaluate, solve_exact
 from grammps.planner.gtsp import solve_choices
 from grammps.planner.mtsp import SearchParams, solve_mtsp
+from grammps.planner.stop import StoppingRule
 from grammps.planner.tsp import solve_tsp
 
 __all__ = ["EXACT_BNB_SLOTS", "WARM_PATIENCE", "solve"]
@@ -39,19 +40,44 @@ EXACT_BNB_SLOTS = 2
 WARM_PATIENCE = 60
 
 
-def _single(p: FlatProblem, metric: Metric) -> tuple[list[list[int]], bool] | None:
+def _single(
+    p: FlatProblem, metric: Metric, tails: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[list[list[int]], bool] | None:
     best: tuple[float, int] | None = None
     for r in p.slot_robots[0]:
         routes: list[list[int]] = [[] for _ in range(p.n_robots)]
         routes[r] = [0]
         ev = evaluate(p, routes, metric)
-        if ev is not None and (best is None or ev.cost < best[0]):
-            best = (ev.cost, r)
+        if ev is None:
+            continue
+        cost = ev.cost
+        if tails is not None:
+            cost = _with_tails(p, metric, ev.exit_clock, ev.travel, routes, tails)
+        if best is None or cost < best[0]:
+            best = (cost, r)
     if best is None:
         return None
     routes = [[] for _ in range(p.n_robots)]
     routes[best[1]] = [0]
     return routes, True
+
+
+def _with_tails(
+    p: FlatProblem,
+    metric: Metric,
+    exit_clock: Sequence[float],
+    travel: float,
+    routes: Sequence[Sequence[int]],
+    tails: tuple[np.ndarray, np.ndarray],
+) -> float:
+    """The value of ``routes`` with each robot's tail added (the MTSP solvers' semantics)."""
+    tail, idle = tails
+    finish = []
+    for r, rt in enumerate(routes):
+        extra = float(tail[r, rt[-1]] if rt else idle[r]) / float(p.speed[r])
+        travel += extra
+        finish.append(exit_clock[r] + extra)
+    return metric.cost(max(finish, default=0.0), travel)
 
 
 def _matrices(p: FlatProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -77,6 +103,9 @@ def solve(
     warm_start: Sequence[Sequence[int]] | None = None,
     calibration: Calibration | None = None,
     groups: Sequence[Sequence[Sequence[int]]] | None = None,
+    tail: np.ndarray | None = None,
+    tail_idle: np.ndarray | None = None,
+    stop: StoppingRule | None = None,
 ) -> tuple[list[list[int]], bool] | None:
     """Routes (slot indices per robot) for ``p`` and whether they are proved optimal.
 
@@ -84,6 +113,15 @@ def solve(
     heuristic search for the TSP / MTSP solvers (default: theirs). ``groups``: choice groups
     over the slots of ``p`` (groups of options, an option a list of slots; one option of each
     group is visited); the routes then hold the chosen slots only.
+
+    ``tail`` (``(robots, slots)``) and ``tail_idle`` (``(robots,)``) condition the component
+    on what follows it: the cost from each slot, when a robot's route ends there, into the
+    robot's next visit (and for a robot without a visit here, from its entry to that visit),
+    as the TSP / MTSP solvers define them; the optimality reported is then that of the
+    conditioned problem. The branch-and-bound shapes (several robots with precedences, a
+    binding release) ignore them. ``stop``: the heuristics' stopping rule (they then run
+    without an iteration patience, until the rule or ``time_limit`` stops them, warm-started
+    or not); ``None``: their automatic patience, or :data:`WARM_PATIENCE` from a warm start.
     """
     if groups:
 
@@ -101,26 +139,39 @@ def solve(
             warm_start=warm_start,
         )  # fmt: skip
     n = len(p.slot_goal)
+    tails = None
+    if tail is not None or tail_idle is not None:
+        tails = (
+            np.zeros((p.n_robots, n)) if tail is None else np.asarray(tail, dtype=np.float64),
+            np.zeros(p.n_robots) if tail_idle is None else np.asarray(tail_idle, np.float64),
+        )
     if n == 1:
-        return _single(p, metric)
+        return _single(p, metric, tails)
     robots = sorted({r for rs in p.slot_robots for r in rs})
     # A release later than a robot's clock makes its first visit wait: only the exact search
     # models that; the TSP/MTSP solvers see it as a heuristic (not proved optimal).
     release_binds = any(p.release > p.entry_clock[r] for r in robots)
     deadline = time.perf_counter() + time_limit
-    if n <= EXACT_BNB_SLOTS or release_binds or (p.prec and len(robots) > 1):
+    small = n <= EXACT_BNB_SLOTS and tails is None
+    if small or release_binds or (p.prec and len(robots) > 1):
         return _branch_and_bound(p, metric, time_limit, warm_start)
     S, D = _matrices(p)
-    # A warm start is already a local optimum of nearly the same problem: a short search
-    # around it (little patience) recovers what the change moved.
-    params = None if warm_start is None else SearchParams(patience=WARM_PATIENCE)
+    # A search with a stopping rule runs until the rule (or its time) says so. Without one, a
+    # warm start is already a local optimum of nearly the same problem: a short search around
+    # it (little patience) recovers what the change moved.
+    params: SearchParams | None = None
+    if stop is not None:
+        params = SearchParams(patience=0)
+    elif warm_start is not None:
+        params = SearchParams(patience=WARM_PATIENCE)
     if len(robots) == 1:
         r = robots[0]
         warm = None if warm_start is None else list(warm_start[r])
         sol = solve_tsp(
-            S[r], D, precedence=p.prec, speed=float(p.speed[r]), t0=p.entry_clock[r],
-            metric=metric, seed=seed, time_limit=time_limit, warm_start=warm, params=params,
-            calibration=calibration,
+            S[r], D, tail=None if tails is None else tails[0][r], precedence=p.prec,
+            speed=float(p.speed[r]), t0=p.entry_clock[r], metric=metric, seed=seed,
+            time_limit=time_limit, warm_start=warm, params=params, calibration=calibration,
+            stop=stop,
         )  # fmt: skip
         routes: list[list[int]] = [[] for _ in range(p.n_robots)]
         routes[r] = list(sol.routes[0])
@@ -130,16 +181,19 @@ def solve(
             eligible[rs, j] = True
         sol = solve_mtsp(
             S, D, speeds=p.speed, t0=np.asarray(p.entry_clock), eligible=eligible,
-            metric=metric, seed=seed, time_limit=time_limit, warm_start=warm_start,
-            params=params, calibration=calibration,
+            tail=None if tails is None else tails[0],
+            tail_idle=None if tails is None else tails[1], metric=metric, seed=seed,
+            time_limit=time_limit, warm_start=warm_start, params=params,
+            calibration=calibration, stop=stop,
         )  # fmt: skip
         routes = [list(rt) for rt in sol.routes]
     # The timeline is the judge: a route that breaks a precedence or has an unreachable leg is
     # not a solution, whatever the solver says (and an "infeasible" answer from a heuristic is
     # not a proof): the exact search decides then, within the time left.
-    if sol.feasible and evaluate(p, routes, metric) is not None:
-        return routes, sol.optimal and not release_binds
-    if sol.optimal and not sol.feasible:
+    # (An unreachable tail only says where a route should not end: the routes still stand.)
+    if (sol.feasible or tails is not None) and evaluate(p, routes, metric) is not None:
+        return routes, sol.optimal and sol.feasible and not release_binds
+    if sol.optimal and not sol.feasible and tails is None:
         return None  # the exact search proved there is no feasible route
     left = max(1e-3, deadline - time.perf_counter())
     return _branch_and_bound(p, metric, left, warm_start)

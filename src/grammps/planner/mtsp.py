@@ -50,6 +50,7 @@ from grammps.planner.flat import MAX_VALUE, CostRangeError, _shown, value_bound
 
 if TYPE_CHECKING:
     from grammps.planner.calibrate import CalibrationSpec
+    from grammps.planner.stop import StoppingRule
 
 __all__ = [
     "ILS_SUM_WEIGHT",
@@ -735,6 +736,7 @@ def _heuristic(
     warm_start: Sequence[Sequence[int]] | None,
     kern: Any = K,
     t_begin: float | None = None,
+    stop: StoppingRule | None = None,
 ) -> tuple[list[list[int]], int]:
     t_begin = time.perf_counter() if t_begin is None else t_begin
     m, n = pb.m, pb.n
@@ -804,6 +806,8 @@ def _heuristic(
     it = 0
     per_it = 0.0
     chunk = 1 if method != "anneal" else 256
+    best_seen = float(vals[1])
+    improved_at = 0.0  # seconds into the search when the best last improved
     while n > 1:
         el = time.perf_counter() - t_begin
         if max_it is not None and it >= max_it:
@@ -811,6 +815,12 @@ def _heuristic(
         if time_limit is not None and el >= time_limit:
             break
         if patience and vals[3] >= patience:
+            break
+        if (
+            stop is not None
+            and time_limit is not None
+            and stop.should_stop(el, el - improved_at, time_limit)
+        ):
             break
         if time_limit is None:
             chunk = max_it - it if max_it is not None else 1 << 30  # deterministic: no timing
@@ -831,6 +841,9 @@ def _heuristic(
         dt = time.perf_counter() - tic
         per_it = dt / chunk if per_it == 0 else 0.5 * per_it + 0.5 * dt / chunk
         it += chunk
+        if vals[1] < best_seen:
+            best_seen = float(vals[1])
+            improved_at = time.perf_counter() - t_begin
     # polish the best with a final local search (annealing ends wherever it cooled)
     kern._load(P, S, rtb, lnb, True)
     if method == "anneal":
@@ -897,6 +910,7 @@ def solve_mtsp(
     params: SearchParams | None = None,
     max_iterations: int | None = None,
     calibration: CalibrationSpec = None,
+    stop: StoppingRule | None = None,
 ) -> Solution:
     """Solve an open-path MTSP: each goal visited once by one robot.
 
@@ -933,6 +947,9 @@ def solve_mtsp(
         What decides ``"auto"``: a :class:`~grammps.planner.calibrate.Calibration`,
         ``"default"``, ``"machine"`` or a calibration file (default: ``$GRAMMPS_CALIBRATION``,
         else the built-in table; see :func:`~grammps.planner.calibrate.get_calibration`).
+    stop
+        A :class:`~grammps.planner.stop.StoppingRule` asked between chunks of the heuristic
+        (with ``time_limit`` as its budget); ``None``: only the patience and the limits stop it.
 
     Returns
     -------
@@ -952,7 +969,7 @@ def solve_mtsp(
         prm = SearchParams(**{**prm.__dict__, "max_iterations": max_iterations})
     _check_warm(pb, warm_start)
     how = _choose(pb, method, tl, calibration)
-    return _solve(pb, how, prm, seed, tl, warm_start, t_begin)
+    return _solve(pb, how, prm, seed, tl, warm_start, t_begin, stop)
 
 
 def _solve(
@@ -963,6 +980,7 @@ def _solve(
     tl: float | None,
     warm_start: Sequence[Sequence[int]] | None,
     t_begin: float,
+    stop: StoppingRule | None = None,
 ) -> Solution:
     proved = False
     if how == "exact":
@@ -978,7 +996,7 @@ def _solve(
         # proved infeasible: still return the heuristic's best effort (value inf)
         proved = True
         how = "ils"
-    routes, it = _heuristic(pb, prm, how, seed, tl, warm_start, t_begin=t_begin)
+    routes, it = _heuristic(pb, prm, how, seed, tl, warm_start, t_begin=t_begin, stop=stop)
     return _evaluate(
         pb,
         routes,

@@ -33,12 +33,10 @@ part of the search was exact.
 from __future__ import annotations
 
 import contextlib
-import itertools
 import math
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import TypeVar
 
 import numpy as np
 
@@ -46,7 +44,7 @@ from grammps.mission.ast import Mission
 from grammps.mission.compile import compile_mission
 from grammps.mission.metric import INF, Metric, TravelCosts
 from grammps.mission.plannable import Component, PAnd, Plannable, PNode, POr, PThen, SlotRef
-from grammps.planner import _kernels
+from grammps.planner import _kernels, improve, whole
 from grammps.planner import components as comp_solvers
 from grammps.planner import gtsp as choice_solvers
 from grammps.planner.calibrate import Calibration, CalibrationSpec, check_spec, get_calibration
@@ -58,9 +56,26 @@ from grammps.planner.flat import (
     solve_exact,
     timeline,
 )
+from grammps.planner.live import N_ as _N
+from grammps.planner.live import LComp as _LComp
+from grammps.planner.live import LGroup as _LGroup
+from grammps.planner.live import LNode as _LNode
+from grammps.planner.live import choices as _choices
+from grammps.planner.live import count_choices as _count_choices
+from grammps.planner.live import firsts as _firsts
+from grammps.planner.live import mandatory as _mandatory
+from grammps.planner.live import needs_kernels as _needs_kernels
+from grammps.planner.live import refs as _refs
+from grammps.planner.live import robots as _robots
+from grammps.planner.live import weight as _weight
 from grammps.planner.result import Event, EventKind, Plan, Unreachable
+from grammps.planner.stop import DEFAULT_STOPPING, StoppingRule, check_rule
+from grammps.planner.whole import WholeParams
 
-__all__ = ["MissionPlanner", "PlannerParams"]
+__all__ = ["FOLLOW_GOALS", "MissionPlanner", "PlannerParams"]
+
+#: Most goals a component's tails look ahead to, per robot (the nearest of them counts).
+FOLLOW_GOALS = 16
 
 
 @dataclass(frozen=True)
@@ -84,6 +99,21 @@ class PlannerParams:
         ``"machine"`` (this machine's cached measurement) or a calibration file's path.
         ``None``: ``$GRAMMPS_CALIBRATION``, else the built-in table
         (:func:`~grammps.planner.calibrate.get_calibration`).
+    stopping
+        When a heuristic search stops before its time is up
+        (:class:`~grammps.planner.stop.StoppingRule`; default: when its best has not improved
+        for half its budget). ``None``: the component solvers' own iteration patience (the
+        behaviour before the whole-mission search).
+    mission_search
+        ``"whole"``: components are conditioned on what precedes and follows them, and a
+        coupled part (a ``->``, an ``&`` with edges or under a weighted metric) is improved as
+        one flat execution afterwards; ``"parts"``: part by part, each from the state the
+        previous one leaves (the behaviour before).
+    improve_share
+        Share of a coupled part's time kept for the whole-mission search after its first
+        plan (``mission_search="whole"``).
+    whole
+        Parameters of the whole-mission search (:class:`~grammps.planner.whole.WholeParams`).
     """
 
     time_limit: float = 2.0
@@ -91,6 +121,10 @@ class PlannerParams:
     exact_slots: int = 12
     replan_share: float = 0.1
     calibration: CalibrationSpec = None
+    stopping: StoppingRule | None = DEFAULT_STOPPING
+    mission_search: str = "whole"
+    improve_share: float = 0.3
+    whole: WholeParams = field(default_factory=WholeParams)
 
     def __post_init__(self) -> None:
         if not (self.time_limit > 0 and math.isfinite(self.time_limit)):
@@ -100,94 +134,16 @@ class PlannerParams:
         if not 0 < self.replan_share <= 1:
             raise ValueError("replan_share must be in (0, 1]")
         check_spec(self.calibration)
-
-
-# -- the live view of the structure ---------------------------------------------------------
-
-
-@dataclass(eq=False)
-class _LComp:
-    comp: Component
-    slots: list[int]  # pending slot indices of comp
-    robots: list[list[str]]  # eligible (not failed) robots per pending slot
-    before: list[tuple[int, int]]  # between positions in `slots`
-    one_of: bool = False  # exactly one slot is visited (a choice of goal)
-    groups: list[list[list[int]]] = field(default_factory=list)  # open choice groups (gtsp)
-
-    @property
-    def refs(self) -> list[SlotRef]:
-        return [(self.comp.id, i) for i in self.slots]
-
-
-@dataclass(eq=False)
-class _LGroup:
-    op: str  # "and" | "or" | "then"
-    parts: list[_LNode]
-    node: PNode
-    edges: list[tuple[SlotRef, SlotRef]] = field(default_factory=list)
-
-
-_LNode = _LComp | _LGroup
-_N = TypeVar("_N", _LComp, _LGroup, _LComp | _LGroup)
-
-
-def _refs(n: _LNode) -> list[SlotRef]:
-    if isinstance(n, _LComp):
-        return n.refs
-    return [r for p in n.parts for r in _refs(p)]
-
-
-def _robots(n: _LNode) -> set[str]:
-    if isinstance(n, _LComp):
-        return {r for rs in n.robots for r in rs}
-    return set().union(*(_robots(p) for p in n.parts))
-
-
-def _choices(n: _LNode) -> Iterator[tuple[list[SlotRef], list[tuple[SlotRef, SlotRef]]]]:
-    """Every choice of the ``|`` under ``n``: chosen slots and the precedences among them."""
-    if isinstance(n, _LComp):
-        refs = n.refs
-        if n.one_of:
-            for r in refs:
-                yield [r], []
-        elif n.groups:
-            for on, pairs in choice_solvers.combinations(len(refs), n.groups, n.before):
-                yield [refs[i] for i in on], [(refs[a], refs[b]) for a, b in pairs]
-        else:
-            yield refs, [(refs[a], refs[b]) for a, b in n.before]
-        return
-    if n.op == "or":
-        for p in n.parts:
-            yield from _choices(p)
-        return
-    for combo in itertools.product(*(list(_choices(p)) for p in n.parts)):
-        slots = [s for ss, _ in combo for s in ss]
-        prec = [q for _, qs in combo for q in qs]
-        if n.op == "then":
-            for (a, _), (b, _) in itertools.pairwise(combo):
-                prec.extend((x, y) for x in a for y in b)
-        chosen = set(slots)
-        prec.extend((a, b) for a, b in n.edges if a in chosen and b in chosen)
-        yield slots, prec
-
-
-def _count_choices(n: _LNode) -> int:
-    if isinstance(n, _LComp):
-        return len(n.slots) if n.one_of else math.prod(len(g) for g in n.groups)
-    counts = [_count_choices(p) for p in n.parts]
-    return sum(counts) if n.op == "or" else math.prod(counts)
-
-
-def _weight(n: _LNode) -> int:
-    """A part's claim on the time left: its slots."""
-    return len(n.slots) if isinstance(n, _LComp) else sum(_weight(p) for p in n.parts)
-
-
-def _needs_kernels(n: _LNode) -> bool:
-    """Whether solving ``n`` may call the compiled TSP / MTSP kernels."""
-    if isinstance(n, _LComp):
-        return len(n.slots) > comp_solvers.EXACT_BNB_SLOTS and not n.one_of
-    return any(_needs_kernels(p) for p in n.parts)
+        if self.stopping is not None:
+            check_rule(self.stopping)
+        if self.mission_search not in ("whole", "parts"):
+            raise ValueError(
+                f"mission_search must be 'whole' or 'parts', not {self.mission_search!r}"
+            )
+        if not 0 <= self.improve_share < 1:
+            raise ValueError("improve_share must be in [0, 1)")
+        if not isinstance(self.whole, WholeParams):
+            raise ValueError("whole must be a WholeParams")
 
 
 # -- solutions -------------------------------------------------------------------------------
@@ -248,6 +204,8 @@ class MissionPlanner:
         self._edges_into: dict[SlotRef, list[SlotRef]] = {}
         self._index(self.plannable.root, [], [])
         self._cache: dict[tuple[object, ...], tuple[bytes, _Sol]] = {}
+        # the last plan of each coupled part (by its node), the whole-mission search's warm start
+        self._whole: dict[int, dict[str, list[SlotRef]]] = {}
         self._memo_rg: dict[tuple[str, str], float] = {}
         self._memo_gg: dict[tuple[str, str], float] = {}
         self._reported: set[Unreachable] = set()
@@ -255,6 +213,7 @@ class MissionPlanner:
         self._deadline = 0.0  # the current part's deadline (never past the plan's)
         self._exact = True
         self._warm = False
+        self._warm_whole = False
         self._calibration: Calibration | None = None
 
     # -- structure bookkeeping --------------------------------------------------------------
@@ -362,8 +321,13 @@ class MissionPlanner:
         robots_of: dict[SlotRef, list[str]],
         entry: dict[str, tuple[str | None, float]] | None = None,
         release: float = 0.0,
+        isolate: bool = False,
     ) -> tuple[FlatProblem, list[str]]:
-        """A flat problem over ``slots``; also returns its goal names (by local index)."""
+        """A flat problem over ``slots``; also returns its goal names (by local index).
+
+        ``isolate``: robots that may visit none of the slots enter at clock 0 (they are
+        constants of the problem, and a late clock of theirs would flatten its makespan).
+        """
         goals = list(dict.fromkeys(self._goal(s) for s in slots))
         gi = {g: k for k, g in enumerate(goals)}
         m, k = len(self.robots), len(goals)
@@ -392,7 +356,10 @@ class MissionPlanner:
             goal_cost=goal,
             speed=np.array([float(self.costs.speed(r)) for r in self.robots]),
             entry_pos=[-1] * m,
-            entry_clock=[entry.get(r, (None, 0.0))[1] for r in self.robots],
+            entry_clock=[
+                entry.get(r, (None, 0.0))[1] if r in involved or not isolate else 0.0
+                for r in self.robots
+            ],
             release=release,
         )
         return p, goals
@@ -608,6 +575,26 @@ class MissionPlanner:
         finally:
             self._deadline = outer
 
+    def _couples(self, n: _LNode) -> bool:
+        """Whether the whole-mission search may run on a part of ``n``."""
+        if self.params.mission_search != "whole" or isinstance(n, _LComp):
+            return False
+        coupled = n.op == "then" or bool(n.edges)
+        if coupled or (n.op == "and" and self.metric.alpha > 0 and self.metric.beta > 0):
+            return True
+        return any(self._couples(p) for p in n.parts)
+
+    @contextlib.contextmanager
+    def _reserve(self, share: float) -> Iterator[None]:
+        """Within the block the deadline leaves ``share`` of the time left unused."""
+        outer = self._deadline
+        now = time.perf_counter()
+        self._deadline = now + max(0.0, outer - now) * (1.0 - share)
+        try:
+            yield
+        finally:
+            self._deadline = outer
+
     def _solve(self, n: _LNode) -> _Sol | None:
         """Best solution of a live subtree, all its robots entering from where they are."""
         if isinstance(n, _LComp):
@@ -635,7 +622,8 @@ class MissionPlanner:
         return self._solve_coupled(n)
 
     def _solve_coupled(self, n: _LGroup) -> _Sol | None:
-        """A part whose pieces interact in time: exact search if small, else piece by piece."""
+        """A part whose pieces interact in time: exact search if small, else piece by piece,
+        each conditioned on its neighbours, then the whole-mission search."""
         n_slots = len(_refs(n))
         incumbent: _Sol | None = None
         if n_slots <= self.params.exact_slots and _count_choices(n) <= 64:
@@ -644,8 +632,13 @@ class MissionPlanner:
             if complete:
                 return sol  # the optimum, or None: proved infeasible
             incumbent = sol
-        heur = self._sequential(n, None, 0.0)
+        whole = self.params.mission_search == "whole"
+        with self._reserve(self.params.improve_share if whole else 0.0):
+            heur = self._sequential(n, None, 0.0, {} if whole else None)
         self._exact = False
+        if whole and heur is not None:
+            better = improve.improve(self, n, heur.routes)
+            heur = None if better is None else _Sol(better, False)
         if incumbent is None:
             return heur
         if heur is None:
@@ -696,15 +689,24 @@ class MissionPlanner:
         return best[1], not timed_out
 
     def _sequential(
-        self, n: _LNode, entry: dict[str, tuple[str | None, float]] | None, release: float
+        self,
+        n: _LNode,
+        entry: dict[str, tuple[str | None, float]] | None,
+        release: float,
+        follow: dict[str, list[str]] | None = None,
     ) -> _Sol | None:
-        """Solve the pieces one after another, each from the state the previous leaves."""
+        """Solve the pieces one after another, each from the state the previous leaves.
+
+        ``follow`` (``None``: no conditioning) gives, per robot, the goals where its next
+        visit after ``n`` may be: each component's routes are conditioned on reaching them
+        (tails), and a ``->`` passes each part the first goals of the parts after it.
+        """
         entry = dict(entry or {})
         if isinstance(n, _LComp):
-            return self._solve_component(n, entry)
+            return self._solve_component(n, entry, follow)
         if n.op == "or":
             return self._cheapest(
-                n.parts, lambda p: self._sequential(p, entry, release), entry, release
+                n.parts, lambda p: self._sequential(p, entry, release, follow), entry, release
             )
         routes: dict[str, list[SlotRef]] = {}
         weights = [_weight(p) for p in n.parts]
@@ -712,16 +714,17 @@ class MissionPlanner:
         if n.op == "and":
             for p, w in zip(n.parts, weights, strict=True):
                 with self._share(w, rest):
-                    s = self._sequential(p, entry, release)
+                    s = self._sequential(p, entry, release, follow)
                 rest -= w
                 if s is None:
                     return None
                 for r, rt in s.routes.items():
                     routes.setdefault(r, []).extend(rt)
             return _Sol(routes, False)
-        for p, w in zip(n.parts, weights, strict=True):
+        follows = self._follows(n.parts, follow)
+        for p, w, f in zip(n.parts, weights, follows, strict=True):
             with self._share(w, rest):
-                s = self._sequential(p, entry, release)
+                s = self._sequential(p, entry, release, f)
             rest -= w
             if s is None:
                 return None
@@ -740,18 +743,72 @@ class MissionPlanner:
                     entry[r] = (g, ev.exit_clock[ri])
         return _Sol(routes, False)
 
+    def _follows(
+        self, parts: Sequence[_LNode], outer: dict[str, list[str]] | None
+    ) -> list[dict[str, list[str]] | None]:
+        """For each part of a ``->``, per robot, the goals where its next visit may be: the
+        first goals of the later parts it may visit (up to one it must visit), else what
+        follows the ``->`` (``outer``)."""
+        if outer is None:
+            return [None] * len(parts)
+        nxt = {r: list(gs) for r, gs in outer.items()}
+        out: list[dict[str, list[str]] | None] = []
+        for p in reversed(parts):
+            out.append({r: list(gs) for r, gs in nxt.items()})
+            for r in _robots(p):
+                gs = [self._goal(ref) for ref in _firsts(p, r)]
+                if not _mandatory(p, r):
+                    gs += nxt.get(r, [])
+                nxt[r] = list(dict.fromkeys(gs))[:FOLLOW_GOALS]
+        out.reverse()
+        return out
+
+    def _tails(
+        self,
+        c: _LComp,
+        entry: dict[str, tuple[str | None, float]],
+        follow: dict[str, list[str]],
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Tails of ``c`` (slot-indexed) toward each robot's next goals: the cost from each
+        slot's goal to the nearest of them, and from the robot's entry for a robot left idle
+        here. Robots that take no part in ``c`` get none (they are constants of ``c``)."""
+        involved = {r for rs in c.robots for r in rs}
+        goals = [self._goal(ref) for ref in c.refs]
+        tail = np.zeros((len(self.robots), len(goals)))
+        idle = np.zeros(len(self.robots))
+        rows: dict[tuple[str, ...], np.ndarray] = {}
+        found = False
+        for ri, r in enumerate(self.robots):
+            gs = follow.get(r)
+            if r not in involved or not gs:
+                continue
+            found = True
+            key = tuple(gs)
+            if key not in rows:
+                rows[key] = np.array([min(self._gg(g, h) for h in gs) for g in goals])
+            tail[ri] = rows[key]
+            at = entry.get(r, (None, 0.0))[0]
+            idle[ri] = min(self._rg(r, h) if at is None else self._gg(at, h) for h in gs)
+        return (tail, idle) if found else None
+
     def _solve_component(
-        self, c: _LComp, entry: dict[str, tuple[str | None, float]] | None
+        self,
+        c: _LComp,
+        entry: dict[str, tuple[str | None, float]] | None,
+        follow: dict[str, list[str]] | None = None,
     ) -> _Sol | None:
         robots_of = dict(zip(c.refs, c.robots, strict=True))
         refs = c.refs
         prec = [(refs[a], refs[b]) for a, b in c.before]
         if c.one_of:
             singles = [_LComp(c.comp, [ref[1]], [robots_of[ref]], []) for ref in refs]
-            return self._cheapest(singles, lambda q: self._solve_component(q, entry), entry)
-        p, _ = self._problem(refs, prec, robots_of, entry)
+            return self._cheapest(singles, lambda q: self._solve_component(q, entry, follow), entry)
+        p, _ = self._problem(refs, prec, robots_of, entry, isolate=follow is not None)
+        tails = self._tails(c, entry or {}, follow) if follow else None
         fingerprint = p.start_cost.tobytes() + p.goal_cost.tobytes() + p.speed.tobytes()
         fingerprint += np.asarray(p.entry_clock).tobytes()
+        if tails is not None:
+            fingerprint += tails[0].tobytes() + tails[1].tobytes()
         # one cache entry per component: after a goal is reached or a robot fails, the old
         # solution (restricted to the slots left) warm-starts the new search
         key = ("comp", c.comp.id, c.one_of)
@@ -773,24 +830,43 @@ class MissionPlanner:
             if warm is None
             else min(remaining, self.params.replan_share * self.params.time_limit)
         )
+        sol = self._run_component(c, p, budget, warm, tails, self.params.stopping)
+        if sol is None:
+            return None
+        self._cache[key] = (fingerprint, sol)
+        return sol
+
+    def _run_component(
+        self,
+        c: _LComp,
+        p: FlatProblem,
+        budget: float,
+        warm: list[list[int]] | None,
+        tails: tuple[np.ndarray, np.ndarray] | None,
+        stop: StoppingRule | None,
+        seed: int | None = None,
+    ) -> _Sol | None:
+        """Solve component ``c`` as the flat problem ``p`` (slot-indexed like ``c.refs``)."""
         res = comp_solvers.solve(
             p,
             self.metric,
             time_limit=budget,
-            seed=self.params.seed,
+            seed=self.params.seed if seed is None else seed,
             warm_start=warm,
             calibration=self._calibration,
             groups=c.groups or None,
+            tail=None if tails is None else tails[0],
+            tail_idle=None if tails is None else tails[1],
+            stop=stop,
         )
         if res is None:
             return None
         routes_idx, optimal = res
+        refs = c.refs
         routes = {self.robots[r]: [refs[s] for s in rt] for r, rt in enumerate(routes_idx) if rt}
-        sol = _Sol(routes, optimal)
         if not optimal:
             self._exact = False
-        self._cache[key] = (fingerprint, sol)
-        return sol
+        return _Sol(routes, optimal)
 
     # -- the public life cycle ---------------------------------------------------------------
 
@@ -807,6 +883,10 @@ class MissionPlanner:
         if live is not None and not self._warm and _needs_kernels(live):
             _kernels.warmup()  # numba compiles or loads the kernels: not plan time
             self._warm = True
+            t0 = time.perf_counter()
+        if live is not None and not self._warm_whole and self._couples(live):
+            whole.warmup()  # the whole-mission search's kernels, likewise
+            self._warm_whole = True
             t0 = time.perf_counter()
         self._deadline = t0 + self.params.time_limit
         self._exact = True
@@ -942,4 +1022,5 @@ class MissionPlanner:
         taken = list(self._last.routes.get(robot, [])) if self._last else []
         self.failed.add(robot)
         self._cache.clear()
+        self._whole.clear()
         return [Event(EventKind.ROBOT_FAILED, {"robot": robot, "time": time_, "unfinished": taken})]

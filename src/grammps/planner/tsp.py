@@ -54,6 +54,7 @@ from grammps.planner.mtsp import (
 
 if TYPE_CHECKING:
     from grammps.planner.calibrate import CalibrationSpec
+    from grammps.planner.stop import StoppingRule
 
 __all__ = ["MAX_EXACT_TSP", "solve_tsp", "solve_tsp_closed"]
 
@@ -145,6 +146,7 @@ def solve_tsp(
     params: SearchParams | None = None,
     max_iterations: int | None = None,
     calibration: CalibrationSpec = None,
+    stop: StoppingRule | None = None,
 ) -> Solution:
     """Solve an open-path TSP from the robot's position through every goal.
 
@@ -172,6 +174,8 @@ def solve_tsp(
         What decides ``"auto"``: a :class:`~grammps.planner.calibrate.Calibration`,
         ``"default"``, ``"machine"`` or a calibration file (default: ``$GRAMMPS_CALIBRATION``,
         else the built-in table).
+    stop
+        A :class:`~grammps.planner.stop.StoppingRule` for the heuristic (budget: ``time_limit``).
 
     Returns
     -------
@@ -216,7 +220,9 @@ def solve_tsp(
             )
         # proved infeasible: still return the heuristic's best effort (value inf)
         proved = True
-    routes, it = _heuristic(pb, prm, "ils" if proved else how, seed, tl, ws, t_begin=t_begin)
+    routes, it = _heuristic(
+        pb, prm, "ils" if proved else how, seed, tl, ws, t_begin=t_begin, stop=stop
+    )
     return _evaluate(
         pb,
         routes,
