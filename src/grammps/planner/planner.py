@@ -830,7 +830,9 @@ class MissionPlanner:
             if warm is None
             else min(remaining, self.params.replan_share * self.params.time_limit)
         )
-        sol = self._run_component(c, p, budget, warm, tails, self.params.stopping)
+        # a warm start (a replan) stops after a short patience, a fresh search by the rule
+        stop = self.params.stopping if warm is None else None
+        sol = self._run_component(c, p, budget, warm, tails, stop)
         if sol is None:
             return None
         self._cache[key] = (fingerprint, sol)
