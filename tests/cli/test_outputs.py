@@ -443,3 +443,42 @@ def test_full_stderr_does_not_stop_a_run(tiny_yaml: Path, tmp_path: Path) -> Non
         )
     assert proc.returncode == 0
     assert {p.name for p in out.iterdir()} == set(FILES)
+
+
+def test_nul_in_out(
+    tiny_yaml: Path, fake: type[_FakeSimulation], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["run", str(tiny_yaml), "--out", "a\0b"]) == 2
+    assert fake.constructed == 0 and "NUL" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kind", ["deep", "long name"])
+def test_hostile_out_names(
+    kind: str,
+    tiny_yaml: Path,
+    fake: type[_FakeSimulation],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Thousands of levels (mkdir -p recursed once a level) or a name the system refuses:
+    refused, and nothing created."""
+    out = tmp_path / "/".join(["d"] * 3000) if kind == "deep" else tmp_path / ("x" * 400)
+    status = main(["run", str(tiny_yaml), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert status == 2 and "--out" in err and "Traceback" not in err, err
+    assert fake.constructed == 0
+    assert not any(tmp_path.iterdir()) or {p.name for p in tmp_path.iterdir()} == {"scenario"}
+
+
+def test_a_few_new_folders_are_fine_many_are_refused(
+    tiny_yaml: Path,
+    fake: type[_FakeSimulation],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    ok = tmp_path / "/".join(["d"] * run_cmd.MAX_NEW_FOLDERS)
+    assert main(["run", str(tiny_yaml), "--out", str(ok), "--no-gif"]) == 0
+    deep = tmp_path / "e" / "/".join(["d"] * run_cmd.MAX_NEW_FOLDERS)
+    assert main(["run", str(tiny_yaml), "--out", str(deep)]) == 2
+    assert "create the parent folder first" in capsys.readouterr().err
+    assert not (tmp_path / "e").exists()

@@ -332,3 +332,10 @@ def test_far_points_are_off_the_map(
     np.save(tmp_path / "m.npy", np.ones((4, 4)))
     args = ["--map", str(tmp_path / "m.npy"), "--resolution", "0.5", "--from", "0,0"]
     _run_bad([*args, f"--to={point}"], capsys, "is off the map")
+
+
+def test_nul_in_file_names(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Only possible in-process (argv cannot hold NUL), still no traceback."""
+    for suffix in (".map", ".npy", ".png"):
+        _run_bad(["--map", f"a\0b{suffix}", "--from", "0,0", "--to", "0,0"], capsys, "cannot read")
+    _run_bad(["--map", DEN, "--scen", "a\0b.scen"], capsys, "cannot read")

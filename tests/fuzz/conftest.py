@@ -3,7 +3,7 @@
 Every fuzz test calls :func:`fuzz.harness.count` once an example. At the end of the session
 the counts are printed in pytest's summary ("fuzz examples per target") and saved in
 pytest's cache under ``grammps/fuzz_counts`` (``.pytest_cache/v/grammps/fuzz_counts``).
-Under pytest-xdist each worker saves its own (``grammps/fuzz_counts/gw0``, ...) and hands
+Under pytest-xdist each worker saves its own (``grammps/fuzz_counts_gw0``, ...) and hands
 them to the controller in ``workeroutput``; ``pytest tests/fuzz -p no:randomly`` in one
 process prints them.
 """
@@ -28,7 +28,7 @@ def pytest_sessionfinish(session: pytest.Session) -> None:
     }
     cache = getattr(config, "cache", None)  # absent with -p no:cacheprovider
     if cache is not None:
-        cache.set("grammps/fuzz_counts" + (f"/{worker}" if worker else ""), data)
+        cache.set("grammps/fuzz_counts" + (f"_{worker}" if worker else ""), data)
     if worker is not None:
         config.workeroutput["grammps_fuzz_counts"] = json.dumps(data)  # type: ignore[attr-defined]
 

@@ -21,7 +21,7 @@ from grammps.cli import main
 from grammps.mission.ast import And, Expr, Goal, Or, Robot, Task, Then, goals_of, robots_of
 from grammps.mission.compile import compile_mission
 from grammps.mission.errors import MissionSyntaxError
-from grammps.mission.parser import MAX_DEPTH, parse_mission
+from grammps.mission.parser import MAX_DEPTH, MAX_MISSION_CHARS, parse_mission
 from grammps.mission.printer import format_mission
 
 DEPTHS = [MAX_DEPTH + 1, 990, 1_000, 5_000, 100_000]
@@ -273,3 +273,33 @@ def test_many_wrong_names_report_the_first_fast() -> None:
     e = _refused(text, robots=["R1"], goals=[f"G{i}" for i in range(n)])
     assert time.perf_counter() - t0 < 10.0
     assert e.message == "unknown goal 'X0'" and e.column == 4
+
+
+# ----------------------------------------------------------------------- too much text
+
+
+def test_text_longer_than_the_limit_is_refused_at_once() -> None:
+    text = "R1(G1) & " * (MAX_MISSION_CHARS // 9) + "R1(G1)" + " " * 20
+    assert len(text) > MAX_MISSION_CHARS
+    t0 = time.perf_counter()
+    e = _refused(text)
+    assert time.perf_counter() - t0 < 2.0  # refused before the parser reads it
+    assert "characters long" in e.message and e.column == MAX_MISSION_CHARS + 1
+
+
+def test_mission_files_are_read_only_so_far(tmp_path: Path) -> None:
+    from grammps.errors import InputError
+    from grammps.mission.parser import read_mission_arg
+
+    if Path("/dev/zero").exists():
+        with pytest.raises(InputError, match="longer than"):
+            read_mission_arg("@/dev/zero")  # endless: read up to the limit, then refused
+    big = tmp_path / "big.mission"
+    big.write_text("R1(G1) & " * (MAX_MISSION_CHARS // 9 + 1), encoding="utf-8")
+    with pytest.raises(InputError, match="longer than"):
+        read_mission_arg(f"@{big}")
+    with pytest.raises(InputError, match="cannot read mission file"):
+        read_mission_arg("@no\0such.mission")  # a NUL in the name (only in-process)
+    ok = tmp_path / "ok.mission"
+    ok.write_text("\ufeffR1(G1)\n", encoding="utf-8")
+    assert read_mission_arg(f"@{ok}") == ("R1(G1)\n", str(ok))

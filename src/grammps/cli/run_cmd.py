@@ -42,6 +42,7 @@ from grammps.sim.scenario import SimScenario, resolve_scenario, shipped_scenario
 
 __all__ = [
     "DEFAULT_SCENARIO",
+    "MAX_NEW_FOLDERS",
     "OUTPUT_FILES",
     "add_arguments",
     "prepare_output",
@@ -185,11 +186,16 @@ def prepare_output(out: Path) -> Path:
     InputError
         ``out`` is a file (or ``/dev/null``), cannot be created, or cannot be written.
     """
-    where = f"--out {out}"
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{where}: exists and is not a folder; name a folder for the results")
+    where = f"--out {_shorten(str(out))}"
+    if "\0" in str(out):
+        raise InputError(f"--out {str(out)!r}: a folder name cannot hold a NUL character")
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        if out.exists() and not out.is_dir():
+            raise InputError(f"{where}: exists and is not a folder; name a folder for the results")
+    except OSError as exc:  # a name too long, a permission denied on the way
+        raise InputError(f"{where}: cannot use the folder ({_reason(exc)})") from None
+    try:
+        _make_folders(out)
     except OSError as exc:
         raise InputError(f"{where}: cannot create the folder ({_reason(exc)})") from None
     for name in OUTPUT_FILES:
@@ -199,6 +205,41 @@ def prepare_output(out: Path) -> Path:
         return Path(tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=out))
     except OSError as exc:
         raise InputError(f"{where}: cannot write in the folder ({_reason(exc)})") from None
+
+
+#: the most folders ``--out`` may create (``a/b/c`` creates three when none exists)
+MAX_NEW_FOLDERS = 32
+
+
+def _make_folders(out: Path) -> None:
+    """``mkdir -p`` of at most :data:`MAX_NEW_FOLDERS` levels, one at a time (no recursion;
+    thousands of levels would be a tree that Python's own ``shutil.rmtree`` cannot delete).
+
+    Raises
+    ------
+    InputError
+        More folders would be created than that.
+    OSError
+        A folder cannot be created.
+    """
+    missing: list[Path] = []
+    p = out
+    while not p.exists():
+        missing.append(p)
+        if len(missing) > MAX_NEW_FOLDERS:
+            raise InputError(
+                f"--out {_shorten(str(out))}: would create more than {MAX_NEW_FOLDERS} "
+                "nested folders; create the parent folder first"
+            )
+        if p.parent == p:
+            break
+        p = p.parent
+    for q in reversed(missing):
+        q.mkdir(exist_ok=True)
+
+
+def _shorten(text: str, keep: int = 200) -> str:
+    return text if len(text) <= keep else text[: keep // 2] + "…" + text[-keep // 2 :]
 
 
 def _reason(exc: OSError) -> str:

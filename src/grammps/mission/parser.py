@@ -48,7 +48,7 @@ from grammps.mission.ast import (
 )
 from grammps.mission.errors import MissionNameError, MissionSyntaxError
 
-__all__ = ["MAX_DEPTH", "RESERVED_WORDS", "parse_mission", "read_mission_arg"]
+__all__ = ["MAX_DEPTH", "MAX_MISSION_CHARS", "RESERVED_WORDS", "parse_mission", "read_mission_arg"]
 
 #: Words that spell operators and therefore cannot be robot or goal names.
 RESERVED_WORDS: frozenset[str] = frozenset({"and", "or", "then"})
@@ -58,6 +58,9 @@ RESERVED_WORDS: frozenset[str] = frozenset({"and", "or", "then"})
 #: parsed, when its parentheses alone nest deeper; in the semantic pass otherwise. Either way
 #: no walk of the parser, the compiler or the planner ever recurses deeper than this.
 MAX_DEPTH = 100
+
+#: The longest mission text read or parsed, in characters (about 100,000 goals).
+MAX_MISSION_CHARS = 1_000_000
 
 #: Every spelling of an operator -> its canonical ASCII form.
 _OPERATORS: dict[str, str] = {
@@ -130,11 +133,18 @@ def parse_mission(
     MissionSyntaxError
         The text is not a mission; :class:`MissionNameError` when only the names are wrong.
         A mission nested more than :data:`MAX_DEPTH` levels deep (parentheses, tasks and
-        operators counted together) is an error too ("the mission is nested too deeply").
+        operators counted together) is an error too ("the mission is nested too deeply"), and
+        so is a text longer than :data:`MAX_MISSION_CHARS` characters.
     """
     if not isinstance(text, str):
         raise TypeError(f"mission text must be a str, not {type(text).__name__}")
     reader = _Reader(text, source, robots, goals)
+    if len(text) > MAX_MISSION_CHARS:
+        reader.fail(
+            f"the mission is {len(text)} characters long, more than {MAX_MISSION_CHARS}",
+            MAX_MISSION_CHARS,
+            hint="split it, or name fewer goals",
+        )
     reader.check_parentheses()
     try:
         tree = _lark().parse(text)
@@ -151,27 +161,39 @@ def read_mission_arg(arg: str) -> tuple[str, str]:
     """The mission text of a command-line argument, and the name to report errors under.
 
     ``@path`` reads the mission from the file ``path`` (UTF-8; its name is the source name);
-    anything else is the mission itself, with source name ``"<mission>"``.
+    anything else is the mission itself, with source name ``"<mission>"``. At most
+    :data:`MAX_MISSION_CHARS` characters are read (``@/dev/stdin`` works; ``@/dev/zero``
+    is refused once that much has been read).
 
     Raises
     ------
     InputError
-        ``@path`` names a file that cannot be read (missing, a directory, not UTF-8, …).
+        ``@path`` names a file that cannot be read (missing, a directory, not UTF-8, too
+        long, …).
     """
     if not arg.startswith("@"):
         return arg, "<mission>"
     name = arg[1:]
     if not name:
         raise InputError("'@' must be followed by the path of a mission file, e.g. @plan.mission")
+    limit = 4 * MAX_MISSION_CHARS + 4  # UTF-8 takes at most 4 bytes a character, and a BOM
     try:
-        text = Path(name).read_text(encoding="utf-8-sig")
+        with Path(name).open("rb") as fh:
+            data = fh.read(limit + 1)
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
+        reason = (exc.strerror if isinstance(exc, OSError) else None) or str(exc)
+        raise InputError(f"cannot read mission file {name!r}: {reason}") from None
+    too_long = f"cannot read mission file {name!r}: longer than {MAX_MISSION_CHARS} characters"
+    if len(data) > limit:
+        raise InputError(too_long)
+    try:
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InputError(
             f"cannot read mission file {name!r}: not UTF-8 text (byte {exc.start})"
         ) from None
-    except OSError as exc:
-        reason = exc.strerror or type(exc).__name__
-        raise InputError(f"cannot read mission file {name!r}: {reason}") from None
+    if len(text) > MAX_MISSION_CHARS:
+        raise InputError(too_long)
     return text, name
 
 

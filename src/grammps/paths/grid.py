@@ -108,6 +108,8 @@ def _regular_file(path: str | Path) -> None:
         mode = os.stat(path).st_mode
     except OSError as exc:
         raise InputError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
+    except ValueError as exc:  # a NUL in the name
+        raise InputError(f"{path!r}: cannot read the file ({exc})") from None
     if not stat.S_ISREG(mode):
         kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
         raise InputError(f"{path}: cannot read the file ({kind})")
