@@ -10,8 +10,9 @@ Three parts:
 
 grammps runs its iterated local search for the whole budget (``patience=0``); every solution
 is re-evaluated from the coordinates. OR-Tools: routing library, PATH_CHEAPEST_ARC +
-GUIDED_LOCAL_SEARCH, distances x1000 rounded, arc cost = distance, global span cost
-coefficient 1000 on the distance (time) dimension, as in the data README.
+GUIDED_LOCAL_SEARCH, the cost matrix given whole (``RegisterTransitMatrix``, distances x1000
+rounded, per robot divided by its speed), arc cost = that time, global span cost coefficient
+1000 on the time dimension, as in the data README.
 
 Run: ``python benchmarks/bench_mtsp.py [--budgets 1,10,20] [--quick] [--part 1,2,3]``
 (``--quick``: a subset at 1 s). The full run takes about 25 minutes.
@@ -59,12 +60,10 @@ def ortools_routes(
     scale = 1000.0
     callbacks = []
     for r in range(m):
+        # the whole integer matrix, not a Python callback per arc (which made OR-Tools spend
+        # most of its budget in the interpreter)
         Ti = np.rint(D * scale / speeds[r]).astype(np.int64)
-
-        def time_cb(i: int, j: int, Ti: npt.NDArray[np.int64] = Ti) -> int:
-            return int(Ti[manager.IndexToNode(i), manager.IndexToNode(j)])
-
-        cb = routing.RegisterTransitCallback(time_cb)
+        cb = routing.RegisterTransitMatrix(Ti.tolist())
         callbacks.append(cb)
         routing.SetArcCostEvaluatorOfVehicle(cb, r)
     horizon = int(D[np.isfinite(D)].sum() * scale / speeds.min()) + 1

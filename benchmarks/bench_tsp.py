@@ -3,7 +3,8 @@
 Closed tours use TSPLIB's nint distances and the proven optima; open paths start at node 1 and
 end anywhere (references from ``data/tsp/README``, best known, not proven). Both solvers get
 the same wall-time budget; grammps runs its iterated local search for the whole budget
-(``patience=0``). OR-Tools: routing library, PATH_CHEAPEST_ARC + GUIDED_LOCAL_SEARCH.
+(``patience=0``). OR-Tools: routing library, PATH_CHEAPEST_ARC + GUIDED_LOCAL_SEARCH, the
+integer cost matrix given whole (``RegisterTransitMatrix``).
 
 Run: ``python benchmarks/bench_tsp.py [--budget 1] [--seeds 1] [--quick]``
 """
@@ -42,11 +43,8 @@ def ortools_path(D: FloatArray, budget: float, closed: bool) -> tuple[float, flo
     else:
         manager = pywrapcp.RoutingIndexManager(n + 1, 1, [0], [n])
     routing = pywrapcp.RoutingModel(manager)
-
-    def cost(i: int, j: int) -> int:
-        return int(Di[manager.IndexToNode(i), manager.IndexToNode(j)])
-
-    cb = routing.RegisterTransitCallback(cost)
+    # the whole integer matrix, not a Python callback per arc
+    cb = routing.RegisterTransitMatrix(Di.tolist())
     routing.SetArcCostEvaluatorOfAllVehicles(cb)
     prm = pywrapcp.DefaultRoutingSearchParameters()
     prm.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC

@@ -169,3 +169,20 @@ def test_a_heuristic_plan_uses_its_budget_until_the_rule_stops_it() -> None:
         params = PlannerParams(time_limit=0.6, stopping=rule)
         p = MissionPlanner(parse_mission(text), robots, costs, Metric(), params).plan()
         assert least * 0.6 <= p.plan_seconds <= 0.6 * 1.1 + 0.2
+
+
+def test_a_return_home_at_its_lower_bound_is_proved_optimal_at_once() -> None:
+    """A far city decides the makespan (there and back): the plan meets the bound, is
+    reported optimal, and the planner stops long before its limit; without the far city the
+    bound is not met and the plan is not optimal."""
+    text, costs, _ = return_home(30, 4, 11)
+    far = dict(costs.goals) | {"C30": (-300.0, 0.0)}
+    near = EuclideanCosts(dict(costs.robots), far)
+    params = PlannerParams(time_limit=5.0)
+    p = MissionPlanner(parse_mission(text), list(costs.robots), near, Metric(), params).plan()
+    assert p.optimal and p.plan_seconds < 2.0
+    depot = costs.goals["D"]
+    assert p.cost == pytest.approx(2 * math.dist(depot, (-300.0, 0.0)), rel=1e-12)
+    params = PlannerParams(time_limit=0.5)
+    q = MissionPlanner(parse_mission(text), list(costs.robots), costs, Metric(), params).plan()
+    assert not q.optimal

@@ -38,6 +38,7 @@ import numpy as np
 from grammps.mission.plannable import SlotRef
 from grammps.planner import live
 from grammps.planner.live import LComp, LGroup, LNode
+from grammps.planner.mtsp import BOUND_GOALS, BOUND_TOL
 from grammps.planner.stop import StoppingRule
 from grammps.planner.whole import WholeModel, WholeSearch
 
@@ -59,18 +60,17 @@ SWITCHES = 200
 Routes = dict[str, list[SlotRef]]
 
 
-def improve(host: MissionPlanner, n: LGroup, routes: Routes | None) -> Routes | None:
+def improve(host: MissionPlanner, n: LGroup, routes: Routes) -> tuple[Routes, bool]:
     """Improve the plan ``routes`` of the coupled part ``n`` until ``host``'s deadline.
 
     Returns the best routes found (``routes`` itself when nothing beat it, or when the part is
-    too large for the whole-mission search), and remembers them as the warm start of the
+    too large for the whole-mission search) and whether they are proved optimal (their
+    makespan meets :meth:`_Whole.lower_bound`), and remembers them as the warm start of the
     part's next plan.
     """
-    if routes is None:
-        return None
     whole = _Whole(host, n)
     if whole.skip:
-        return routes
+        return routes, False
     now = time.perf_counter()
     deadline = host._deadline
     start = whole.load(routes)
@@ -86,10 +86,10 @@ def improve(host: MissionPlanner, n: LGroup, routes: Routes | None) -> Routes | 
             else:
                 whole.load(routes)
     if not math.isfinite(start):
-        return routes
-    best = whole.run(deadline, warm_mode)
+        return routes, False
+    best, proved = whole.run(deadline, warm_mode)
     host._whole[id(n.node)] = best
-    return best
+    return best, proved
 
 
 class _Whole:
@@ -229,10 +229,12 @@ class _Whole:
                     if rel != "before":
                         pairs.add((j, i))
         fetched = 0
+        self.complete = True
         for i, j in sorted(pairs, key=lambda p: (abs(p[1] - p[0]), p)):
             ga = list(dict.fromkeys(host._goal(ref) for ref in self.leaves[i].refs))
             gb = list(dict.fromkeys(host._goal(ref) for ref in self.leaves[j].refs))
             if fetched + len(ga) * len(gb) > LEG_BUDGET:
+                self.complete = False  # some legs a route may drive stay unknown
                 continue
             fetched += len(ga) * len(gb)
             for a in ga:
@@ -290,14 +292,17 @@ class _Whole:
 
     # -- the rounds --------------------------------------------------------------------------
 
-    def run(self, deadline: float, warm: bool) -> Routes:
-        """Improve the current state in rounds until the deadline or the stopping rule."""
+    def run(self, deadline: float, warm: bool) -> tuple[Routes, bool]:
+        """Improve the current state in rounds until the deadline, the stopping rule or a
+        plan at the lower bound; returns the best routes and whether they meet the bound."""
         host = self.host
         s = self.search
         rule = host.params.stopping
         tol = 1e-12
         best = s.routes()
-        best_e = s.energy
+        best_e, best_c = s.energy, s.cost
+        lb = self.lower_bound()
+        proved = False
         start = time.perf_counter()
         budget = max(deadline - start, 1e-9)
         improved_at = start
@@ -306,10 +311,17 @@ class _Whole:
         ]  # fmt: skip
         rnd = 0
 
-        def better(e: float) -> bool:
-            return e < best_e - tol * (1.0 + abs(best_e))
+        def better() -> bool:
+            # by the cost first, then the energy (the cost plus its min-max tie-break)
+            c, e = s.cost, s.energy
+            if c < best_c - tol * (1.0 + abs(best_c)):
+                return True
+            return c <= best_c + tol * (1.0 + abs(best_c)) and e < best_e - tol * (1 + abs(best_e))
 
         while True:
+            if s.set_routes(best) < math.inf and s.cost <= lb * (1.0 + BOUND_TOL):
+                proved = True  # the makespan meets the bound: nothing better exists
+                break
             now = time.perf_counter()
             if now >= deadline:
                 break
@@ -329,42 +341,102 @@ class _Whole:
                 if new is None:
                     continue
                 self._legs_of(new)
-                e = s.set_routes(new)
-                if better(e):
-                    best, best_e = s.routes(), e
+                s.set_routes(new)
+                if better():
+                    best, best_e, best_c = s.routes(), s.energy, s.cost
                     gained = True
                     improved_at = time.perf_counter()
                 else:
                     s.set_routes(best)
-            # 2. the whole-mission local search, then choice switches
+            # 2. the whole-mission local search, then choice switches, then the cost alone
             if time.perf_counter() < deadline:
                 s.local_search()
-                if better(s.energy):
-                    best, best_e = s.routes(), s.energy
-                    gained = True
-                    improved_at = time.perf_counter()
                 for off, on in self._alternatives():
                     if time.perf_counter() >= deadline:
                         break
                     if s.switch(off, on):
                         s.local_search()
-                        best, best_e = s.routes(), s.energy
-                        gained = True
-                        improved_at = time.perf_counter()
+                s.polish()
+                if better():
+                    best, best_e, best_c = s.routes(), s.energy, s.cost
+                    gained = True
+                    improved_at = time.perf_counter()
+                else:
+                    s.set_routes(best)
             if warm and not gained:
                 break
             # 3. ruin and recreate over the flat execution when nothing else moved
             left = deadline - time.perf_counter()
             if not gained and left > 0:
-                if s.iterate(0.25 * left):
-                    s.local_search()
-                    if better(s.energy):
-                        best, best_e = s.routes(), s.energy
-                        improved_at = time.perf_counter()
+                s.iterate(0.25 * left)
+                s.local_search()
+                s.polish()
+                if better():
+                    best, best_e, best_c = s.routes(), s.energy, s.cost
+                    improved_at = time.perf_counter()
                 s.set_routes(best)
             rnd += 1
         s.set_routes(best)
-        return self.routes_of(best)
+        return self.routes_of(best), proved
+
+    def lower_bound(self) -> float:
+        """A lower bound on the part's cost under a pure min-max metric (``-inf`` otherwise,
+        or when some leg a route could drive was not fetched, or beyond ``BOUND_GOALS``).
+
+        Each visit outside every choice is made by one of its robots, which gets there no
+        earlier than its entry clock plus the shortest path (over the fetched legs, all the
+        legs a route may drive) from its entry, and then still has to reach every visit only it
+        may make that must follow (a home, a rally): the bound is the latest of these.
+        """
+        metric = self.host.metric
+        K, V = len(self.goals), len(self.refs)
+        if metric.beta != 0 or metric.alpha <= 0 or not self.complete or K > BOUND_GOALS:
+            return -math.inf
+        G = np.where(np.isnan(self.G), np.inf, self.G)
+        for k in range(K):
+            np.minimum(G, G[:, k : k + 1] + G[k : k + 1, :], out=G)
+        SC = np.where(np.isnan(self.SC), np.inf, self.SC)
+        reach = (SC[:, :, None] + G[None, :, :]).min(axis=1)
+        speed = self.search.model.speed
+        t0 = self.search.model.entry_clock
+        plain = self._plain()
+        after = np.zeros((V, len(self.robots)))
+        for w in plain:
+            rs = np.flatnonzero(self.eligible[w])
+            if len(rs) != 1:
+                continue
+            r, gw = int(rs[0]), int(self.vgoal[w])
+            for v in self._before(w):
+                after[v, r] = max(after[v, r], G[int(self.vgoal[v]), gw])
+        lb = 0.0
+        for v in plain:
+            g = int(self.vgoal[v])
+            rs = np.flatnonzero(self.eligible[v])
+            lb = max(lb, float(np.min(t0[rs] + (reach[rs, g] + after[v, rs]) / speed[rs])))
+        return metric.alpha * lb if math.isfinite(lb) else -math.inf
+
+    def _plain(self) -> list[int]:
+        """Visits that every choice of the part makes."""
+        out: list[int] = []
+        under_or = [any(op == "or" for _, op, _ in p) for p in self.paths]
+        for k, c in enumerate(self.leaves):
+            if under_or[k] or c.one_of:
+                continue
+            grouped = {q for grp in c.groups for opt in grp for q in opt}
+            out.extend(self.index[ref] for q, ref in enumerate(c.refs) if q not in grouped)
+        return out
+
+    def _before(self, w: int) -> set[int]:
+        """The visits that must complete before visit ``w``."""
+        V = len(self.refs)
+        seen: set[int] = set()
+        todo = list(self.preds[w])
+        while todo:
+            y = todo.pop()
+            if y not in seen:
+                seen.add(y)
+                todo.extend(self.preds[y])
+        return {y for y in seen if y < V}
 
     def _ancestry(self, k: int) -> tuple[set[int], set[int]]:
         """Visits that must complete before some visit of leaf ``k``, and after."""

@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
@@ -53,12 +53,14 @@ if TYPE_CHECKING:
     from grammps.planner.stop import StoppingRule
 
 __all__ = [
+    "BOUND_GOALS",
     "ILS_SUM_WEIGHT",
     "MAX_EXACT_MTSP",
     "EndTable",
     "Method",
     "SearchParams",
     "Solution",
+    "lower_bound",
     "solve_mtsp",
     "solve_mtsp_closed",
 ]
@@ -74,6 +76,14 @@ ILS_SUM_WEIGHT = 0.01
 
 #: Largest number of goals the exact MTSP search accepts (memory: ``m * 2**n`` tables).
 MAX_EXACT_MTSP = 18
+
+#: Largest number of goals for which the heuristics compute :func:`lower_bound` (all-pairs
+#: shortest paths, ``n**3``); a plan that meets it is optimal and ends the search.
+BOUND_GOALS = 400
+
+#: Relative slack of "meets the bound" (the bound and the plan sum the same legs in another
+#: order).
+BOUND_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -95,7 +105,7 @@ class SearchParams:
         leg's energy (``t_start=None``: 1.0 for one robot or plain annealing, else 0.3).
     p_ruin
         Probability of a ruin-and-recreate kick (else a segment exchange inside a route).
-        ``None``: 0.5 for one robot, 1.0 for several.
+        ``None``: 0.5 for one robot or a pure sum metric, 1.0 for several robots otherwise.
     ruin_fraction, ruin_length
         At most ``max(ruin_fraction * n + 1, min(n / 2, 8))`` goals are removed per kick, in
         strings of at most ``ruin_length`` (also the longest segment of an exchange kick).
@@ -613,7 +623,12 @@ def _build(
             w = 1.0 / m if method == "anneal" else ILS_SUM_WEIGHT
         ea, eb = a, a * w
     full_check = bool(params.full_check)
-    p_ruin = params.p_ruin if params.p_ruin is not None else (0.5 if m == 1 else 1.0)
+    # segment exchanges inside a route are half the kicks for one robot, and for several
+    # under a pure sum (whose optimum tends to one long route); for the makespan, ruin only
+    if params.p_ruin is not None:
+        p_ruin = params.p_ruin
+    else:
+        p_ruin = 0.5 if m == 1 or pb.metric.alpha == 0 else 1.0
     ip = np.array(
         [
             n,
@@ -737,6 +752,7 @@ def _heuristic(
     kern: Any = K,
     t_begin: float | None = None,
     stop: StoppingRule | None = None,
+    target: float = -math.inf,
 ) -> tuple[list[list[int]], int]:
     t_begin = time.perf_counter() if t_begin is None else t_begin
     m, n = pb.m, pb.n
@@ -807,6 +823,9 @@ def _heuristic(
     per_it = 0.0
     chunk = 1 if method != "anneal" else 256
     best_seen = float(vals[1])
+    # a value at the lower bound is optimal: nothing left to find (the search's own scale)
+    goal = target * _search_scale(_max_finite(pb.S, pb.D, pb.tail, pb.tail_idle))
+    goal *= 1.0 + BOUND_TOL
     improved_at = 0.0  # seconds into the search when the best last improved
     while n > 1:
         el = time.perf_counter() - t_begin
@@ -815,6 +834,8 @@ def _heuristic(
         if time_limit is not None and el >= time_limit:
             break
         if patience and vals[3] >= patience:
+            break
+        if vals[1] <= goal:
             break
         if (
             stop is not None
@@ -851,6 +872,20 @@ def _heuristic(
             kern._push(u, qa, qin, qs)
         kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
         if not kern._better(kern._metric(P, S), kern.energy(P, S), vals[1], vals[2], 1e-12):
+            kern._load(P, S, rtb, lnb, True)
+    fp = P[12]
+    if pb.metric.beta == 0 and fp[1] > 0 and n > 1:
+        # a pure makespan: the energy's share of the travel can keep a route a hair longer
+        # than needed to save travel elsewhere; a last local search on the makespan alone
+        # (the travel at 1e-9 of its weight) takes those moves
+        best_v = float(kern._metric(P, S))
+        eb = fp[1]
+        fp[1] = fp[0] * 1e-9
+        for u in range(n):
+            kern._push(u, qa, qin, qs)
+        kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
+        fp[1] = eb
+        if not kern._metric(P, S) < best_v - 1e-12 * (1.0 + abs(best_v)):
             kern._load(P, S, rtb, lnb, True)
     rt, ln = S[0], S[1]
     routes = [[int(x) for x in rt[r, 1 : ln[r] - 1]] for r in range(m)]
@@ -996,8 +1031,11 @@ def _solve(
         # proved infeasible: still return the heuristic's best effort (value inf)
         proved = True
         how = "ils"
-    routes, it = _heuristic(pb, prm, how, seed, tl, warm_start, t_begin=t_begin, stop=stop)
-    return _evaluate(
+    lb = -math.inf if proved else lower_bound(pb)
+    routes, it = _heuristic(
+        pb, prm, how, seed, tl, warm_start, t_begin=t_begin, stop=stop, target=lb
+    )
+    sol = _evaluate(
         pb,
         routes,
         optimal=proved or pb.n == 0,
@@ -1005,6 +1043,43 @@ def _solve(
         iterations=it,
         seconds=time.perf_counter() - t_begin,
     )
+    return _at_bound(sol, lb)
+
+
+def lower_bound(pb: _Problem) -> float:
+    """A lower bound on the value of any plan of a pure min-max problem (``-inf`` otherwise,
+    or beyond :data:`BOUND_GOALS` goals).
+
+    Every goal ``j`` is visited by some robot ``r``, which finishes no earlier than
+    ``t0[r] + (path(start_r -> j) + min_e (path(j -> e) + tail[r, e])) / speed[r]`` with
+    shortest paths over the goal graph (Floyd–Warshall, so any costs, metric or not); a robot
+    finishes no earlier than that for its best goal or its idle tail. The bound is the largest
+    of these over goals and robots (for closed tours: twice the farthest goal's distance).
+    """
+    a, b = pb.metric.alpha, pb.metric.beta
+    n = pb.n
+    if b != 0 or a <= 0 or n == 0 or n > BOUND_GOALS:
+        return -math.inf
+    D = pb.D.copy()
+    np.fill_diagonal(D, 0.0)
+    for k in range(n):
+        np.minimum(D, D[:, k : k + 1] + D[k : k + 1, :], out=D)
+    reach = (pb.S[:, :, None] + D[None, :, :]).min(axis=1)  # start -> j, per robot
+    onward = (D[None, :, :] + pb.tail[:, None, :]).min(axis=2)  # j -> end + tail, per robot
+    via = np.where(pb.elig, reach + onward, np.inf)
+    T = pb.t0[:, None] + via / pb.speeds[:, None]
+    per_goal = float(T.min(axis=0).max())
+    idle = np.minimum(pb.tail_idle, via.min(axis=1))
+    per_robot = float((pb.t0 + idle / pb.speeds).max())
+    lb = a * max(per_goal, per_robot)
+    return lb if math.isfinite(lb) else -math.inf
+
+
+def _at_bound(sol: Solution, lb: float) -> Solution:
+    """``sol``, optimal when its value meets the lower bound ``lb``."""
+    if sol.optimal or not (math.isfinite(lb) and sol.value <= lb * (1.0 + BOUND_TOL)):
+        return sol
+    return replace(sol, optimal=True)
 
 
 def solve_mtsp_closed(

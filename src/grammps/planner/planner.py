@@ -633,12 +633,16 @@ class MissionPlanner:
                 return sol  # the optimum, or None: proved infeasible
             incumbent = sol
         whole = self.params.mission_search == "whole"
+        exact_before = self._exact
         with self._reserve(self.params.improve_share if whole else 0.0):
             heur = self._sequential(n, None, 0.0, {} if whole else None)
         self._exact = False
         if whole and heur is not None:
-            better = improve.improve(self, n, heur.routes)
-            heur = None if better is None else _Sol(better, False)
+            better, proved = improve.improve(self, n, heur.routes)
+            heur = _Sol(better, proved)
+            if proved:  # the plan meets a lower bound: optimal, whatever found it
+                self._exact = exact_before
+                return heur
         if incumbent is None:
             return heur
         if heur is None:

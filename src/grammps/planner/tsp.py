@@ -43,6 +43,7 @@ from grammps.planner.mtsp import (
     SearchParams,
     Solution,
     _as_metric,
+    _at_bound,
     _check_warm,
     _choose,
     _evaluate,
@@ -50,6 +51,7 @@ from grammps.planner.mtsp import (
     _problem,
     _relabel,
     _time_limit,
+    lower_bound,
 )
 
 if TYPE_CHECKING:
@@ -220,10 +222,11 @@ def solve_tsp(
             )
         # proved infeasible: still return the heuristic's best effort (value inf)
         proved = True
+    lb = -math.inf if proved or any(preds) else lower_bound(pb)
     routes, it = _heuristic(
-        pb, prm, "ils" if proved else how, seed, tl, ws, t_begin=t_begin, stop=stop
+        pb, prm, "ils" if proved else how, seed, tl, ws, t_begin=t_begin, stop=stop, target=lb
     )
-    return _evaluate(
+    sol = _evaluate(
         pb,
         routes,
         optimal=proved or n == 0,
@@ -232,6 +235,7 @@ def solve_tsp(
         seconds=time.perf_counter() - t_begin,
         by_end=table,
     )
+    return _at_bound(sol, lb)
 
 
 def solve_tsp_closed(

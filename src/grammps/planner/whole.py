@@ -286,6 +286,29 @@ class WholeSearch:
         qa, qin, qs = self._qa, self._qin, self._qs
         return int(K.local_search(self._P, self._S, qa, qin, qs, cap, sweep))
 
+    def polish(self) -> bool:
+        """A local search on the cost alone (a pure min-max metric: the travel at ``1e-9`` of
+        its weight instead of ``sum_weight``), kept when the cost falls; returns whether it did.
+
+        The energy's share of the travel can keep a route a hair longer than needed, to save
+        travel elsewhere: this takes those moves.
+        """
+        fp = self._P[12]
+        if self.metric.beta != 0 or fp[K.F_EB] <= 0:
+            return False
+        before, c0 = self.routes(), self.cost
+        eb = fp[K.F_EB]
+        fp[K.F_EB] = fp[K.F_EA] * 1e-9
+        try:
+            self.local_search()
+        finally:
+            fp[K.F_EB] = eb
+        self.evaluate()
+        if self.cost < c0 - 1e-12 * (1.0 + abs(c0)):
+            return True
+        self.set_routes(before)
+        return False
+
     def remove(self, visits: Sequence[int], *, deactivate: bool = False) -> None:
         """Take ``visits`` off their routes (and out of the active set)."""
         rem = np.asarray(list(visits), dtype=np.int64)
