@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any
@@ -353,11 +354,17 @@ def _where(path: str | Path, exc: object) -> str:
 
 def _read_text(path: str | Path) -> str:
     try:
-        with Path(path).open("rb") as fh:
+        # A FIFO nobody writes to would block open() for ever: open without blocking, then
+        # read normally (a FIFO without a writer reads as empty; `--scenario <(gen)` works).
+        nonblock = getattr(os, "O_NONBLOCK", 0)
+        fd = os.open(path, os.O_RDONLY | nonblock)
+        if nonblock:
+            os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb") as fh:
             raw = fh.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        reason = exc.strerror or str(exc)
-        raise InputError(f"cannot read scenario file {str(path)!r}: {reason}") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the name
+        reason = getattr(exc, "strerror", None) or str(exc)
+        raise InputError(f"cannot read scenario file {str(path)[:200]!r}: {reason}") from None
     if len(raw) > MAX_FILE_BYTES:
         raise InputError(
             f"{path}: too large for a scenario file (more than {MAX_FILE_BYTES // 2**20} MiB)"

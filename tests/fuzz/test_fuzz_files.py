@@ -164,17 +164,9 @@ def _den() -> str:
     return str(DATA_DIR / "movingai" / "den520d.map")
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="scenario loading (grammps/scenario.py, grammps/sim/scenario.py; not this suite's "
-    "to fix): compile/plan --scenario with a NUL in the name raise ValueError in "
-    "scenario._read_text; run with a name too long for the system raises OSError ENAMETOOLONG "
-    "in sim.scenario.resolve_scenario (and plan --scenario on a FIFO waits forever, so FIFOs "
-    "are left out here)",
-)
 @settings(FUZZ, max_examples=scaled(40))
 @given(
-    kind=st.sampled_from([k for k in KINDS if k != "fifo"]),
+    kind=st.sampled_from(KINDS),  # a FIFO nobody writes to reads as an empty file
     command=st.sampled_from(["compile", "plan", "run"]),
 )
 def test_file_names_of_scenarios(

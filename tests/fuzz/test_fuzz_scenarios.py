@@ -215,12 +215,6 @@ def _cheap(sc: SimScenario) -> bool:
     )
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="the simulator's world (grammps/sim/world.py, not this suite's to fix): a clutter "
-    "radius larger than the world, e.g. world.clutter.radius [0.3, 500000] in a 12 x 9 world, "
-    "passes validation and `run` then raises ValueError('high - low < 0') in world._clutter",
-)
 @settings(FUZZ, max_examples=scaled(15))
 @given(text=scenario_texts(("tiny",), gentle=True))
 def test_run_tiny_scenarios(text: str, scenario_file: Path) -> None:

@@ -346,8 +346,11 @@ def run(args: argparse.Namespace) -> int:
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
     if args.fast:
+        # a coarser step, but never one the scenario's fastest robot cannot take safely
+        longest = min(r.max_step / r.speed for r in scenario.robots)
         scenario = scenario.with_sim(
-            dt=max(scenario.sim.dt, 0.25), plan_time_limit=min(scenario.sim.plan_time_limit, 0.1)
+            dt=max(scenario.sim.dt, min(0.25, longest)),
+            plan_time_limit=min(scenario.sim.plan_time_limit, 0.1),
         )
     # The output folder is checked (and a staging folder made in it) before the run, so that
     # a bad --out costs nothing; the staging folder goes away however the run ends.

@@ -569,6 +569,7 @@ class SimScenario(Scenario):
             raise ValueError("\n".join(problems)) from None
         geometry = self._geometry_problems()
         problems += geometry
+        problems += self._clutter_problems()
         if not geometry or not geometry[0].startswith("world.resolution:"):
             problems += _params_problems(self, self.sim)
         if not problems:
@@ -689,6 +690,27 @@ class SimScenario(Scenario):
                         reported.add((i, path))
                         out.append(f"{kind}.{i} ({items[i].name}) {verb} {path}")
         return out
+
+    def _clutter_problems(self) -> list[str]:
+        """Rocks must fit in the region they are drawn in (the world less a 1 m border)."""
+        cl = self.world.clutter
+        if cl is None:
+            return []
+        if cl.region is not None:
+            x0, y0, x1, y1 = cl.region
+            where = "world.clutter.region"
+        else:
+            ox, oy, w, h = self._extent
+            x0, y0, x1, y1 = ox + 1, oy + 1, ox + w - 1, oy + h - 1
+            where = "the world less a 1 m border"
+        side = min(x1 - x0, y1 - y0)
+        if not 2 * cl.radius[1] < side:
+            return [
+                f"world.clutter.radius: rocks up to {cl.radius[1]:g} m in radius do not fit in "
+                f"{where} ({x1 - x0:g} x {y1 - y0:g} m): the largest radius must be less than "
+                f"{max(side, 0) / 2:g} m"
+            ]
+        return []
 
     def _shape_work_problems(self) -> list[str]:
         """The obstacles must be drawable in reasonable time (:data:`MAX_SHAPE_WORK`)."""
@@ -926,9 +948,14 @@ def shipped_scenarios() -> dict[str, Path]:
 def resolve_scenario(name_or_path: str) -> Path:
     """A scenario file path from a path or the name of a shipped scenario."""
     p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml", ".json") or p.is_file():
-        if not p.is_file():
-            raise InputError(f"no scenario file {name_or_path!r}")
+    try:
+        is_file = p.is_file()
+    except (OSError, ValueError) as exc:  # a name too long, a NUL byte
+        reason = getattr(exc, "strerror", None) or str(exc)
+        raise InputError(f"cannot read scenario file {name_or_path[:200]!r}: {reason}") from None
+    if p.suffix in (".yaml", ".yml", ".json") or is_file:
+        if not is_file:
+            raise InputError(f"no scenario file {name_or_path[:200]!r}")
         return p
     shipped = shipped_scenarios()
     if name_or_path in shipped:
