@@ -81,3 +81,24 @@ def test_fast_keeps_the_time_step_safe_for_fast_robots(
     p = _tiny(tmp_path, speed=2.0)
     assert main(["run", str(p), "--no-files", "--fast", "--json"]) == 0
     assert '"completed": true' in capsys.readouterr().out
+
+
+def test_warnings_are_one_line_for_people(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import warnings
+
+    import grammps.cli.plan_cmd as plan_cmd
+    from grammps.planner.calibrate import CalibrationCacheWarning
+
+    real = plan_cmd.run
+
+    def warn_then_plan(args: object) -> int:
+        warnings.warn(CalibrationCacheWarning("the cache cannot be written"), stacklevel=2)
+        return real(args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(plan_cmd, "run", warn_then_plan)
+    status = main(["plan", "--time-limit", "0.2"])
+    err = capsys.readouterr().err
+    assert status == 0
+    assert err.splitlines() == ["grammps plan: warning: the cache cannot be written"]

@@ -15,8 +15,10 @@ import errno
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from functools import partial
+from typing import TYPE_CHECKING, TextIO
 
 from grammps import __version__
 from grammps.errors import InputError
@@ -102,7 +104,9 @@ def _main(argv: Sequence[str] | None) -> int:
         raise
     module = importlib.import_module(COMMANDS[args.command][0])
     try:
-        status: int = module.run(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = partial(_show_warning, args.command)
+            status: int = module.run(args)
         sys.stdout.flush()  # a write error surfaces here, not at interpreter exit
     except InputError as exc:
         print(f"grammps {args.command}: {exc}", file=sys.stderr)
@@ -117,6 +121,22 @@ def _main(argv: Sequence[str] | None) -> int:
             return _output_failed(exc.__context__)
         raise
     return status
+
+
+def _show_warning(
+    command: str,
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
+    """A warning as one line for people (``grammps plan: warning: ...``), not Python's form."""
+    try:
+        print(f"grammps {command}: warning: {message}", file=sys.stderr)
+    except OSError:
+        pass  # stderr cannot be written: a warning is not worth failing the command for
 
 
 def _output_failed(exc: OSError) -> int:
