@@ -11,6 +11,7 @@ the reader has gone — and Ctrl-C into status 130. Never a traceback for any of
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import importlib
 import os
@@ -133,10 +134,9 @@ def _show_warning(
     line: str | None = None,
 ) -> None:
     """A warning as one line for people (``grammps plan: warning: ...``), not Python's form."""
-    try:
+    # stderr cannot be written: a warning is not worth failing the command for
+    with contextlib.suppress(OSError):
         print(f"grammps {command}: warning: {message}", file=sys.stderr)
-    except OSError:
-        pass  # stderr cannot be written: a warning is not worth failing the command for
 
 
 def _output_failed(exc: OSError) -> int:
