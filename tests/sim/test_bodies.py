@@ -26,36 +26,37 @@ def _run(data: dict[str, Any]) -> tuple[Simulation, dict[str, Any], list[dict[st
 
 
 def test_the_trade_that_left_a_car_parked_next_to_the_other_cars_goal() -> None:
-    """The tester's case: car R2 loses its goal to a trade and parks next to G3, which only
-    R1 may visit; R1's sensor saw R2's body, the shared map took it for an obstacle and G3
-    became "unreachable" (exit 1). (How the run goes now depends on how the robots drive;
-    what must hold is that nothing is "unreachable" and the mission is done.)"""
+    """The tester's case: car R2 visits G2, loses G1 to a trade and parks there, next to G3,
+    which only R1 may visit; R1's sensor saw R2's body, the shared map took it for an
+    obstacle and G3 became "unreachable" (exit 1)."""
     data = {
         "name": "trade-parked",
         "seed": 0,
         "world": {
             "size": [30, 20],
-            "obstacles": [{"type": "rect", "center": [16.4, 12.0], "size": [1, 12.1]}],
+            "obstacles": [{"type": "rect", "center": [13.0, 11.7], "size": [1, 13.8]}],
         },
         "robots": [
-            {"name": "R1", "position": [23.3, 12.3], "heading": 270, "kind": "car", "speed": 2.5},
-            {"name": "R2", "position": [10.9, 6.8], "heading": 180, "kind": "car", "speed": 2.5},
+            {"name": "R1", "position": [8.8, 8.5], "heading": 90, "kind": "car", "speed": 2.5},
+            {"name": "R2", "position": [20.1, 3.3], "heading": 90, "kind": "car", "speed": 2.5},
         ],
         "goals": [
-            {"name": "G1", "position": [4.4, 16.1]},
-            {"name": "G2", "position": [11.5, 8.8]},
-            {"name": "G3", "position": [7.8, 15.3]},
+            {"name": "G1", "position": [5.1, 5.4]},
+            {"name": "G2", "position": [24.2, 8.5]},
+            {"name": "G3", "position": [23.9, 7.7]},
         ],
-        "mission": "(R1 | R2)(G1 & G2) & R1(G3)",
+        "mission": "R1(G3) & (R1 | R2)(G1 & G2)",
         "sim": {"max_time": 300},
     }
     _, s, events = _run(data)
     kinds = [e["event"] for e in events]
+    assert "trade" in kinds
     assert "unreachable" not in kinds, [e for e in events if e["event"] == "unreachable"]
     assert s["completed"], s
     assert s["unreachable"] == []
     assert s["collisions"] == 0
     assert {g["goal"] for g in s["goals_reached"]} == {"G1", "G2", "G3"}
+    assert {g["robot"] for g in s["goals_reached"] if g["goal"] == "G3"} == {"R1"}
 
 
 @pytest.mark.parametrize(

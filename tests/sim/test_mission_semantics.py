@@ -8,7 +8,6 @@ of every ``|``, each chosen visit credited exactly once, every precedence respec
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Sequence
 from typing import Any
 
@@ -58,38 +57,69 @@ def is_execution(mission: Mission, credited: Sequence[dict[str, Any]]) -> bool:
     """Whether the credited visits (robot, goal, time) are one execution of ``mission``.
 
     Some choice of the ``|`` branches and some matching of the credited visits to its visits
-    (robot and goal equal, each visit once) respects every precedence in time.
+    (robot and goal equal, each visit once) respects every precedence in time. The matching
+    is a search with pruning: visits that no precedence tells apart are tried once.
     """
     net = VisitNet.from_mission(mission)
-    seq: dict[str, list[tuple[str, float]]] = {}
+    seq: list[tuple[str, str, float, int]] = []  # robot, goal, time, index in robot's route
+    per: dict[str, int] = {}
     for c in credited:  # in the order credited
-        seq.setdefault(str(c["robot"]), []).append((str(c["goal"]), float(c["time"])))
+        r = str(c["robot"])
+        seq.append((r, str(c["goal"]), float(c["time"]), per.get(r, 0)))
+        per[r] = per.get(r, 0) + 1
+    want = sorted((r, g) for r, g, _, _ in seq)
     for visits, prec in _choices(net, net.root):
+        if sorted((str(net.robot[v]), str(net.goal[v])) for v in visits) != want:
+            continue
         chosen = set(visits)
         prec = list(prec)
         for a, b in net.edges:
             prec += [
                 (x, y) for x in net.leaves(a) if x in chosen for y in net.leaves(b) if y in chosen
             ]
-        mine: dict[str, list[int]] = {}
-        for v in visits:
-            mine.setdefault(str(net.robot[v]), []).append(v)
-        if {r: len(vs) for r, vs in mine.items()} != {r: len(s) for r, s in seq.items()}:
-            continue
-        per_robot = []
-        for r, vs in mine.items():
-            goals = [g for g, _ in seq[r]]
-            per_robot.append(
-                [(r, p) for p in itertools.permutations(vs) if [net.goal[v] for v in p] == goals]
-            )
-        for combo in itertools.product(*per_robot):
-            when: dict[int, tuple[float, str, int]] = {}
-            for r, p in combo:
-                for k, v in enumerate(p):
-                    when[v] = (seq[r][k][1], r, k)
-            if all(_before(when[a], when[b]) for a, b in prec):
-                return True
+        if _match(net, visits, prec, seq):
+            return True
     return False
+
+
+def _match(
+    net: VisitNet,
+    visits: list[int],
+    prec: list[tuple[int, int]],
+    seq: list[tuple[str, str, float, int]],
+) -> bool:
+    after: dict[int, set[int]] = {v: set() for v in visits}
+    before: dict[int, set[int]] = {v: set() for v in visits}
+    for a, b in prec:
+        after[a].add(b)
+        before[b].add(a)
+    when: dict[int, tuple[float, str, int]] = {}
+
+    def fits(v: int, w: tuple[float, str, int]) -> bool:
+        return all(_before(when[a], w) for a in before[v] if a in when) and all(
+            _before(w, when[b]) for b in after[v] if b in when
+        )
+
+    def go(k: int) -> bool:
+        if k == len(seq):
+            return True
+        r, g, t, i = seq[k]
+        w = (t, r, i)
+        tried: set[tuple[frozenset[int], frozenset[int]]] = set()
+        for v in visits:
+            if v in when or net.robot[v] != r or net.goal[v] != g:
+                continue
+            kind = (frozenset(before[v]), frozenset(after[v]))
+            if kind in tried or not fits(v, w):
+                continue
+            tried.add(kind)
+            when[v] = w
+            if go(k + 1):
+                return True
+            del when[v]
+        return False
+
+    return go(0)
 
 
 def _before(a: tuple[float, str, int], b: tuple[float, str, int]) -> bool:
@@ -107,6 +137,9 @@ def _before(a: tuple[float, str, int], b: tuple[float, str, int]) -> bool:
         "R1(G1 -> G2 -> G1 -> G1)",
         "R2(G3 -> G3)",
         "R2(G3) -> R1(G1) -> R2(G3)",
+        # R2 stands on G3 and must wait there, but R1 needs G3 first: R2 makes room
+        "(R1 & R2)(G3) -> R2(G3)",
+        "(R1 & R2)(G3) -> R1(G2) -> R2(G3 -> G1 -> G1 -> G1) -> (R2 & R2)(G3)",
     ],
 )
 def test_repeated_visits_complete(mission: str) -> None:

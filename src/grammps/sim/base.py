@@ -155,6 +155,8 @@ class BaseStation:
         self.holding: dict[str, str] = {}
         #: idle robot -> the point it was sent to, out of the others' way
         self.aside: dict[str, tuple[float, float]] = {}
+        #: robot -> the goal it was waiting at and left for another robot that needs it
+        self.withheld: dict[str, str] = {}
         self.failed: set[str] = set()
         self.reached: list[dict[str, object]] = []
         self.events: list[dict[str, object]] = []
@@ -287,6 +289,7 @@ class BaseStation:
         self.waiting.pop(robot, None)
         self.holding.pop(robot, None)
         self.aside.pop(robot, None)
+        self.withheld.pop(robot, None)
         self.timing["mission planner"] += _time.perf_counter() - t0
         self.replan(t, "failure")
 
@@ -295,11 +298,14 @@ class BaseStation:
             return
         rt = self.routes.get(robot, [])
         goal = rt[0] if rt else None
-        if self.holding.get(robot, goal) != goal:
+        if self.withheld.get(robot, goal) != goal:
+            del self.withheld[robot]  # the plan changed: no longer kept from that goal
+        sent = None if robot in self.withheld else goal
+        if self.holding.get(robot, sent) != sent:
             # sent elsewhere: the robot leaves the goal it held (and stops waiting there)
             del self.holding[robot]
             self.waiting.pop(robot, None)
-        if goal is not None:
+        if sent is not None:
             self.aside.pop(robot, None)
         if goal != self.assigned.get(robot):
             self._emit(
@@ -313,7 +319,7 @@ class BaseStation:
                 "base",
                 t,
                 robot=robot,
-                goal=goal,
+                goal=sent,
                 route=list(rt),
                 aside=None if spot is None else [spot[0], spot[1]],
             ),
@@ -398,6 +404,7 @@ class BaseStation:
                 or pose is None
                 or r not in self.arcs
                 or r in self.waiting
+                or r in self.withheld
             ):
                 continue
             v = self.votes(r, g, (pose.x, pose.y, pose.heading))
@@ -426,12 +433,39 @@ class BaseStation:
 
     def _give_way(self, t: float) -> None:
         """Send each idle robot that stands on or next to another robot's goals or path to the
-        nearest point out of everyone's way (a robot's body is never terrain: it moves)."""
+        nearest point out of everyone's way (a robot's body is never terrain: it moves); and
+        a robot waiting at a goal that another robot is sent to, until that one is done."""
         idle = [r for r in self.robots if self._idle(r)]
         busy = [r for r in self.robots if r not in self.failed and self.routes.get(r)]
-        if not idle or not busy:
+        if not (idle or self.waiting or self.withheld) or not busy:
             return
         paths = self.current_paths()
+        for r, g in list(self.withheld.items()):
+            gx, gy = self.goals[g]
+            if not self._in_way(r, replace(self.poses[r], x=gx, y=gy), {}, heads=True):
+                del self.withheld[r]  # nobody needs the room there now: back to the goal
+                self.aside.pop(r, None)
+                self._assign(r, t)
+        for r, g in list(self.waiting.items()):
+            if r not in self.poses:
+                continue
+            blocking = self._in_way(r, self.poses[r], {}, heads=True)
+            new = self._aside_spot(r, paths) if blocking else None
+            if new is None:
+                continue
+            self.withheld[r] = g
+            self.aside[r] = new
+            self._emit(
+                {
+                    "event": "give_way",
+                    "time": t,
+                    "robot": r,
+                    "to": [round(new[0], 3), round(new[1], 3)],
+                    "for": blocking,
+                    "leaving": g,
+                }
+            )
+            self._assign(r, t)
         for r in idle:
             pose = self.poses[r]
             spot = self.aside.get(r)
@@ -458,11 +492,11 @@ class BaseStation:
             self._assign(r, t)
 
     def _keep_clear(
-        self, robot: str, paths: dict[str, list[tuple[float, float]]]
+        self, robot: str, paths: dict[str, list[tuple[float, float]]], heads: bool = False
     ) -> list[tuple[str, FArr, FArr]]:
         """What ``robot`` must keep clear of: per other robot with a route, points and the
-        room each needs (its goals: its body standing on them; its path: its half-width),
-        plus :attr:`give_way_margin`."""
+        room each needs (its goals, or only its next one with ``heads``: its body standing
+        on them; its path: its half-width), plus :attr:`give_way_margin`."""
         out: list[tuple[str, FArr, FArr]] = []
         for o in self.robots:
             if o == robot or o in self.failed or not self.routes.get(o):
@@ -470,7 +504,7 @@ class BaseStation:
             po = self.poses.get(o)
             rad = po.radius if po is not None else 0.0
             half_w = po.width / 2 if po is not None else 0.0
-            goals = list(dict.fromkeys(self.routes[o]))
+            goals = list(dict.fromkeys(self.routes[o][: 1 if heads else None]))
             path = self._path_ahead(paths.get(o, []), self.path_horizon + 4.0 * rad)
             pts = [self.goals[g] for g in goals] + path
             need = [rad] * len(goals) + [half_w] * len(path)
@@ -496,13 +530,18 @@ class BaseStation:
         return out
 
     def _in_way(
-        self, robot: str, pose: Pose, paths: dict[str, list[tuple[float, float]]]
+        self,
+        robot: str,
+        pose: Pose,
+        paths: dict[str, list[tuple[float, float]]],
+        heads: bool = False,
     ) -> list[str]:
-        """The robots whose goals or path the body of ``robot`` at ``pose`` is in the way of."""
+        """The robots whose goals (``heads``: next goal) or path the body of ``robot`` at
+        ``pose`` is in the way of."""
         c, s = math.cos(pose.heading), math.sin(pose.heading)
         hl, hw = pose.length / 2, pose.width / 2
         out = []
-        for o, pts, need in self._keep_clear(robot, paths):
+        for o, pts, need in self._keep_clear(robot, paths, heads):
             if not pts.shape[0]:
                 continue
             dx, dy = pts[:, 0] - pose.x, pts[:, 1] - pose.y
@@ -609,6 +648,7 @@ class BaseStation:
                 reach,
                 standing,
                 me.width / 2 if me else 0.0,
+                (self.goals[goal], self.goal_tolerance[goal]),
             )
         return arc_votes(
             planner,
@@ -647,10 +687,11 @@ class _AroundBodies:
 
     The costs to the goal inside a window around the robot are searched again (Dijkstra, the
     grid's moves) with the standing bodies (grown by the robot's half-width) as obstacles,
-    from the window's edge, where they are the planner's own (and from the goal, if inside).
-    So the votes lead around a robot that stands in the way instead of into it; the bodies
-    never enter the map or the mission planner's costs. Outside the window, and when a body
-    covers the goal, the costs are the planner's.
+    from the window's edge and from the free cells within the goal's tolerance, where they are
+    the planner's own. So the votes lead around a robot that stands in the way instead of into
+    it, and to a free part of the goal's tolerance when a robot stands on the goal itself; the
+    bodies never enter the map or the mission planner's costs. Outside the window the costs
+    are the planner's.
     """
 
     def __init__(self, planner: PathPlanner, field: FArr, r0: int, c0: int) -> None:
@@ -667,8 +708,10 @@ class _AroundBodies:
         reach: float,
         bodies: list[tuple[float, float, float, float, float]],
         grow: float,
+        goal: tuple[tuple[float, float], float],
     ) -> PathPlanner:
-        """The planner seen around ``bodies`` within ``reach`` of ``at`` (or ``planner``)."""
+        """The planner seen around ``bodies`` within ``reach`` of ``at`` (or ``planner``);
+        ``goal`` is the goal's position and tolerance."""
         res = grid.resolution
         rows, cols = grid.shape
         rc, cc = grid.world_to_cell(at) if grid.contains(at) else (-1, -1)
@@ -685,21 +728,24 @@ class _AroundBodies:
             if cells is not None:
                 rs, cs, inside = cells
                 blocked[rs, cs] |= inside
-        gr, gc = planner.goal
-        if not blocked.any() or (r0 <= gr < r1 and c0 <= gc < c1 and blocked[gr - r0, gc - c0]):
+        if not blocked.any():
             return planner
         free = np.isfinite(costs) & ~blocked
         h, w = costs.shape
         field = np.full((h, w), math.inf)
-        edge = np.zeros((h, w), dtype=bool)
-        edge[0, :] = edge[-1, :] = edge[:, 0] = edge[:, -1] = True
-        edge &= free
-        er, ec = np.nonzero(edge)
+        source = np.zeros((h, w), dtype=bool)
+        source[0, :] = source[-1, :] = source[:, 0] = source[:, -1] = True
+        (gx, gy), tol = goal
+        yy = origin[1] + (np.arange(h) + 0.5) * res
+        xx = origin[0] + (np.arange(w) + 0.5) * res
+        source |= np.hypot(xx[None, :] - gx, yy[:, None] - gy) <= tol
+        gr, gc = planner.goal
+        if r0 <= gr < r1 and c0 <= gc < c1:
+            source[gr - r0, gc - c0] = True
+        source &= free
+        er, ec = np.nonzero(source)
         if er.shape[0]:
-            cells_ = np.stack([er + r0, ec + c0], axis=1)
-            field[er, ec] = planner.costs_to_goal(cells_)
-        if r0 <= gr < r1 and c0 <= gc < c1 and free[gr - r0, gc - c0]:
-            field[gr - r0, gc - c0] = 0.0
+            field[er, ec] = planner.costs_to_goal(np.stack([er + r0, ec + c0], axis=1))
         heap = [
             (float(field[r, c]), r, c) for r, c in zip(*np.nonzero(np.isfinite(field)), strict=True)
         ]
