@@ -417,6 +417,12 @@ class Simulation:
             added = self.world.add(ev.shape)
             self.truth[added] = 1
             self._log({"event": "obstacle_appeared", "time": t, "cells": int(added.sum())})
+            # a robot the obstacle lands on is trapped: it is failed (its visits re-planned
+            # among the others) instead of idling inside the obstacle until max_time
+            for r in self.robots:
+                if r.state is not RobotState.FAILED and self._in_obstacle(r):
+                    r.fail(t)
+                    self._log({"event": "robot_trapped", "time": t, "robot": r.name})
         bodies = self._bodies()
         idx = np.arange(len(self.robots))
         for i, r in enumerate(self.robots):
@@ -477,11 +483,11 @@ class Simulation:
         out: npt.NDArray[np.bool_] = seen & (self.truth != 0)
         return out
 
-    def _check_safety(self, t: float) -> None:
-        w = self.world
-        for r in self.robots:
-            v = r.vehicle
-            if K.footprint_blocked(
+    def _in_obstacle(self, r: Robot) -> bool:
+        """Whether the robot's body overlaps an obstacle of the true world."""
+        w, v = self.world, r.vehicle
+        return bool(
+            K.footprint_blocked(
                 self.truth,
                 1,
                 w.origin[0],
@@ -492,7 +498,13 @@ class Simulation:
                 v.heading,
                 v.params.half_length - 0.5 * w.resolution,
                 v.params.half_width - 0.5 * w.resolution,
-            ):
+            )
+        )
+
+    def _check_safety(self, t: float) -> None:
+        for r in self.robots:
+            v = r.vehicle
+            if r.state is not RobotState.FAILED and self._in_obstacle(r):
                 self.collisions += 1
                 if self.collisions <= 20:
                     self._log(
