@@ -35,6 +35,7 @@ Run: ``python benchmarks/bench_mission.py [--budgets 1,10] [--quick] [--part 1,2
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import statistics
 import sys
@@ -226,20 +227,18 @@ def plan_ortools(ms: Mission, budget: float) -> float | None:
         idx[k] = i
         if q >= 0:  # (SetAllowedVehiclesForIndex's list argument fails in OR-Tools 9.15)
             routing.VehicleVar(i).SetValue(q)
-    # barriers between the phases
+    # the phases: every visit of one completes no later than every visit of the next (the
+    # pairs between consecutive phases; waiting is the dimension's slack)
     start = 1
-    prev_bar = None
+    groups: list[list[int]] = []
     for ph in phases:
-        count = sum(m if (len(ph) == 1 and len(phases) > 1) else 1 for _ in ph)
-        ks = list(range(start, start + count))
+        count = m if (len(ph) == 1 and len(phases) > 1) else len(ph)
+        groups.append(list(range(start, start + count)))
         start += count
-        if prev_bar is not None:
-            for k in ks:
-                solver.Add(dim.CumulVar(idx[k]) >= prev_bar)
-        bar = solver.IntVar(0, horizon, f"T{start}")
-        for k in ks:
-            solver.Add(dim.CumulVar(idx[k]) <= bar)
-        prev_bar = bar
+    for before, after in itertools.pairwise(groups):
+        for x in before:
+            for y in after:
+                solver.Add(dim.CumulVar(idx[y]) >= dim.CumulVar(idx[x]))
     if closed:
         for q in range(m):  # home is the last visit: nothing after it but the end node
             last = manager.NodeToIndex(len(nodes) - m + 1 + q)
@@ -248,7 +247,20 @@ def plan_ortools(ms: Mission, budget: float) -> float | None:
     prm.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
     prm.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     prm.time_limit.FromMilliseconds(int(budget * 1000))
-    sol = routing.SolveWithParameters(prm)
+    if closed:
+        sol = routing.SolveWithParameters(prm)
+    else:
+        # with a rally between two phases OR-Tools' first-solution heuristics find nothing
+        # (they fail on the cross-vehicle time constraints): it starts from a round-robin
+        # assignment instead, feasible by waiting
+        routing.CloseModelWithParameters(prm)
+        init: list[list[int]] = [[] for _ in range(m)]
+        for grp in groups:
+            for t, k in enumerate(grp):
+                q = nodes[k - 1][1]
+                init[q if q >= 0 else t % m].append(k)
+        first = routing.ReadAssignmentFromRoutes(init, True)
+        sol = None if first is None else routing.SolveFromAssignmentWithParameters(first, prm)
     if sol is None:
         return None
     routes: dict[str, list[str]] = {}

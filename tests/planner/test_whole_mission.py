@@ -4,19 +4,25 @@ search after them, and the time limit as a budget."""
 from __future__ import annotations
 
 import math
+import os
 import random
 from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
+from grammps.mission.ast import Mission
 from grammps.mission.metric import Metric
 from grammps.mission.parser import parse_mission
+from grammps.mission.reference import evaluate_routes, optimum
 from grammps.planner import EuclideanCosts, MissionPlanner, PlannerParams
 from grammps.planner.mtsp import solve_mtsp_closed
 from grammps.planner.stop import NoImprovement, UseBudget
 from grammps.planner.tsp import solve_tsp_closed
 from grammps.planner.whole import warmup
+from mission_gen import METRICS, ROBOTS, costs_for, small_missions, visits, work
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -186,3 +192,28 @@ def test_a_return_home_at_its_lower_bound_is_proved_optimal_at_once() -> None:
     params = PlannerParams(time_limit=0.5)
     q = MissionPlanner(parse_mission(text), list(costs.robots), costs, Metric(), params).plan()
     assert not q.optimal
+
+
+@settings(
+    max_examples=int(os.environ.get("GRAMMPS_EXAMPLES", "150")),
+    deadline=None,
+    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
+)
+@given(small_missions(), st.integers(0, 10_000))
+def test_the_whole_search_on_any_mission_is_honest(m: Mission, seed: int) -> None:
+    """Every coupled part through the piecewise plan and the whole-mission search (no exact
+    search of the part): the plan's routes cost what it says under the reference semantics,
+    never less than the optimum, and it is optimal only when it is the optimum."""
+    assume(visits(m) <= 6 and work(m) <= 2000)
+    costs = costs_for(seed)
+    metric = METRICS[seed % len(METRICS)]
+    want = optimum(m, costs, metric, ROBOTS)
+    params = PlannerParams(time_limit=0.05, exact_slots=0, seed=seed)
+    plan = MissionPlanner(m, ROBOTS, costs, metric, params).plan()
+    if want is None or plan.cost is None:
+        return
+    got = evaluate_routes(m, costs, plan.routes, metric)
+    assert math.isclose(got, plan.cost, rel_tol=1e-9, abs_tol=1e-12), (m, plan, got)
+    assert plan.cost >= want.cost - 1e-9 * max(1.0, abs(want.cost))
+    if plan.optimal:
+        assert math.isclose(plan.cost, want.cost, rel_tol=1e-9, abs_tol=1e-12)

@@ -109,6 +109,7 @@ class SearchParams:
     ruin_fraction, ruin_length
         At most ``max(ruin_fraction * n + 1, min(n / 2, 8))`` goals are removed per kick, in
         strings of at most ``ruin_length`` (also the longest segment of an exchange kick).
+        ``ruin_fraction=None``: 0.15 for one robot, 0.3 for several.
     blink
         Probability of skipping an insertion place when recreating.
     sum_weight
@@ -127,7 +128,7 @@ class SearchParams:
     t_start: float | None = None
     t_end: float = 0.01
     p_ruin: float | None = None
-    ruin_fraction: float = 0.15
+    ruin_fraction: float | None = None
     ruin_length: int = 10
     blink: float = 0.01
     sum_weight: float | None = None
@@ -152,7 +153,7 @@ class SearchParams:
             v = getattr(self, name)
             if v is not None and not 0.0 <= v <= 1.0:
                 raise InputError(f"SearchParams.{name} must lie in [0, 1]")
-        if not 0.0 <= self.ruin_fraction <= 1.0:
+        if self.ruin_fraction is not None and not 0.0 <= self.ruin_fraction <= 1.0:
             raise InputError("SearchParams.ruin_fraction must lie in [0, 1]")
         if self.sum_weight is not None and not (
             math.isfinite(self.sum_weight) and self.sum_weight >= 0
@@ -642,7 +643,12 @@ def _build(
         ],
         np.int64,
     )
-    fp = np.array([ea, eb, a, b, params.blink, params.ruin_fraction, p_ruin, 1e-12], np.float64)
+    # several robots: larger ruins (on mTSPLib and He & Hao's sets at 1 and 10 s, 0.3 was
+    # ahead of 0.15 on 9 of 11 instances and behind on none but mtsp150_5)
+    ruin = params.ruin_fraction
+    if ruin is None:
+        ruin = 0.15 if m == 1 else 0.3
+    fp = np.array([ea, eb, a, b, params.blink, ruin, p_ruin, 1e-12], np.float64)
     P = (
         W,
         1.0 / pb.speeds,

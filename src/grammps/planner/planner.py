@@ -13,21 +13,25 @@ Each :meth:`MissionPlanner.plan` traverses the live part of the structure:
 * a part whose components interact through time (``->``, explicit edges, a weighted metric over
   an ``&``) is solved exactly by branch and bound over its executions
   (:func:`grammps.planner.flat.solve_exact`) when that finishes within its share of the time
-  limit, and otherwise part by part in order, each from the state the previous leaves.
+  limit, and otherwise piece by piece in order, each from the state the previous leaves and
+  conditioned on what follows (tails toward each robot's next goals), then improved as a whole
+  (:mod:`grammps.planner.improve`: components re-solved between their neighbours' current
+  choices, the whole-mission search over the flat execution, choice switches).
 
-The time limit bounds the whole plan: one deadline for the plan, and each part of the tree
-(the parts of an ``&`` or ``->``, the branches of an ``|``) gets a share of the time left in
-proportion to its slots, so whatever a part does not use passes to the next. Heuristics stop at
-their share, exact dynamic programs run only when the calibration predicts they fit, the branch
-and bound stops at its deadline, and an ``|`` whose time is up keeps the best branch so far (the
-plan is then not optimal). Compiling or loading the kernels before the first plan of a process
-is not plan time.
+The time limit bounds the whole plan and is a budget: one deadline for the plan, and each part
+of the tree (the parts of an ``&`` or ``->``, the branches of an ``|``) gets a share of the time
+left in proportion to its slots, so whatever a part does not use passes to the next. Heuristics
+run to their share unless they prove their answer (a lower bound) or the stopping rule
+(:mod:`grammps.planner.stop`) says more search will not pay; exact dynamic programs run only
+when the calibration predicts they fit, the branch and bound stops at its deadline, and an
+``|`` whose time is up keeps the best branch so far (the plan is then not optimal). Compiling
+or loading the kernels before the first plan of a process is not plan time.
 
 Component solutions are cached by the costs they were computed from, so a replan after a
 change re-optimizes only the components whose costs changed, warm-started from their last
 solution. Every plan's cost is computed by the spec's timeline from its routes
 (:func:`grammps.planner.flat.timeline`), whatever found it; ``optimal`` is true only when every
-part of the search was exact.
+part of the search was exact or met a lower bound.
 """
 
 from __future__ import annotations
