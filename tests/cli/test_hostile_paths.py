@@ -102,3 +102,30 @@ def test_warnings_are_one_line_for_people(
     err = capsys.readouterr().err
     assert status == 0
     assert err.splitlines() == ["grammps plan: warning: the cache cannot be written"]
+
+
+@pytest.mark.parametrize(
+    ("second", "overlaps"),
+    [
+        ("[2, 2]", True),  # the same place
+        ("[2.5, 2.3]", True),  # 0.8 m omni bodies 0.5 m apart
+        ("[2.9, 2]", False),  # 0.1 m gap
+        ("[2, 2.79]", True),
+    ],
+)
+def test_robots_overlapping_at_the_start_are_bad_input(
+    tmp_path: Path, second: str, overlaps: bool, capsys: pytest.CaptureFixture[str]
+) -> None:
+    p = tmp_path / "two.yaml"
+    p.write_text(
+        "world: {size: [12, 9]}\n"
+        "robots: [{name: R1, position: [2, 2], kind: omni},"
+        f" {{name: R2, position: {second}, kind: omni}}]\n"
+        "goals: [{name: G1, position: [10, 7]}]\nmission: R1(G1)\n",
+        encoding="utf-8",
+    )
+    status = main(["plan", "--scenario", str(p), "--time-limit", "0.1"])
+    err = capsys.readouterr().err
+    assert (status == 2) == overlaps, err
+    if overlaps:
+        assert "robots.1 (R2): its body overlaps robots.0 (R1)'s at the start" in err

@@ -371,7 +371,7 @@ def test_head_in_a_real_shell_pipeline(tmp_path: Path) -> None:
     import subprocess
 
     big = tmp_path / "big.mission"
-    big.write_text(" & ".join(f"R1(G{i})" for i in range(3000)))
+    big.write_text(" & ".join(f"R1(G{i})" for i in range(30000)))  # output >> a pipe's 64 KiB
     cmd = f"{shlex.quote(sys.executable)} -m grammps compile @{shlex.quote(str(big))} | head -c 1"
     proc = subprocess.run(
         ["bash", "-c", f"set -o pipefail; {cmd} >/dev/null"],

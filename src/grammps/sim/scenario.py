@@ -570,6 +570,7 @@ class SimScenario(Scenario):
         geometry = self._geometry_problems()
         problems += geometry
         problems += self._clutter_problems()
+        problems += self._overlap_problems()
         if not geometry or not geometry[0].startswith("world.resolution:"):
             problems += _params_problems(self, self.sim)
         if not problems:
@@ -689,6 +690,55 @@ class SimScenario(Scenario):
                     if (i, path) not in reported:
                         reported.add((i, path))
                         out.append(f"{kind}.{i} ({items[i].name}) {verb} {path}")
+        return out
+
+    def _overlap_problems(self) -> list[str]:
+        """Robots whose bodies overlap at the start (they could never move apart safely)."""
+
+        def corners(r: SimRobotSpec) -> list[tuple[float, float]]:
+            w, length = r.body
+            h = math.radians(r.heading)
+            c, s = math.cos(h), math.sin(h)
+            x, y = r.position
+            return [
+                (x + c * dx - s * dy, y + s * dx + c * dy)
+                for dx, dy in (
+                    (-length / 2, -w / 2),
+                    (length / 2, -w / 2),
+                    (length / 2, w / 2),
+                    (-length / 2, w / 2),
+                )
+            ]
+
+        def overlap(a: SimRobotSpec, b: SimRobotSpec) -> bool:
+            pa, pb = corners(a), corners(b)
+            for r in (a, b):  # separating axes: the edge normals of both rectangles
+                h = math.radians(r.heading)
+                for ax, ay in ((math.cos(h), math.sin(h)), (-math.sin(h), math.cos(h))):
+                    ra = [px * ax + py * ay for px, py in pa]
+                    rb = [px * ax + py * ay for px, py in pb]
+                    if min(rb) >= max(ra) or min(ra) >= max(rb):
+                        return False
+            return True
+
+        order = sorted(range(len(self.robots)), key=lambda i: self.robots[i].position[0])
+        reach = [math.hypot(*self.robots[i].body) / 2 for i in range(len(self.robots))]
+        widest = 2 * max(reach, default=0.0)
+        out: list[str] = []
+        for k, i in enumerate(order):  # a sweep along x: only neighbours within reach
+            a = self.robots[i]
+            for j in order[k + 1 :]:
+                b = self.robots[j]
+                if b.position[0] - a.position[0] > widest:
+                    break
+                if math.dist(a.position, b.position) >= reach[i] + reach[j]:
+                    continue
+                if overlap(a, b) and len(out) < 20:
+                    first, second = sorted((i, j))
+                    out.append(
+                        f"robots.{second} ({self.robots[second].name}): its body overlaps "
+                        f"robots.{first} ({self.robots[first].name})'s at the start"
+                    )
         return out
 
     def _clutter_problems(self) -> list[str]:
