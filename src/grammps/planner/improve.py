@@ -51,8 +51,8 @@ __all__ = ["LEG_BUDGET", "MAX_GOALS", "improve"]
 #: (legs between parts); past it, moves that would drive an unfetched leg are not made.
 LEG_BUDGET = 250_000
 
-#: Coupled parts with more distinct goals than this skip the whole-mission search.
-MAX_GOALS = 3000
+#: Coupled parts with more distinct goals (or visits) than this skip the whole-mission search.
+MAX_GOALS = 1500
 
 #: Choice switches tried per round at most.
 SWITCHES = 200
@@ -107,7 +107,7 @@ class _Whole:
         goals = list(dict.fromkeys(host._goal(ref) for ref in self.refs))
         self.goals = goals
         self.gi = {g: k for k, g in enumerate(goals)}
-        self.skip = len(goals) > MAX_GOALS
+        self.skip = max(len(goals), len(self.refs)) > MAX_GOALS
         if self.skip:
             return
         V, m = len(self.refs), len(self.robots)
@@ -230,10 +230,12 @@ class _Whole:
                         pairs.add((j, i))
         fetched = 0
         self.complete = True
+        # at most a quarter of the time left on fetching (the provider may be slow)
+        stop_at = time.perf_counter() + 0.25 * max(0.0, host._deadline - time.perf_counter())
         for i, j in sorted(pairs, key=lambda p: (abs(p[1] - p[0]), p)):
             ga = list(dict.fromkeys(host._goal(ref) for ref in self.leaves[i].refs))
             gb = list(dict.fromkeys(host._goal(ref) for ref in self.leaves[j].refs))
-            if fetched + len(ga) * len(gb) > LEG_BUDGET:
+            if fetched + len(ga) * len(gb) > LEG_BUDGET or time.perf_counter() > stop_at:
                 self.complete = False  # some legs a route may drive stay unknown
                 continue
             fetched += len(ga) * len(gb)
@@ -530,7 +532,8 @@ class _Whole:
             ks = [self.index[ref] for ref in x.refs]
             if x.one_of:
                 on = [v for v in ks if v in act]
-                out.extend((on, [v]) for v in ks if v not in act)
+                if len(on) == 1:
+                    out.extend((on, [v]) for v in ks if v not in act)
                 return
             for grp in x.groups:
                 opts = [[ks[q] for q in opt] for opt in grp]
@@ -538,15 +541,18 @@ class _Whole:
                 if len(cur) == 1:
                     out.extend((cur[0], o) for o in opts if o is not cur[0])
             return
+        parts = x.parts
         if x.op == "or":
             branches = [_all_visits(self, p) for p in x.parts]
-            chosen = [b for b in branches if any(v in act for v in b)]
-            if len(chosen) == 1:
-                off = [v for v in chosen[0] if v in act]
-                for p, b in zip(x.parts, branches, strict=True):
-                    if b is not chosen[0]:
-                        out.append((off, _default_visits(self, p)))
-        for p in x.parts:
+            chosen = [k for k, b in enumerate(branches) if any(v in act for v in b)]
+            if len(chosen) != 1:
+                return
+            off = [v for v in branches[chosen[0]] if v in act]
+            for k, p in enumerate(x.parts):
+                if k != chosen[0]:
+                    out.append((off, _default_visits(self, p)))
+            parts = [x.parts[chosen[0]]]  # the choices inside the branch taken
+        for p in parts:
             self._choice_alts(p, act, out)
 
 

@@ -154,9 +154,18 @@ def _neighbours(model: WholeModel, k: int) -> npt.NDArray[np.int64]:
     vg = model.visit_goal
     d = G[np.ix_(vg, vg)]
     np.fill_diagonal(d, np.inf)
-    near = np.argsort(d, axis=1, kind="stable")[:, :k].astype(np.int64)
+    # the k nearest, ties by index, in O(V^2): those below each row's k-th value, then the
+    # first of those equal to it; then the k sorted by (cost, index)
+    kth = np.partition(d, k - 1, axis=1)[:, k - 1 : k]
+    below = d < kth
+    tie = d == kth
+    need = k - below.sum(axis=1, keepdims=True)
+    take = below | (tie & (np.cumsum(tie, axis=1) <= need))
+    sel = np.nonzero(take)[1].reshape(V, k)
+    order = np.lexsort((sel, np.take_along_axis(d, sel, axis=1)), axis=-1)
+    near = np.take_along_axis(sel, order, axis=1).astype(np.int64)
     near[np.take_along_axis(d, near, axis=1) == np.inf] = -1
-    # a visit's unknown neighbours are left out; keep the known ones first
+    # unknown (or unreachable) neighbours are left out; the known ones come first
     return np.ascontiguousarray(near)
 
 
