@@ -129,3 +129,32 @@ def test_robots_overlapping_at_the_start_are_bad_input(
     assert (status == 2) == overlaps, err
     if overlaps:
         assert "robots.1 (R2): its body overlaps robots.0 (R1)'s at the start" in err
+
+
+def _npy(header: bytes) -> bytes:
+    """A .npy file (version 1.0) with this header text, padded as numpy pads it."""
+    pad = (-(10 + len(header) + 1)) % 64
+    text = header + b" " * pad + b"\n"
+    return b"\x93NUMPY\x01\x00" + len(text).to_bytes(2, "little") + text
+
+
+@pytest.mark.parametrize(
+    "header",
+    [
+        b"{'descr': '<f8', 'fortran_order': False, 'shape': (3, 3\0), }",  # a NUL
+        b"{'descr': '<f8', 'fortran_order': False, 'shape': ((3, 3), }",  # unclosed
+        b"{'descr': '<f8', 'fortran_order': False, 'shape': " + b"(" * 400 + b")" * 400 + b"}",
+        b"{'descr': '<f8', 'fortran_order': False, 'shape': (3, 3), 'x': 1e999999}",
+        b"{'descr': 3, 'fortran_order': False, 'shape': (3, 3), }",
+        b"[1, 2, 3]",
+        b"'''",
+    ],
+)
+def test_hostile_npy_headers_are_bad_input(
+    tmp_path: Path, header: bytes, capsys: pytest.CaptureFixture[str]
+) -> None:
+    p = tmp_path / "m.npy"
+    p.write_bytes(_npy(header) + b"\0" * 72)
+    assert main(["path", "--map", str(p), "--from", "0,0", "--to", "1,1"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "m.npy" in err

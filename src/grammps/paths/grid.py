@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import os
 import stat
+import tokenize
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +34,19 @@ import numpy as np
 import numpy.typing as npt
 
 from grammps.errors import InputError
+
+#: what ``np.load`` may raise on a hostile ``.npy`` file (its header is parsed as Python)
+_NPY_ERRORS = (
+    OSError,
+    ValueError,
+    EOFError,
+    SyntaxError,
+    tokenize.TokenError,
+    RecursionError,
+    TypeError,
+    MemoryError,
+    OverflowError,
+)
 
 __all__ = [
     "MAX_CELLS",
@@ -426,8 +440,11 @@ class GridMap:
         _regular_file(path)
         try:
             array = np.load(path, mmap_mode="r", allow_pickle=False)
-        except (OSError, ValueError, EOFError, SyntaxError) as exc:
-            raise InputError(f"{path}: cannot read the numpy array ({exc})") from None
+        except _NPY_ERRORS as exc:
+            # numpy parses the header with ast.literal_eval: a hostile header can raise any
+            # of the parser's errors (SyntaxError, tokenize's TokenError, RecursionError, ...)
+            reason = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+            raise InputError(f"{path}: cannot read the numpy array ({reason})") from None
         if not isinstance(array, np.ndarray):
             raise InputError(f"{path}: not a single numpy array (an .npz archive?)")
         if array.ndim != 2 or array.size == 0:
