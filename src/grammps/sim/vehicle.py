@@ -157,10 +157,13 @@ def make_arcs(
 class Vehicle:
     """A vehicle's state (pose and speed) and its motion.
 
+    An omni robot told to drive left at 1 m/s reaches that speed in 0.1 s (``accel`` 10),
+    covering 0.05 m, then 0.9 m more in the rest of the second; its body does not turn:
+
     >>> v = Vehicle(VehicleParams("omni", 1, 1, 1.0, accel=10.0), 0.0, 0.0, 0.0)
     >>> v.step(Command(1.0, 0.0, math.pi / 2), 1.0)
-    >>> round(v.x, 6), round(v.y, 6), round(v.heading, 6), round(v.course, 6)
-    (0.0, 1.0, 0.0, 1.570796)
+    >>> round(v.x, 6), round(v.y, 6), round(v.heading, 6), round(v.course, 6), v.speed
+    (0.0, 0.95, 0.0, 1.570796, 1.0)
     """
 
     def __init__(self, params: VehicleParams, x: float, y: float, heading: float) -> None:
@@ -206,7 +209,10 @@ class Vehicle:
         dv = p.accel * dt
         v0 = self.speed
         v1 = min(target, v0 + dv) if target > v0 else max(target, v0 - dv)
-        dist = 0.5 * (v0 + v1) * dt
+        # the speed ramps at ``accel`` until it reaches v1, then holds: the distance is the
+        # exact integral of that profile (the ramp may end before the step does)
+        ramp = min(dt, abs(v1 - v0) / p.accel)
+        dist = 0.5 * (v0 + v1) * ramp + v1 * (dt - ramp)
         self.speed = v1
         if p.kind == "car":
             kappa = max(-1.0 / p.turn_radius, min(1.0 / p.turn_radius, cmd.curvature))
