@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from grammps.errors import InputError
+from grammps.mission.costs import TableCosts
 from grammps.mission.metric import Metric
 from grammps.mission.parser import parse_mission
-from grammps.mission.reference import TableCosts
 from grammps.planner import MissionPlanner
 from grammps.planner.flat import CostRangeError
 from grammps.planner.mtsp import solve_mtsp

@@ -13,12 +13,12 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from grammps.mission.ast import And, Goal, Mission, Or, Robot, Task, Then, make
+from grammps.mission.costs import EuclideanCosts, TableCosts
 from grammps.mission.metric import Metric
 from grammps.mission.plannable import Kind
-from grammps.mission.reference import TableCosts, evaluate_routes, optimum
+from grammps.mission.reference import evaluate_routes, optimum
 from grammps.planner import gtsp
 from grammps.planner.components import solve
-from grammps.planner.costs import EuclideanCosts
 from grammps.planner.flat import FlatProblem, evaluate
 from grammps.planner.planner import MissionPlanner, PlannerParams
 from mission_gen import METRICS, ROBOTS, choice_missions, costs_for, visits, work

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import math
 
+from grammps.mission.costs import EuclideanCosts, TableCosts
 from grammps.mission.parser import parse_mission
-from grammps.mission.reference import TableCosts
-from grammps.planner.costs import EuclideanCosts
 from grammps.planner.planner import MissionPlanner
 from grammps.planner.result import EventKind
 

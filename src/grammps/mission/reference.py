@@ -23,53 +23,21 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from grammps.mission.ast import And, Goal, Mission, Or, Robot, Task, Then
+from grammps.mission.costs import TableCosts as TableCosts  # its old home (one release)
 from grammps.mission.metric import INF, Metric, TravelCosts
 from grammps.mission.plannable import Component, PAnd, Plannable, PNode, POr, PThen
 from grammps.mission.reduce import reduce_mission
 
 __all__ = [
     "Execution",
-    "TableCosts",
     "VisitNet",
     "evaluate_routes",
     "executions",
     "optimum",
 ]
-
-
-@dataclass
-class TableCosts:
-    """Travel costs from explicit tables (missing entries are unreachable).
-
-    >>> c = TableCosts({"R1": {"G1": 3.0}}, {"G1": {"G2": 4.0}}, symmetric=True)
-    >>> c.goal_to_goal("G2", "G1"), c.goal_to_goal("G1", "G1"), c.robot_to_goal("R1", "G2")
-    (4.0, 0.0, inf)
-    """
-
-    robot_costs: Mapping[str, Mapping[str, float]]
-    goal_costs: Mapping[str, Mapping[str, float]]
-    speeds: Mapping[str, float] = field(default_factory=dict)
-    symmetric: bool = False
-
-    def robot_to_goal(self, robot: str, goal: str) -> float:
-        """Cost from the robot's start to the goal."""
-        return float(self.robot_costs.get(robot, {}).get(goal, INF))
-
-    def goal_to_goal(self, a: str, b: str) -> float:
-        """Cost from goal ``a`` to goal ``b``."""
-        if a == b:
-            return 0.0
-        v = self.goal_costs.get(a, {}).get(b)
-        if v is None and self.symmetric:
-            v = self.goal_costs.get(b, {}).get(a)
-        return INF if v is None else float(v)
-
-    def speed(self, robot: str) -> float:
-        """The robot's speed (default 1)."""
-        return float(self.speeds.get(robot, 1.0))
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,11 @@
 """The central mission planner: costs, metrics, the search, component solvers, replanning."""
 
+import warnings
+
 from grammps.planner.calibrate import Calibration as Calibration
-from grammps.planner.costs import CostProvider as CostProvider
 from grammps.planner.costs import EuclideanCosts as EuclideanCosts
 from grammps.planner.costs import TableCosts as TableCosts
+from grammps.planner.costs import TravelCosts as TravelCosts
 from grammps.planner.flat import CostRangeError as CostRangeError
 from grammps.planner.planner import MissionPlanner as MissionPlanner
 from grammps.planner.planner import PlannerParams as PlannerParams
@@ -14,7 +16,6 @@ from grammps.planner.result import Unreachable as Unreachable
 
 __all__ = [
     "Calibration",
-    "CostProvider",
     "CostRangeError",
     "EuclideanCosts",
     "Event",
@@ -23,5 +24,19 @@ __all__ = [
     "Plan",
     "PlannerParams",
     "TableCosts",
+    "TravelCosts",
     "Unreachable",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """``CostProvider``: the old name of :class:`TravelCosts`, deprecated (one release)."""
+    if name == "CostProvider":
+        warnings.warn(
+            "grammps.planner.CostProvider is deprecated: use grammps.planner.TravelCosts "
+            "(the same protocol as grammps.mission.metric.TravelCosts)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return TravelCosts
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -175,7 +175,7 @@ class MissionPlanner:
 
     Examples
     --------
-    >>> from grammps.mission.reference import TableCosts
+    >>> from grammps.mission.costs import TableCosts
     >>> from grammps.mission.ast import And, Goal, Robot, Task
     >>> costs = TableCosts({"R1": {"G1": 2.0, "G2": 5.0}}, {"G1": {"G2": 1.0}}, symmetric=True)
     >>> planner = MissionPlanner(Task(Robot("R1"), And((Goal("G1"), Goal("G2")))), ["R1"], costs)
