@@ -1,15 +1,34 @@
-"""The simulator's numba kernels against their plain references (one shared test class)."""
+"""The simulator's numba kernels and their plain references (:mod:`grammps.sim._reference`).
+
+One contract class runs against both: each implementation must have the properties the
+simulation relies on, and must agree with the *other* implementation on the same inputs (so the
+kernels are checked against the references and the references against the kernels, never an
+implementation against itself). Separate tests prove the references are plain Python (not
+numba dispatchers, no numba in their module) and the kernels compiled ones.
+"""
 
 from __future__ import annotations
 
+import ast
+import inspect
 import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import pytest
+from numba.core.registry import CPUDispatcher
 
 from grammps.sim import _kernels as K
+from grammps.sim import _reference as R
+
+#: kernel name -> its reference
+PAIRS = {
+    "perceive": (K.perceive, R.perceive_reference),
+    "footprint_blocked": (K.footprint_blocked, R.footprint_blocked_reference),
+    "arcs_free": (K.arcs_free, R.arcs_free_reference),
+    "mark_footprint": (K.mark_footprint, R.mark_footprint_reference),
+}
 
 
 def _perceive_kernel(truth: Any, rects: Any, state: Any, *args: Any) -> set[int]:
@@ -32,12 +51,17 @@ def _world(seed: int) -> np.ndarray[Any, Any]:
 
 
 class KernelContract:
-    """Behaviour every implementation (kernel or reference) must have."""
+    """Behaviour every implementation (kernel or reference) must have; ``other_*`` is the
+    other implementation, that each result is compared with."""
 
     perceive: Callable[..., set[int]]
     blocked: Callable[..., bool]
     arcs: Callable[..., Any]
     mark: Callable[..., int]
+    other_perceive: Callable[..., set[int]]
+    other_blocked: Callable[..., bool]
+    other_arcs: Callable[..., Any]
+    other_mark: Callable[..., int]
 
     @pytest.mark.parametrize("seed", range(4))
     @pytest.mark.parametrize("fov", [math.radians(120), 2 * math.pi])
@@ -47,7 +71,7 @@ class KernelContract:
         state = np.zeros(truth.shape, dtype=np.int8)
         dirty = type(self).perceive(truth, rects, state, 6.0, 5.0, 0.4, fov, 4.0, 0.0, 0.0, 0.25, 4)
         ref = np.zeros(truth.shape, dtype=np.int8)
-        ref_dirty = K.perceive_reference(
+        ref_dirty = type(self).other_perceive(
             truth, rects, ref, 6.0, 5.0, 0.4, fov, 4.0, 0.0, 0.0, 0.25, 4
         )
         assert np.array_equal(state, ref)
@@ -84,9 +108,7 @@ class KernelContract:
         for x in np.linspace(2.0, 8.0, 13):
             for y in np.linspace(2.0, 8.0, 13):
                 got = type(self).blocked(grid, 2, 0.0, 0.0, 0.25, x, y, heading, 1.0, 0.5)
-                want = K.footprint_blocked_reference(
-                    grid, 2, 0.0, 0.0, 0.25, x, y, heading, 1.0, 0.5
-                )
+                want = type(self).other_blocked(grid, 2, 0.0, 0.0, 0.25, x, y, heading, 1.0, 0.5)
                 assert got == want, (x, y)
         # off the grid is blocked; far from the obstacle is free
         assert type(self).blocked(grid, 2, 0.0, 0.0, 0.25, 0.3, 5.0, 0.0, 1.0, 0.5)
@@ -102,7 +124,7 @@ class KernelContract:
             poses[a, :, 1] = 4.0 + s * math.sin(h)
             poses[a, :, 2] = h
         got = type(self).arcs(grid, 2, 0.0, 0.0, 0.25, poses, 0.5, 0.3)
-        want = K.arcs_free_reference(grid, 2, 0.0, 0.0, 0.25, poses, 0.5, 0.3)
+        want = type(self).other_arcs(grid, 2, 0.0, 0.0, 0.25, poses, 0.5, 0.3)
         assert got.tolist() == want.tolist()
         assert got[0] < 12  # east runs into the wall at x = 7.5
         assert got[1] == 12
@@ -113,7 +135,7 @@ class KernelContract:
         state = rng.integers(0, 3, (40, 40)).astype(np.int8)
         ref = state.copy()
         n = type(self).mark(state, K.UNKNOWN, K.FREE, 0.0, 0.0, 0.25, 5.0, 5.0, heading, 1.0, 0.5)
-        m = K.mark_footprint_reference(
+        m = type(self).other_mark(
             ref, K.UNKNOWN, K.FREE, 0.0, 0.0, 0.25, 5.0, 5.0, heading, 1.0, 0.5
         )
         assert np.array_equal(state, ref) and n == m > 0
@@ -126,10 +148,57 @@ class TestKernels(KernelContract):
     blocked = staticmethod(K.footprint_blocked)
     arcs = staticmethod(K.arcs_free)
     mark = staticmethod(K.mark_footprint)
+    other_perceive = staticmethod(R.perceive_reference)
+    other_blocked = staticmethod(R.footprint_blocked_reference)
+    other_arcs = staticmethod(R.arcs_free_reference)
+    other_mark = staticmethod(R.mark_footprint_reference)
 
 
 class TestReferences(KernelContract):
-    perceive = staticmethod(K.perceive_reference)
-    blocked = staticmethod(K.footprint_blocked_reference)
-    arcs = staticmethod(K.arcs_free_reference)
-    mark = staticmethod(K.mark_footprint_reference)
+    perceive = staticmethod(R.perceive_reference)
+    blocked = staticmethod(R.footprint_blocked_reference)
+    arcs = staticmethod(R.arcs_free_reference)
+    mark = staticmethod(R.mark_footprint_reference)
+    other_perceive = staticmethod(_perceive_kernel)
+    other_blocked = staticmethod(K.footprint_blocked)
+    other_arcs = staticmethod(K.arcs_free)
+    other_mark = staticmethod(K.mark_footprint)
+
+
+CLASSES: list[type[KernelContract]] = [TestKernels, TestReferences]
+
+
+@pytest.mark.parametrize("cls", CLASSES)
+@pytest.mark.parametrize("role", ["perceive", "blocked", "arcs", "mark"])
+def test_each_class_compares_two_different_implementations(
+    cls: type[KernelContract], role: str
+) -> None:
+    mine, other = getattr(cls, role), getattr(cls, f"other_{role}")
+    assert mine is not other
+    compiled = [isinstance(f, CPUDispatcher) for f in (mine, other)]
+    # the perceive kernel is wrapped (it takes scratch arrays): look inside the wrapper
+    if role == "perceive":
+        compiled = [f is _perceive_kernel for f in (mine, other)]
+    assert sorted(compiled) == [False, True], "one compiled, one plain Python"
+
+
+@pytest.mark.parametrize("name", sorted(PAIRS))
+def test_kernels_are_compiled_and_references_are_plain_python(name: str) -> None:
+    kernel, ref = PAIRS[name]
+    assert isinstance(kernel, CPUDispatcher)
+    assert not isinstance(ref, CPUDispatcher) and not hasattr(ref, "py_func")
+    assert inspect.isfunction(ref) and ref.__module__ == "grammps.sim._reference"
+    assert ref is not kernel.py_func
+    # the reference's code is not the kernel's code run uncompiled
+    assert ref.__code__.co_code != kernel.py_func.__code__.co_code
+
+
+def test_the_reference_module_uses_no_kernel_and_no_numba() -> None:
+    tree = ast.parse(inspect.getsource(R))
+    imported = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            imported |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            imported.add(node.module or "")
+    assert not any(m.startswith("numba") or m.endswith("_kernels") for m in imported), imported
