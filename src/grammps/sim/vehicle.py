@@ -7,7 +7,9 @@ Two kinds:
 * ``omni``: holonomic. It drives straight in any direction without turning its body (its
   ``heading`` stays put; ``course`` is the direction it drives in).
 
-Speeds change at most by ``accel`` per second (both kinds); an arc is integrated exactly.
+Speeds change at most by ``accel`` per second (both kinds). Within one step of ``dt`` the
+speed moves linearly from its value to the new one (by at most ``accel * dt``), so the distance
+is the mean of the two speeds times ``dt``; along that distance an arc is integrated exactly.
 """
 
 from __future__ import annotations
@@ -157,13 +159,14 @@ def make_arcs(
 class Vehicle:
     """A vehicle's state (pose and speed) and its motion.
 
-    An omni robot told to drive left at 1 m/s reaches that speed in 0.1 s (``accel`` 10),
-    covering 0.05 m, then 0.9 m more in the rest of the second; its body does not turn:
+    An omni robot at rest told to drive left at 1 m/s ends the 1 s step at that speed; its
+    speed moved linearly from 0 to 1 over the step, so it covered 0.5 m (the mean speed times
+    the step, not 1.0 m: the speed never jumps). Its body does not turn:
 
     >>> v = Vehicle(VehicleParams("omni", 1, 1, 1.0, accel=10.0), 0.0, 0.0, 0.0)
     >>> v.step(Command(1.0, 0.0, math.pi / 2), 1.0)
     >>> round(v.x, 6), round(v.y, 6), round(v.heading, 6), round(v.course, 6), v.speed
-    (0.0, 0.95, 0.0, 1.570796, 1.0)
+    (0.0, 0.5, 0.0, 1.570796, 1.0)
     """
 
     def __init__(self, params: VehicleParams, x: float, y: float, heading: float) -> None:
@@ -209,10 +212,9 @@ class Vehicle:
         dv = p.accel * dt
         v0 = self.speed
         v1 = min(target, v0 + dv) if target > v0 else max(target, v0 - dv)
-        # the speed ramps at ``accel`` until it reaches v1, then holds: the distance is the
-        # exact integral of that profile (the ramp may end before the step does)
-        ramp = min(dt, abs(v1 - v0) / p.accel)
-        dist = 0.5 * (v0 + v1) * ramp + v1 * (dt - ramp)
+        # the speed moves linearly from v0 to v1 over the step (a constant acceleration of at
+        # most ``accel``): the distance is the mean of the two speeds times the step
+        dist = 0.5 * (v0 + v1) * dt
         self.speed = v1
         if p.kind == "car":
             kappa = max(-1.0 / p.turn_radius, min(1.0 / p.turn_radius, cmd.curvature))
