@@ -71,9 +71,7 @@ def test_a_step_ramps_the_speed_linearly(params: VehicleParams, v0: float, targe
     v.speed = v0
     v.step(Command(target), 0.5)
     assert abs(v.speed - v0) <= params.accel * 0.5 + 1e-12
-    assert v.speed == pytest.approx(
-        min(target, params.max_speed)
-        if abs(min(target, params.max_speed) - v0) <= params.accel * 0.5
-        else v.speed
-    )
+    want = min(target, params.max_speed)
+    step = params.accel * 0.5
+    assert v.speed == pytest.approx(min(want, v0 + step) if want > v0 else max(want, v0 - step))
     assert v.odometer == pytest.approx(0.5 * (v0 + v.speed) * 0.5)
