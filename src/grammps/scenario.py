@@ -76,6 +76,7 @@ __all__ = [
     "Scenario",
     "Seed",
     "Speed",
+    "StrictModel",
     "Vec2",
     "bounded",
     "check_seed",
@@ -180,7 +181,7 @@ def _name(v: str) -> str:
 class _Unknown:
     """The value of a field the model does not know, with the nearest known name.
 
-    :class:`_Model` wraps unknown fields' values in it before pydantic refuses them
+    :class:`StrictModel` wraps unknown fields' values in it before pydantic refuses them
     (``extra_forbidden``), so that :func:`format_validation_error` can say what was meant.
     """
 
@@ -202,8 +203,13 @@ class _Unknown:
         return "unknown field (known fields: " + ", ".join(self.known) + ")"
 
 
-class _Model(BaseModel):
-    """Frozen, and refusing fields it does not know (with the nearest known name)."""
+class StrictModel(BaseModel):
+    """The base of every scenario schema: frozen, and refusing fields it does not know.
+
+    An unknown field is reported with its path and the nearest known name
+    (``robots.0.sensr: unknown field; did you mean 'sensor'?``). Subclass it for a schema of
+    your own that reads and fails the same way.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -223,7 +229,7 @@ class _Model(BaseModel):
         return out
 
 
-class RobotSpec(_Model):
+class RobotSpec(StrictModel):
     """A robot: its name, start position and speed."""
 
     name: str
@@ -233,7 +239,7 @@ class RobotSpec(_Model):
     _check_name = field_validator("name")(_name)
 
 
-class GoalSpec(_Model):
+class GoalSpec(StrictModel):
     """A goal: its name and position."""
 
     name: str
@@ -245,14 +251,14 @@ class GoalSpec(_Model):
 _Table = dict[str, dict[str, Cost | None]]
 
 
-class CostTables(_Model):
+class CostTables(StrictModel):
     """Explicit path costs (``null`` = unreachable), each in ``[0, MAX_COST]``."""
 
     robot_to_goal: _Table = Field(default_factory=dict)
     goal_to_goal: _Table = Field(default_factory=dict)
 
 
-class Scenario(_Model):
+class Scenario(StrictModel):
     """A scenario: the team, the goals, an optional default mission and cost tables."""
 
     name: str = "scenario"

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from grammps.sim.loop import Simulation
-from grammps.sim.result import Frame, RobotRecord, RunResult, WorldRecord
+from grammps.sim.result import Frame, RobotRecord, RunResult, RunSummary, WorldRecord
 from grammps.sim.scenario import SimScenario
 
 
@@ -87,7 +87,7 @@ def synthetic_result(
     return RunResult(
         scenario="synthetic",
         description="",
-        summary=summary,
+        summary=RunSummary.from_dict(summary),
         events=evs,
         robots=robots,
         goals=goals,

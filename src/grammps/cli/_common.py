@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import threading
+import time
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 
@@ -11,7 +14,17 @@ from grammps.mission.parser import parse_mission, read_mission_arg
 from grammps.scenario import Scenario, load_yaml
 from grammps.sim.scenario import SimScenario, is_simulation_data
 
-__all__ = ["EXAMPLE_MISSION", "example_scenario_path", "load_mission", "load_scenario"]
+__all__ = [
+    "COMPILING",
+    "EXAMPLE_MISSION",
+    "example_scenario_path",
+    "load_mission",
+    "load_scenario",
+    "warm_kernels",
+]
+
+#: What a command says while numba compiles its kernels (a cold cache: the first run).
+COMPILING = "compiling the numba kernels (first run only; about a minute)"
 
 #: The paper's slide example, the default of ``grammps compile``.
 EXAMPLE_MISSION = "(R1 | R2)(G1 & G2 & G3 & G4) -> (R1 & R2)(G5)"
@@ -53,3 +66,26 @@ def load_mission(arg: str | None, scenario: Scenario | None) -> tuple[Mission, s
         parse_mission(text, robots=scenario.robot_names, goals=scenario.goal_names, source=source),
         text,
     )
+
+
+def warm_kernels(on_slow: Callable[[], None], *, delay: float = 1.0) -> float:
+    """Compile (or load from numba's cache) the path and planner kernels; return the seconds.
+
+    ``on_slow`` is called, once and from a timer thread, if this is still busy after ``delay``
+    seconds — a cold cache, where numba compiles for about a minute — so that the command can
+    say so instead of showing a progress bar stuck at zero. With a warm cache loading takes a
+    fraction of a second and nothing is said.
+    """
+    from grammps.paths import warmup as warm_paths
+    from grammps.planner.whole import warmup as warm_planner
+
+    timer = threading.Timer(delay, on_slow)
+    timer.daemon = True
+    t0 = time.perf_counter()
+    timer.start()
+    try:
+        warm_paths()
+        warm_planner()
+    finally:
+        timer.cancel()
+    return time.perf_counter() - t0

@@ -10,11 +10,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 
 from rich.console import Console
 from rich.table import Table
 
-from grammps.cli._common import load_mission, load_scenario
+from grammps.cli._common import COMPILING, load_mission, load_scenario, warm_kernels
 from grammps.errors import InputError
 from grammps.mission.metric import Metric, TravelCosts
 from grammps.mission.printer import format_mission
@@ -70,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             f"--time-limit must be a positive number of seconds, not {args.time_limit}"
         )
+    # numba compiles the kernels on a first run (a minute): say so on stderr, not in the output
+    warm_kernels(lambda: print(f"grammps plan: {COMPILING} ...", file=sys.stderr, flush=True))
     planner = MissionPlanner(
         mission,
         scenario.robot_names,

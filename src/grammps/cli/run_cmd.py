@@ -35,6 +35,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from grammps.cli._common import COMPILING, warm_kernels
 from grammps.errors import InputError
 from grammps.sim.loop import NullObserver, Simulation
 from grammps.sim.result import RunResult
@@ -288,7 +289,7 @@ def write_outputs(
             "figure": "final.png",
         }
         (staging / names["summary"]).write_text(
-            json.dumps(result.summary, indent=2) + "\n", encoding="utf-8"
+            json.dumps(result.summary.to_dict(), indent=2) + "\n", encoding="utf-8"
         )
         with (staging / names["events"]).open("w", encoding="utf-8") as fh:
             for e in result.events:
@@ -378,6 +379,12 @@ def _run(args: argparse.Namespace, scenario: SimScenario, out: Path, staging: Pa
         scenario, observers=[_ProgressObserver(progress, task)], record_frames=not args.no_files
     )
     with progress:
+
+        def compiling() -> None:
+            progress.update(task, description=f"{scenario.name}: {COMPILING}")
+
+        warm_kernels(compiling)
+        progress.update(task, description=scenario.name)
         result = sim.run()
         progress.update(
             task,
@@ -399,7 +406,7 @@ def _run(args: argparse.Namespace, scenario: SimScenario, out: Path, staging: Pa
                 err.print(f"wrote {names} to {out.resolve()}")
     finally:  # the summary is printed whatever happened to the files
         if args.json:
-            sys.stdout.write(json.dumps(result.summary, indent=2) + "\n")
+            sys.stdout.write(json.dumps(result.summary.to_dict(), indent=2) + "\n")
         else:
             _StdoutConsole().print(_table(result))
     if write_error is not None:

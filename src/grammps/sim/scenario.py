@@ -61,8 +61,8 @@ from grammps.scenario import (
     RobotSpec,
     Scenario,
     Seed,
+    StrictModel,
     Vec2,
-    _Model,
     bounded,
     check_seed,
     format_validation_error,
@@ -156,7 +156,7 @@ def _even_odd(px: np.ndarray, py: np.ndarray, pts: list[Vec2]) -> np.ndarray:
     return inside
 
 
-class CircleSpec(_Model):
+class CircleSpec(StrictModel):
     """A disc: ``{type: circle, center: [x, y], radius: r}``."""
 
     type: Literal["circle"]
@@ -175,7 +175,7 @@ class CircleSpec(_Model):
         return out
 
 
-class RectSpec(_Model):
+class RectSpec(StrictModel):
     """A rectangle: ``{type: rect, center: [x, y], size: [w, h], angle: deg}`` (angle 0)."""
 
     type: Literal["rect"]
@@ -210,7 +210,7 @@ class RectSpec(_Model):
         return out
 
 
-class PolygonSpec(_Model):
+class PolygonSpec(StrictModel):
     """A simple polygon: ``{type: polygon, points: [[x, y], ...]}`` (3 to 10,000 points)."""
 
     type: Literal["polygon"]
@@ -233,7 +233,7 @@ _Shape = CircleSpec | RectSpec | PolygonSpec
 _IMAGE_SUFFIXES = (".png", ".bmp", ".gif", ".jpg", ".jpeg", ".pgm", ".pbm")
 
 
-class MapFileSpec(_Model):
+class MapFileSpec(StrictModel):
     """A grid map file: a Moving AI ``.map`` or an occupancy image (``.png``, dark = obstacle).
 
     ``file`` is relative to the scenario file; ``resolution`` is the side of one map cell (or
@@ -295,7 +295,7 @@ def _map_shape(path: Path) -> tuple[int, int]:
     return rows, cols
 
 
-class ClutterSpec(_Model):
+class ClutterSpec(StrictModel):
     """Random rocks: ``count`` polygons with radii drawn from ``radius``, from ``seed``.
 
     Rocks keep ``clearance`` metres free around every robot's start and every goal; ``region``
@@ -320,7 +320,7 @@ class ClutterSpec(_Model):
         return self
 
 
-class WorldSpec(_Model):
+class WorldSpec(StrictModel):
     """The true world, which the robots only learn by looking.
 
     ``size`` ``[width, height]`` (metres, from ``origin``) may be left out when a ``map`` file
@@ -348,7 +348,7 @@ def _prior_word(v: Any) -> Any:
     return {"known": v} if isinstance(v, str) else v
 
 
-class PriorSpec(_Model):
+class PriorSpec(StrictModel):
     """What the robots know at the start.
 
     ``known: none`` (the default: an empty world is assumed), ``known: world`` (the whole
@@ -367,7 +367,7 @@ class PriorSpec(_Model):
         return self
 
 
-class SensorSpec(_Model):
+class SensorSpec(StrictModel):
     """A range sensor: ``range`` metres and field of view ``fov`` degrees (centred ahead).
 
     Defaults follow the paper: 2 vehicle lengths, 120 degrees for cars, 360 for omni robots.
@@ -433,7 +433,7 @@ class SimGoalSpec(GoalSpec):
     tolerance: Length | None = None
 
 
-class FailEvent(_Model):
+class FailEvent(StrictModel):
     """A robot fails: ``{type: fail, robot: R1, at: 120}`` or ``{..., on_goal: G3}``.
 
     With ``on_goal`` the robot fails right after reaching that goal (the visit counts).
@@ -451,7 +451,7 @@ class FailEvent(_Model):
         return self
 
 
-class ObstacleEvent(_Model):
+class ObstacleEvent(StrictModel):
     """An obstacle appears in the true world at time ``at``: ``{type: obstacle, at, shape}``."""
 
     type: Literal["obstacle"]
@@ -462,7 +462,7 @@ class ObstacleEvent(_Model):
 EventSpec = Annotated[FailEvent | ObstacleEvent, Field(discriminator="type")]
 
 
-class SimParams(_Model):
+class SimParams(StrictModel):
     """How the simulation runs (all optional; times in simulated seconds).
 
     Parameters
@@ -528,7 +528,7 @@ class SimParams(_Model):
         return self
 
 
-class _SimOnly(_Model):
+class _SimOnly(StrictModel):
     """Validates a :class:`SimParams` under its scenario field name (``sim.dt: ...``)."""
 
     sim: SimParams
