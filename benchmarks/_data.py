@@ -91,12 +91,22 @@ class Instance:
 
 
 def data_dir() -> Path:
-    """``$GRAMMPS_DATA_DIR``, else ``<repo>/../shared/data``, else ``/work/shared/data``."""
+    """``$GRAMMPS_DATA_DIR``, else ``<repo>/../shared/data``, else ``/work/shared/data``.
+
+    Exits with a message naming the folder when it does not exist.
+    """
     env = os.environ.get("GRAMMPS_DATA_DIR")
     if env:
-        return Path(env)
-    beside = Path(__file__).resolve().parents[1].parent / "shared" / "data"
-    return beside if beside.exists() else Path("/work/shared/data")
+        found = Path(env)
+    else:
+        beside = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+        found = beside if beside.exists() else Path("/work/shared/data")
+    if not found.is_dir():
+        raise SystemExit(
+            f"benchmark data not found at {found}: set GRAMMPS_DATA_DIR to a folder holding "
+            "tsp/ (TSPLIB, mTSPLib, He & Hao) and movingai/ (Moving AI maps and scenarios)"
+        )
+    return found
 
 
 def read_tsplib(path: Path) -> npt.NDArray[np.float64]:
