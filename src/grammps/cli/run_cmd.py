@@ -374,7 +374,7 @@ def _run(args: argparse.Namespace, scenario: SimScenario, out: Path, staging: Pa
         console=err,
         transient=False,
     )
-    task = progress.add_task(scenario.name, total=None, sim_time="    0.0")
+    task = progress.add_task(scenario.name, total=max(1, len(scenario.goals)), sim_time="    0.0")
     sim = Simulation(
         scenario, observers=[_ProgressObserver(progress, task)], record_frames=not args.no_files
     )
