@@ -110,9 +110,9 @@ def run(
     """Plan every mission at every limit; one row per (mission, limit, seed)."""
     from grammps.mission.metric import Metric
     from grammps.mission.parser import parse_mission
-    from grammps.planner import MissionPlanner, PlannerParams, _kernels
+    from grammps.planner import MissionPlanner, PlannerParams, mtsp
 
-    _kernels.warmup()
+    mtsp.warmup()
     rows: list[dict[str, object]] = []
     robots = [f"R{i}" for i in range(12)]
     for name, text, metric in missions():
@@ -158,7 +158,7 @@ def peer_rows(commit: str, args: argparse.Namespace, names: list[str]) -> list[d
         subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
         env = {**os.environ, "PYTHONPATH": str(Path(tmp) / "src")}
         # its kernels compile into the extracted tree once, before any timing
-        warm = "from grammps.planner import _kernels; _kernels.warmup()"
+        warm = "from grammps.planner import mtsp; mtsp.warmup()"
         subprocess.run([sys.executable, "-c", warm], env=env, cwd=tmp, check=True)
         for name in names:
             cmd = [sys.executable, __file__, "--json", "--peer", "none", "--only", name]

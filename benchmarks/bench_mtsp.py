@@ -35,7 +35,7 @@ import numpy.typing as npt
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _data
-from grammps.planner import _kernels
+from grammps.planner import mtsp
 from grammps.planner.mtsp import SearchParams, solve_mtsp, solve_mtsp_closed
 
 FloatArray = npt.NDArray[np.float64]
@@ -218,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     budgets = [1.0] if args.quick else [float(x) for x in args.budgets.split(",")]
     parts = {int(x) for x in args.part.split(",")}
-    _kernels.warmup()
+    mtsp.warmup()
     out: dict[str, Any] = {"budgets": budgets}
     if 1 in parts:
         inst = list(_data.MTSPLIB_BEST)

@@ -24,7 +24,7 @@ import numpy.typing as npt
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _data
-from grammps.planner import _kernels
+from grammps.planner import mtsp
 from grammps.planner.mtsp import SearchParams
 from grammps.planner.tsp import solve_tsp, solve_tsp_closed
 
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     names = list(_data.TSPLIB_OPT)
     if args.quick:
         names = ["eil51", "st70", "kroA100"]
-    _kernels.warmup()
+    mtsp.warmup()
     prm = SearchParams(patience=0)
     rows: list[tuple[str, str, int, float, float, float, float, float]] = []
     for name in names:

@@ -18,7 +18,7 @@ import pytest
 
 from grammps.mission.metric import Metric
 from grammps.mission.parser import parse_mission
-from grammps.planner import MissionPlanner, PlannerParams, _kernels
+from grammps.planner import MissionPlanner, PlannerParams, mtsp
 from grammps.planner.flat import FlatProblem, SearchTimeout, solve_exact
 from grammps.planner.tsp import solve_tsp
 
@@ -32,7 +32,7 @@ def allowed(limit: float) -> float:
 
 @pytest.fixture(scope="module", autouse=True)
 def _warm() -> Iterator[None]:
-    _kernels.warmup()
+    mtsp.warmup()
     yield
 
 

@@ -18,7 +18,7 @@ import pytest
 from grammps.cli import main
 from grammps.errors import InputError
 from grammps.mission.parser import parse_mission
-from grammps.planner import EuclideanCosts, MissionPlanner, PlannerParams, _kernels, calibrate
+from grammps.planner import EuclideanCosts, MissionPlanner, PlannerParams, calibrate, mtsp
 from grammps.planner.calibrate import (
     CALIBRATION_ENV,
     CALIBRATION_FILE,
@@ -48,7 +48,7 @@ def tmp_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]
 
 @pytest.fixture(scope="module")
 def measured(tmp_path_factory: pytest.TempPathFactory) -> tuple[Calibration, float]:
-    _kernels.warmup()
+    mtsp.warmup()
     mp = pytest.MonkeyPatch()
     mp.setenv("GRAMMPS_CACHE_DIR", str(tmp_path_factory.mktemp("cal")))
     tic = time.perf_counter()
@@ -355,7 +355,7 @@ def test_a_cache_that_cannot_be_written_is_reported(
     assert load_calibration() is None  # unreadable too: no traceback
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        _kernels.warmup()  # its lock file goes where it can, silently
+        mtsp.warmup()  # its lock file goes where it can, silently
 
 
 def test_machine_preset_measures_once_and_reports_a_broken_cache(
@@ -395,7 +395,7 @@ def test_tests_never_touch_the_user_cache(user_cache: Any) -> None:
         assert get_calibration("machine").tsp_crossover == MAX_EXACT_TSP
     finally:
         machine_calibration.cache_clear()
-    _kernels.warmup()
+    mtsp.warmup()
     assert (cache_dir() / CALIBRATION_FILE).exists()
     assert user_cache.now() == user_cache.at_start
     assert math.isfinite(_team_plan()[1] or 0.0)

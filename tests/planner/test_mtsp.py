@@ -31,7 +31,7 @@ from grammps.planner.mtsp import (
 @pytest.fixture(scope="module", autouse=True)
 def _compiled_kernels() -> None:
     """Compile once per machine (parallel workers wait for each other, then load the cache)."""
-    _kernels.warmup()
+    mtsp_module.warmup()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -437,7 +437,7 @@ class KernelContract:
                 np.zeros(n, np.int64),
             )
             for u in range(n):
-                k._push(u, qa, qin, qs)
+                k.push(u, qa, qin, qs)
             P[11][6] = 1  # full check: a true local optimum of the granular neighbourhood
             k.local_search(P, S, qa, qin, qs, buf1, buf2, posb, 10**6)
             E = k.energy(P, S)
@@ -446,16 +446,17 @@ class KernelContract:
                 L = S[1][r]
                 for i in range(1, L - 1):
                     for j in range(i + 1, L - 1):
-                        assert k._energy2(P, S, r, k.ev_reverse(P, S, r, i, j), -1, 0.0) > E - tol
+                        c = k.ev_reverse(P, S, r, i, j)
+                        assert k.energy_after(P, S, r, c, -1, 0.0) > E - tol
                     for p in range(L - 1):
                         if not i - 1 <= p <= i:
                             c = k.ev_intra(P, S, r, i, i, p, 0)
-                            assert k._energy2(P, S, r, c, -1, 0.0) > E - tol
+                            assert k.energy_after(P, S, r, c, -1, 0.0) > E - tol
             for a, b in itertools.permutations(range(m), 2):
                 for i in range(1, S[1][a] - 1):
                     for q in range(1, S[1][b]):
                         ca, cb = k.ev_exchange(P, S, a, i, i, b, q, q - 1, 0, 0)
-                        assert k._energy2(P, S, a, ca, b, cb) > E - tol
+                        assert k.energy_after(P, S, a, ca, b, cb) > E - tol
 
     def test_search_reaches_the_optimum_reproducibly(self) -> None:
         rng = np.random.default_rng(4)

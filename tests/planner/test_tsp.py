@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from grammps.errors import InputError
-from grammps.planner import _kernels
+from grammps.planner import mtsp
 from grammps.planner import tsp as tsp_module
 from grammps.planner.calibrate import Calibration
 from grammps.planner.mtsp import SearchParams
@@ -20,7 +20,7 @@ from grammps.planner.tsp import solve_tsp, solve_tsp_closed
 @pytest.fixture(scope="module", autouse=True)
 def _compiled_kernels() -> None:
     """Compile once per machine (parallel workers wait for each other, then load the cache)."""
-    _kernels.warmup()
+    mtsp.warmup()
 
 
 def random_instance(

@@ -47,20 +47,28 @@ _F = TypeVar("_F", bound=Callable[..., Any])
 
 __all__ = [
     "anneal_run",
+    "better",
     "energy",
+    "energy_after",
     "ev_exchange",
     "ev_intra",
     "ev_reverse",
     "hk_open",
     "hk_path",
+    "hot",
     "ils_run",
+    "jit",
+    "load_routes",
     "local_search",
     "make_state",
     "mat_exchange",
     "mat_intra",
     "mat_reverse",
+    "metric_value",
     "partition_lex",
     "partition_pareto",
+    "prec_ok",
+    "push",
     "python_kernels",
     "rebuild",
     "recreate",
@@ -68,8 +76,8 @@ __all__ = [
     "rng_float",
     "rng_int",
     "route_cost",
+    "save_routes",
     "subset_best",
-    "warmup",
 ]
 
 # Helpers that allocate nothing are compiled without the reference-counting runtime: numba
@@ -77,12 +85,12 @@ __all__ = [
 # made a single move evaluation cost ~100x more than the arithmetic it does.
 
 
-def _jit(f: _F) -> _F:
+def jit(f: _F) -> _F:
     """``numba.njit(cache=True)``, typed for mypy."""
     return cast(_F, njit(cache=True)(f))
 
 
-def _hot(f: _F) -> _F:
+def hot(f: _F) -> _F:
     """``numba.njit(cache=True)`` without the reference-counting runtime (no allocation)."""
     return cast(_F, njit(cache=True, _nrt=False)(f))  # type: ignore[call-overload]
 
@@ -118,7 +126,7 @@ _INV53 = 1.0 / 9007199254740992.0
 # random numbers
 
 
-@_hot
+@hot
 def _rng_next(state: Any) -> Any:
     x = state[0]
     x ^= x << _U13
@@ -128,13 +136,13 @@ def _rng_next(state: Any) -> Any:
     return x
 
 
-@_hot
+@hot
 def rng_float(state: Any) -> float:
     """A uniform float in [0, 1) from the xorshift64 ``state`` (``uint64[1]``, advanced)."""
     return float(_rng_next(state) >> _U11) * _INV53
 
 
-@_hot
+@hot
 def rng_int(state: Any, k: int) -> int:
     """A uniform integer in ``[0, k)`` (``k >= 1``)."""
     return int(rng_float(state) * k)
@@ -144,7 +152,7 @@ def rng_int(state: Any, k: int) -> int:
 # exact search
 
 
-@_jit
+@jit
 def hk_open(start: Any, D: Any, pred: Any) -> Any:
     """Held–Karp for open paths from a fixed start.
 
@@ -189,7 +197,7 @@ def hk_open(start: Any, D: Any, pred: Any) -> Any:
     return dp
 
 
-@_hot
+@hot
 def hk_path(dp: Any, D: Any, n: int, mask: int, end: int, out: Any) -> int:
     """Write the path behind ``dp[mask * n + end]`` into ``out``; return its length.
 
@@ -225,7 +233,7 @@ def hk_path(dp: Any, D: Any, n: int, mask: int, end: int, out: Any) -> int:
     return cnt
 
 
-@_jit
+@jit
 def subset_best(dp: Any, n_sub: int, tail_sub: Any, idle: float, bits: Any, n_full: int) -> Any:
     """Best open path per subset of one robot's goals, indexed by the full goal set.
 
@@ -253,7 +261,7 @@ def subset_best(dp: Any, n_sub: int, tail_sub: Any, idle: float, bits: Any, n_fu
     return out
 
 
-@_jit
+@jit
 def partition_lex(F: Any, T: Any, mode: int) -> Any:
     """Best split of all goals among the robots, lexicographic.
 
@@ -316,7 +324,7 @@ def partition_lex(F: Any, T: Any, mode: int) -> Any:
     return gM[full], gS[full], choice
 
 
-@_hot
+@hot
 def _pareto_sweep(
     cm: Any,
     cs: Any,
@@ -371,7 +379,7 @@ def _pareto_sweep(
     return at
 
 
-@_jit
+@jit
 def _grow_f(a: Any, used: int, cap: int) -> Any:
     b = np.empty(cap)
     for t in range(used):
@@ -379,7 +387,7 @@ def _grow_f(a: Any, used: int, cap: int) -> Any:
     return b
 
 
-@_jit
+@jit
 def _grow_i(a: Any, used: int, cap: int) -> Any:
     b = np.empty(cap, np.int64)
     for t in range(used):
@@ -387,7 +395,7 @@ def _grow_i(a: Any, used: int, cap: int) -> Any:
     return b
 
 
-@_jit
+@jit
 def partition_pareto(F: Any, T: Any, alpha: float, beta: float) -> Any:
     """Best split of all goals among the robots for ``alpha * makespan + beta * sum`` (exact).
 
@@ -503,7 +511,7 @@ def make_state(m: int, n: int) -> tuple[Any, ...]:
     )
 
 
-@_hot
+@hot
 def rebuild(P: Any, S: Any, r: int) -> None:
     """Recompute route ``r``'s prefix sums, cost, finish and goal positions from ``rt``."""
     W, inv_s, t0, _elig, _neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, _fp = P
@@ -530,7 +538,7 @@ def rebuild(P: Any, S: Any, r: int) -> None:
     dirty[r] = 1
 
 
-@_hot
+@hot
 def refresh(P: Any, S: Any) -> None:
     """Recompute the three latest robots and the sum of travel times (O(m))."""
     _W, inv_s, _t0, _elig, _neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, _fp = P
@@ -555,7 +563,7 @@ def refresh(P: Any, S: Any) -> None:
     tot[0] = s
 
 
-@_hot
+@hot
 def energy(P: Any, S: Any) -> float:
     """The current energy ``ea * makespan + eb * sum``."""
     fp = P[12]
@@ -565,15 +573,16 @@ def energy(P: Any, S: Any) -> float:
     return float(fp[0] * F[tp[0]] + fp[1] * tot[0])
 
 
-@_hot
-def _metric(P: Any, S: Any) -> float:
+@hot
+def metric_value(P: Any, S: Any) -> float:
+    """The current metric value ``alpha * makespan + beta * sum`` (the energy's tie-break off)."""
     fp = P[12]
     return float(fp[2] * S[7][S[8][0]] + fp[3] * S[9][0])
 
 
-@_hot
-def _energy2(P: Any, S: Any, a: int, Ca: float, b: int, Cb: float) -> float:
-    # energy after routes a (and b, if b >= 0) get costs Ca, Cb; O(1)
+@hot
+def energy_after(P: Any, S: Any, a: int, Ca: float, b: int, Cb: float) -> float:
+    """The energy once route ``a`` costs ``Ca`` (and ``b``, if ``b >= 0``, ``Cb``); O(1)."""
     inv_s = P[1]
     t0 = P[2]
     fp = P[12]
@@ -598,7 +607,7 @@ def _energy2(P: Any, S: Any, a: int, Ca: float, b: int, Cb: float) -> float:
     return float(fp[0] * M + fp[1] * s)
 
 
-@_hot
+@hot
 def route_cost(P: Any, seq: Any, L: int) -> float:
     """Cost of the route ``seq[:L]`` (start node first, end node last), summed leg by leg."""
     W = P[0]
@@ -612,7 +621,7 @@ def route_cost(P: Any, seq: Any, L: int) -> float:
 # move evaluation (O(1)) and materialization (O(L))
 
 
-@_hot
+@hot
 def _seg(P: Any, S: Any, r: int, i: int, j: int, rev: int) -> float:
     fw = S[4]
     if rev != 0 and P[11][3] == 0:
@@ -621,7 +630,7 @@ def _seg(P: Any, S: Any, r: int, i: int, j: int, rev: int) -> float:
     return float(fw[r, j] - fw[r, i])
 
 
-@_hot
+@hot
 def _repl(
     P: Any, S: Any, r: int, i: int, j: int, x0: int, x1: int, cx: float, empty: bool
 ) -> float:
@@ -640,14 +649,14 @@ def _repl(
     return float(c)
 
 
-@_hot
+@hot
 def ev_reverse(P: Any, S: Any, r: int, i: int, j: int) -> float:
     """New cost of route ``r`` after reversing positions ``i..j`` (``1 <= i < j <= ln-2``)."""
     rt = S[0]
     return _repl(P, S, r, i, j, rt[r, j], rt[r, i], _seg(P, S, r, i, j, 1), False)
 
 
-@_hot
+@hot
 def ev_intra(P: Any, S: Any, r: int, i: int, j: int, p: int, rev: int) -> float:
     """New cost of route ``r`` after moving positions ``i..j`` to just after position ``p``.
 
@@ -686,7 +695,7 @@ def ev_intra(P: Any, S: Any, r: int, i: int, j: int, p: int, rev: int) -> float:
     )
 
 
-@_hot
+@hot
 def ev_exchange(
     P: Any, S: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int, rev1: int, rev2: int
 ) -> Any:
@@ -720,7 +729,7 @@ def ev_exchange(
     return Ca, Cb
 
 
-@_hot
+@hot
 def mat_reverse(S: Any, r: int, i: int, j: int, buf: Any) -> int:
     """Write route ``r`` with ``i..j`` reversed into ``buf``; return its length."""
     rt = S[0]
@@ -732,7 +741,7 @@ def mat_reverse(S: Any, r: int, i: int, j: int, buf: Any) -> int:
     return int(L)
 
 
-@_hot
+@hot
 def mat_intra(S: Any, r: int, i: int, j: int, p: int, rev: int, buf: Any) -> int:
     """Write route ``r`` with ``i..j`` moved after ``p`` (reversed if ``rev``) into ``buf``."""
     rt = S[0]
@@ -750,7 +759,7 @@ def mat_intra(S: Any, r: int, i: int, j: int, p: int, rev: int, buf: Any) -> int
     return int(L)
 
 
-@_hot
+@hot
 def _mat_repl(
     S: Any, r: int, i: int, j: int, src: int, si: int, sj: int, rev: int, buf: Any
 ) -> int:
@@ -769,7 +778,7 @@ def _mat_repl(
     return at
 
 
-@_hot
+@hot
 def mat_exchange(
     S: Any,
     a: int,
@@ -789,7 +798,7 @@ def mat_exchange(
     return La, Lb
 
 
-@_hot
+@hot
 def _commit(P: Any, S: Any, r: int, buf: Any, L: int) -> None:
     rt = S[0]
     for t in range(L):
@@ -798,7 +807,7 @@ def _commit(P: Any, S: Any, r: int, buf: Any, L: int) -> None:
     rebuild(P, S, r)
 
 
-@_hot
+@hot
 def _elig_ok(P: Any, S: Any, a: int, i: int, j: int, b: int) -> bool:
     # may robot b take the goals rt[a, i..j]?
     if P[11][4]:
@@ -811,9 +820,9 @@ def _elig_ok(P: Any, S: Any, a: int, i: int, j: int, b: int) -> bool:
     return True
 
 
-@_hot
-def _prec_ok(P: Any, buf: Any, L: int, posb: Any) -> bool:
-    # does the single route buf[:L] respect every precedence?
+@hot
+def prec_ok(P: Any, buf: Any, L: int, posb: Any) -> bool:
+    """Whether the single route ``buf[:L]`` respects every precedence (``posb``: scratch)."""
     pp = P[7]
     pl = P[8]
     for t in range(1, L - 1):
@@ -830,9 +839,9 @@ def _prec_ok(P: Any, buf: Any, L: int, posb: Any) -> bool:
 # local search
 
 
-@_hot
-def _push(u: int, qa: Any, qin: Any, qs: Any) -> None:
-    # qs = [head, count]; circular queue of goals
+@hot
+def push(u: int, qa: Any, qin: Any, qs: Any) -> None:
+    """Queue goal ``u`` for the local search (circular queue ``qa``, ``qs = [head, count]``)."""
     if qin[u]:
         return
     n = qa.shape[0]
@@ -841,7 +850,7 @@ def _push(u: int, qa: Any, qin: Any, qs: Any) -> None:
     qin[u] = 1
 
 
-@_hot
+@hot
 def _push_around(P: Any, S: Any, r: int, t: int, qa: Any, qin: Any, qs: Any) -> None:
     # push the goals at positions t-1, t, t+1 of route r (if goals)
     n = P[11][0]
@@ -851,10 +860,10 @@ def _push_around(P: Any, S: Any, r: int, t: int, qa: Any, qin: Any, qs: Any) -> 
         if 0 <= q < L:
             x = rt[r, q]
             if x < n:
-                _push(x, qa, qin, qs)
+                push(x, qa, qin, qs)
 
 
-@_hot
+@hot
 def _apply(
     P: Any,
     S: Any,
@@ -875,7 +884,7 @@ def _apply(
     j1 = mv[3]
     if typ == 0:
         L = mat_reverse(S, a, i1, j1, buf1)
-        if check_prec and not _prec_ok(P, buf1, L, posb):
+        if check_prec and not prec_ok(P, buf1, L, posb):
             return False
         _commit(P, S, a, buf1, L)
         _push_around(P, S, a, i1, qa, qin, qs)
@@ -883,7 +892,7 @@ def _apply(
     elif typ == 1:
         p = mv[7]
         L = mat_intra(S, a, i1, j1, p, mv[8], buf1)
-        if check_prec and not _prec_ok(P, buf1, L, posb):
+        if check_prec and not prec_ok(P, buf1, L, posb):
             return False
         _commit(P, S, a, buf1, L)
         for t in (i1, j1, p):
@@ -910,7 +919,7 @@ def _apply(
     return True
 
 
-@_hot
+@hot
 def _prec_move_ok(P: Any, S: Any, typ: int, i: int, j: int, p: int, rev: int) -> bool:
     # single route: does reversing i..j (typ 0) or moving i..j after p (typ 1, reversed if rev)
     # keep every precedence? O(piece length x degree), no materialization.
@@ -940,7 +949,7 @@ def _prec_move_ok(P: Any, S: Any, typ: int, i: int, j: int, p: int, rev: int) ->
     return ok
 
 
-@_hot
+@hot
 def _cand(
     P: Any,
     S: Any,
@@ -971,7 +980,7 @@ def _cand(
         mv[8] = x8
 
 
-@_hot
+@hot
 def _price(
     P: Any,
     S: Any,
@@ -1027,11 +1036,11 @@ def _price(
                 kind = 2
                 bb = b
                 Ca, Cb = ev_exchange(P, S, a, i1, j1, b, i2, j2, x7, x8)
-            E = _energy2(P, S, a, Ca, bb, Cb)
+            E = energy_after(P, S, a, Ca, bb, Cb)
             _cand(P, S, best, mv, E, kind, a, i1, j1, bb, i2, j2, x7, x8)
 
 
-@_hot
+@hot
 def _add(cb: Any, cnt: int, typ: int, a: int, i1: int, j1: int, b: int, i2: int, j2: int) -> int:
     cb[cnt, 0] = typ
     cb[cnt, 1] = a
@@ -1043,7 +1052,7 @@ def _add(cb: Any, cnt: int, typ: int, a: int, i1: int, j1: int, b: int, i2: int,
     return cnt + 1
 
 
-@_hot
+@hot
 def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any, cb: Any) -> None:
     # scan the granular neighbourhood of goal u; best[0] holds the energy to beat. The
     # candidate moves are listed in cb first (typ 0 reverse a[i1..j1]; 1 move a[i1..j1] after
@@ -1129,7 +1138,7 @@ def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any, cb: Any) -> None:
         _price(P, S, best, mv, cb[q, 0], cb[q, 1], cb[q, 2], cb[q, 3], cb[q, 4], cb[q, 5], cb[q, 6])
 
 
-@_hot
+@hot
 def _ls_core(
     P: Any,
     S: Any,
@@ -1164,11 +1173,11 @@ def _ls_core(
             mv[10] = rt[mv[1], mv[3]]
             if _apply(P, S, mv, buf1, buf2, posb, check_prec, qa, qin, qs):
                 moves += 1
-                _push(u, qa, qin, qs)
+                push(u, qa, qin, qs)
     return moves
 
 
-@_jit
+@jit
 def local_search(
     P: Any, S: Any, qa: Any, qin: Any, qs: Any, buf1: Any, buf2: Any, posb: Any, max_moves: int
 ) -> int:
@@ -1188,7 +1197,7 @@ def local_search(
     if ip[6] != 0:
         while total < max_moves:
             for u in range(n):
-                _push(u, qa, qin, qs)
+                push(u, qa, qin, qs)
             got = _ls_core(P, S, qa, qin, qs, buf1, buf2, posb, max_moves - total, best, mv, cb)
             total += got
             if got == 0:
@@ -1200,7 +1209,7 @@ def local_search(
 # construction, ruin and recreate
 
 
-@_hot
+@hot
 def recreate(
     P: Any, S: Any, rng: Any, rem: Any, cnt: int, blink: float, qa: Any, qin: Any, qs: Any
 ) -> None:
@@ -1247,7 +1256,7 @@ def recreate(
                     a_ = rt[b, p - 1]
                     z = rt[b, p]
                     Cb = C[b] + W[a_, x] + W[x, z] - W[a_, z]
-                    E = _energy2(P, S, b, Cb, -1, 0.0)
+                    E = energy_after(P, S, b, Cb, -1, 0.0)
                     if bestE > E:
                         bestE = E
                         br = b
@@ -1268,7 +1277,7 @@ def recreate(
         _push_around(P, S, br, bp, qa, qin, qs)
 
 
-@_hot
+@hot
 def _ruin(
     P: Any, S: Any, rng: Any, rem: Any, flags: Any, rflag: Any, buf: Any, qmax: int, lmax: int
 ) -> int:
@@ -1331,7 +1340,7 @@ def _ruin(
     return cnt
 
 
-@_hot
+@hot
 def _kick(
     P: Any, S: Any, rng: Any, buf: Any, posb: Any, qa: Any, qin: Any, qs: Any, lmax: int
 ) -> bool:
@@ -1353,7 +1362,7 @@ def _kick(
     if j + l2 - 1 > L:
         return False
     blen = mat_intra(S, r, j, j + l2 - 1, i - 1, 0, buf)
-    if P[11][5] != 0 and not _prec_ok(P, buf, blen, posb):
+    if P[11][5] != 0 and not prec_ok(P, buf, blen, posb):
         return False
     _commit(P, S, r, buf, blen)
     refresh(P, S)
@@ -1363,8 +1372,9 @@ def _kick(
     return True
 
 
-@_hot
-def _save(S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
+@hot
+def save_routes(S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
+    """Copy the routes (all, or those changed since the last save) into ``rtc``, ``lnc``."""
     rt, ln, dirty = S[0], S[1], S[10]
     m = ln.shape[0]
     for r in range(m):
@@ -1376,8 +1386,9 @@ def _save(S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
         dirty[r] = 0
 
 
-@_hot
-def _load(P: Any, S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
+@hot
+def load_routes(P: Any, S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
+    """Restore the routes saved in ``rtc``, ``lnc`` (all, or the changed ones) and rebuild."""
     rt, ln, dirty = S[0], S[1], S[10]
     m = ln.shape[0]
     for r in range(m):
@@ -1391,15 +1402,16 @@ def _load(P: Any, S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
     refresh(P, S)
 
 
-@_hot
-def _better(v: float, e: float, bv: float, be: float, tol: float) -> bool:
+@hot
+def better(v: float, e: float, bv: float, be: float, tol: float) -> bool:
+    """Whether value ``v`` (energy ``e``) beats ``bv`` (``be``) beyond the relative ``tol``."""
     s = tol * (1.0 + abs(bv))
     if v < bv - s:
         return True
     return v <= bv + s and e < be - tol * (1.0 + abs(be))
 
 
-@_jit
+@jit
 def ils_run(
     P: Any,
     S: Any,
@@ -1458,26 +1470,26 @@ def ils_run(
         dE = E - vals[0]
         if dE < 0.0 or (T > 0.0 and rng_float(rng) < np.exp(-dE / T)):
             vals[0] = E
-            _save(S, rtc, lnc, False)
-            V = _metric(P, S)
-            if _better(V, E, vals[1], vals[2], tol):
+            save_routes(S, rtc, lnc, False)
+            V = metric_value(P, S)
+            if better(V, E, vals[1], vals[2], tol):
                 vals[1] = V
                 vals[2] = E
                 vals[3] = 0.0
-                _save(S, rtb, lnb, True)
+                save_routes(S, rtb, lnb, True)
                 improved += 1
         else:
-            _load(P, S, rtc, lnc, False)
+            load_routes(P, S, rtc, lnc, False)
         vals[3] += 1.0
         if vals[4] > 0 and vals[3] > 0 and vals[3] % vals[4] == 0:
             # stagnation: go back to the best
-            _load(P, S, rtb, lnb, True)
-            _save(S, rtc, lnc, True)
+            load_routes(P, S, rtb, lnb, True)
+            save_routes(S, rtc, lnc, True)
             vals[0] = energy(P, S)
     return improved
 
 
-@_jit
+@jit
 def anneal_run(
     P: Any,
     S: Any,
@@ -1551,7 +1563,7 @@ def anneal_run(
                 else:
                     si, sj = k + 1, i
                 if sj > si:
-                    Enew = _energy2(P, S, a, ev_reverse(P, S, a, si, sj), -1, 0.0)
+                    Enew = energy_after(P, S, a, ev_reverse(P, S, a, si, sj), -1, 0.0)
                     mv[0] = 0
                     mv[1] = a
                     mv[2] = si
@@ -1564,7 +1576,7 @@ def anneal_run(
                     sj = la
                 p = k if typ == 2 else k - 1
                 if not (p < 0 or p > la or (si - 1 <= p <= sj)):
-                    Enew = _energy2(P, S, a, ev_intra(P, S, a, si, sj, p, rev), -1, 0.0)
+                    Enew = energy_after(P, S, a, ev_intra(P, S, a, si, sj, p, rev), -1, 0.0)
                     mv[0] = 1
                     mv[1] = a
                     mv[2] = si
@@ -1598,7 +1610,7 @@ def anneal_run(
                 rev2 = 0
             if _elig_ok(P, S, a, si, sj, b) and (j2 < i2 or _elig_ok(P, S, b, i2, j2, a)):
                 Ca, Cb = ev_exchange(P, S, a, si, sj, b, i2, j2, rev, rev2)
-                Enew = _energy2(P, S, a, Ca, b, Cb)
+                Enew = energy_after(P, S, a, Ca, b, Cb)
                 mv[0] = 2
                 mv[1] = a
                 mv[2] = si
@@ -1621,18 +1633,18 @@ def anneal_run(
             qs[0] = 0
             qs[1] = 0
             E0 = energy(P, S)
-            V = _metric(P, S)
-            if _better(V, E0, vals[1], vals[2], tol):
+            V = metric_value(P, S)
+            if better(V, E0, vals[1], vals[2], tol):
                 vals[1] = V
                 vals[2] = E0
-                _save(S, rtb, lnb, True)
+                save_routes(S, rtb, lnb, True)
                 improved += 1
     vals[0] = E0
     return improved
 
 
 # ---------------------------------------------------------------------------------------------
-# the plain-Python twin, and warm-up
+# the plain-Python twin
 
 
 def python_kernels() -> types.ModuleType:
@@ -1659,45 +1671,3 @@ def python_kernels() -> types.ModuleType:
     exec(code, mod.__dict__)
     sys.modules[name] = mod
     return mod
-
-
-def warmup() -> None:
-    """Compile (or load from numba's cache) every kernel, on a tiny instance.
-
-    Processes that warm up at the same time (parallel test workers, several planners) take
-    turns through a lock file in the grammps cache directory, so the kernels are compiled
-    once and the others load them from numba's cache instead of compiling them again.
-    """
-    from grammps.planner.calibrate import cache_dir  # local: calibrate imports this module
-    from grammps.planner.mtsp import solve_mtsp
-
-    def run() -> None:
-        rng = np.random.default_rng(0)
-        pts = rng.random((7, 2))
-        D = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
-        for method in ("exact", "ils", "anneal"):
-            for alpha, beta in ((1.0, 0.0), (1.0, 1.0)):
-                solve_mtsp(
-                    D[:2, 2:],
-                    D[2:, 2:],
-                    method=method,
-                    alpha=alpha,
-                    beta=beta,
-                    max_iterations=3,
-                )
-
-    try:
-        import fcntl
-
-        d = cache_dir()
-        d.mkdir(parents=True, exist_ok=True)
-        fh = (d / "kernels.lock").open("a")
-    except (ImportError, OSError):
-        run()  # no POSIX locks, or no writable cache directory: just compile
-        return
-    with fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            run()
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)

@@ -57,7 +57,7 @@ from typing import Any
 
 import numpy as np
 
-from grammps.planner._kernels import _hot, _jit, rng_float, rng_int
+from grammps.planner._kernels import hot, jit, rng_float, rng_int
 
 __all__ = [
     "C_COST",
@@ -147,7 +147,7 @@ def make_state(m: int, V: int, B: int, kn: int) -> tuple[Any, ...]:
 # legs, routes, the timeline
 
 
-@_hot
+@hot
 def _leg(P: Any, r: int, x: int, y: int) -> float:
     # cost of robot r's leg from visit x (-1: its entry position) to visit y
     vg = P[2]
@@ -160,7 +160,7 @@ def _leg(P: Any, r: int, x: int, y: int) -> float:
     return float(P[0][gx, gy])
 
 
-@_hot
+@hot
 def route_cost(P: Any, r: int, seq: Any, L: int) -> float:
     """Driving cost of robot ``r`` along visits ``seq[:L]`` (NaN when a leg is not known)."""
     c = 0.0
@@ -172,7 +172,7 @@ def route_cost(P: Any, r: int, seq: Any, L: int) -> float:
     return c
 
 
-@_hot
+@hot
 def _commit(P: Any, S: Any, r: int, seq: Any, L: int) -> None:
     rt = S[_RT]
     rof = S[_ROF]
@@ -186,7 +186,7 @@ def _commit(P: Any, S: Any, r: int, seq: Any, L: int) -> None:
     S[_DC][r] = route_cost(P, r, rt[r], L)
 
 
-@_hot
+@hot
 def _backup(S: Any, a: int, b: int) -> None:
     rt, ln, bak, bki, bkf, dc = S[_RT], S[_LN], S[_BAK], S[_BKI], S[_BKF], S[_DC]
     bki[0] = a
@@ -202,7 +202,7 @@ def _backup(S: Any, a: int, b: int) -> None:
         bkf[1] = dc[b]
 
 
-@_hot
+@hot
 def _restore(S: Any) -> None:
     rt, ln, rof, pof, bak, bki, bkf, dc = (
         S[_RT], S[_LN], S[_ROF], S[_POF], S[_BAK], S[_BKI], S[_BKF], S[_DC]
@@ -221,12 +221,12 @@ def _restore(S: Any) -> None:
         dc[r] = bkf[k]
 
 
-@_hot
+@hot
 def _present(S: Any, x: int, V: int) -> bool:
     return x >= V or (S[_ACT][x] != 0 and S[_ROF][x] >= 0)
 
 
-@_hot
+@hot
 def evaluate(P: Any, S: Any) -> float:
     """The timeline of the current routes: writes ``comp`` and ``cur``; returns the energy.
 
@@ -317,7 +317,7 @@ def evaluate(P: Any, S: Any) -> float:
     return float(E)
 
 
-@_hot
+@hot
 def _bound(P: Any, S: Any, a: int, ca: float, b: int, cb: float) -> float:
     # energy bound when routes a (and b >= 0) drive ca (cb): each robot finishes no earlier
     # than its entry clock plus its driving time; the travel is exact
@@ -339,7 +339,7 @@ def _bound(P: Any, S: Any, a: int, ca: float, b: int, cb: float) -> float:
     return float(fp[F_EA] * M + fp[F_EB] * tr)
 
 
-@_hot
+@hot
 def _attempt(P: Any, S: Any, a: int, La: int, b: int, Lb: int, thr: float) -> bool:
     # apply buf rows to routes a (and b), keep them when the energy falls below thr
     cur = S[_CUR]
@@ -364,7 +364,7 @@ def _attempt(P: Any, S: Any, a: int, La: int, b: int, Lb: int, thr: float) -> bo
 # moves (materialized into S[_BUF] rows; priced by a bound first)
 
 
-@_hot
+@hot
 def _mat_remove(S: Any, a: int, i: int, L: int, out: Any) -> int:
     rt = S[_RT]
     at = 0
@@ -376,7 +376,7 @@ def _mat_remove(S: Any, a: int, i: int, L: int, out: Any) -> int:
     return at
 
 
-@_hot
+@hot
 def _mat_insert(S: Any, b: int, p: int, a: int, i: int, L: int, rev: int, out: Any) -> int:
     # route b with rt[a, i..i+L-1] (reversed if rev) inserted before position p
     rt = S[_RT]
@@ -393,7 +393,7 @@ def _mat_insert(S: Any, b: int, p: int, a: int, i: int, L: int, rev: int, out: A
     return at
 
 
-@_hot
+@hot
 def _mat_move(S: Any, a: int, i: int, L: int, p: int, rev: int, out: Any) -> int:
     # route a with rt[a, i..i+L-1] moved before (original) position p, outside the piece
     rt = S[_RT]
@@ -410,7 +410,7 @@ def _mat_move(S: Any, a: int, i: int, L: int, p: int, rev: int, out: Any) -> int
     return at
 
 
-@_hot
+@hot
 def _inner(P: Any, S: Any, a: int, i: int, L: int, rev: int) -> float:
     rt = S[_RT]
     c = 0.0
@@ -422,7 +422,7 @@ def _inner(P: Any, S: Any, a: int, i: int, L: int, rev: int) -> float:
     return c
 
 
-@_hot
+@hot
 def _relocate(P: Any, S: Any, a: int, i: int, L: int, rev: int, b: int, p: int, thr: float) -> bool:
     """Move rt[a, i..i+L-1] (reversed if rev) before position p of route b."""
     rt, ln, dc, buf = S[_RT], S[_LN], S[_DC], S[_BUF]
@@ -453,7 +453,7 @@ def _relocate(P: Any, S: Any, a: int, i: int, L: int, rev: int, b: int, p: int, 
     return _attempt(P, S, a, La, -1, 0, thr)
 
 
-@_hot
+@hot
 def _swap(P: Any, S: Any, a: int, i: int, b: int, j: int, thr: float) -> bool:
     rt, ln, dc, buf = S[_RT], S[_LN], S[_DC], S[_BUF]
     u = rt[a, i]
@@ -488,7 +488,7 @@ def _swap(P: Any, S: Any, a: int, i: int, b: int, j: int, thr: float) -> bool:
     return _attempt(P, S, a, ln[a], -1, 0, thr)
 
 
-@_hot
+@hot
 def _reverse(P: Any, S: Any, a: int, lo: int, hi: int, thr: float) -> bool:
     rt, ln, buf = S[_RT], S[_LN], S[_BUF]
     for t in range(ln[a]):
@@ -501,13 +501,13 @@ def _reverse(P: Any, S: Any, a: int, lo: int, hi: int, thr: float) -> bool:
     return _attempt(P, S, a, ln[a], -1, 0, thr)
 
 
-@_hot
+@hot
 def _threshold(P: Any, S: Any) -> float:
     E0 = S[_CUR][C_ENERGY]
     return float(E0 - P[12][F_TOL] * (1.0 + abs(E0)))
 
 
-@_hot
+@hot
 def _improve(P: Any, S: Any, u: int) -> int:
     # the first improving move of visit u; returns the other visit involved (u itself for a
     # move to the front of a route), -1 when none improves
@@ -555,7 +555,7 @@ def _improve(P: Any, S: Any, u: int) -> int:
     return -1
 
 
-@_hot
+@hot
 def _push(u: int, qa: Any, qin: Any, qs: Any) -> None:
     # qs = [head, count]; a circular queue of visits
     if qin[u]:
@@ -566,7 +566,7 @@ def _push(u: int, qa: Any, qin: Any, qs: Any) -> None:
     qin[u] = 1
 
 
-@_hot
+@hot
 def _push_near(S: Any, x: int, qa: Any, qin: Any, qs: Any) -> None:
     # x and its route neighbours
     r = S[_ROF][x]
@@ -578,7 +578,7 @@ def _push_near(S: Any, x: int, qa: Any, qin: Any, qs: Any) -> None:
             _push(S[_RT][r, q], qa, qin, qs)
 
 
-@_hot
+@hot
 def local_search(P: Any, S: Any, qa: Any, qin: Any, qs: Any, max_moves: int, sweep: bool) -> int:
     """First-improvement local search from the queued visits; returns the moves made.
 
@@ -625,7 +625,7 @@ def local_search(P: Any, S: Any, qa: Any, qin: Any, qs: Any, max_moves: int, swe
 # removal, insertion, ruin and recreate
 
 
-@_hot
+@hot
 def remove(P: Any, S: Any, rem: Any, cnt: int) -> None:
     """Take the visits ``rem[:cnt]`` off their routes (``evaluate`` afterwards)."""
     rt, ln, rof, pof, flags, rflag, buf = (
@@ -654,7 +654,7 @@ def remove(P: Any, S: Any, rem: Any, cnt: int) -> None:
         pof[x] = -1
 
 
-@_hot
+@hot
 def _place(P: Any, S: Any, x: int, b: int, p: int) -> None:
     buf = S[_BUF]
     rt = S[_RT]
@@ -670,7 +670,7 @@ def _place(P: Any, S: Any, x: int, b: int, p: int) -> None:
     _commit(P, S, b, buf[0], at)
 
 
-@_hot
+@hot
 def _try_place(P: Any, S: Any, x: int, b: int, p: int) -> float:
     # energy with x inserted before position p of route b (the state is left unchanged)
     _backup(S, b, -1)
@@ -682,7 +682,7 @@ def _try_place(P: Any, S: Any, x: int, b: int, p: int) -> float:
     return E
 
 
-@_hot
+@hot
 def _insert_bound(P: Any, S: Any, x: int, b: int, p: int) -> float:
     rt, ln, dc = S[_RT], S[_LN], S[_DC]
     pb = rt[b, p - 1] if p > 0 else -1
@@ -694,7 +694,7 @@ def _insert_bound(P: Any, S: Any, x: int, b: int, p: int) -> float:
     return lb if lb == lb else np.inf
 
 
-@_hot
+@hot
 def insert(
     P: Any, S: Any, rng: Any, rem: Any, cnt: int, blink: float, qa: Any, qin: Any, qs: Any
 ) -> bool:
@@ -784,7 +784,7 @@ def insert(
     return ok
 
 
-@_hot
+@hot
 def ruin(P: Any, S: Any, rng: Any, rem: Any, qmax: int) -> int:
     """Take strings of visits around a random routed visit off the routes; return how many.
 
@@ -847,7 +847,7 @@ def ruin(P: Any, S: Any, rng: Any, rem: Any, qmax: int) -> int:
     return cnt
 
 
-@_hot
+@hot
 def save_routes(S: Any, rt2: Any, ln2: Any) -> None:
     """Copy the routes into ``rt2``, ``ln2``."""
     rt, ln = S[_RT], S[_LN]
@@ -857,7 +857,7 @@ def save_routes(S: Any, rt2: Any, ln2: Any) -> None:
         ln2[r] = ln[r]
 
 
-@_hot
+@hot
 def load_routes(P: Any, S: Any, rt2: Any, ln2: Any) -> float:
     """Set the routes from ``rt2``, ``ln2`` (the active set unchanged); returns the energy."""
     rof, pof = S[_ROF], S[_POF]
@@ -869,7 +869,7 @@ def load_routes(P: Any, S: Any, rt2: Any, ln2: Any) -> float:
     return evaluate(P, S)
 
 
-@_jit
+@jit
 def ils_run(
     P: Any,
     S: Any,

@@ -393,10 +393,10 @@ def calibrate(*, save: bool = True, budget: float = 1.5) -> Calibration:
     budget
         Rough wall-time budget in seconds for the measurements (compilation excluded).
     """
-    from grammps.planner.mtsp import solve_mtsp
+    from grammps.planner.mtsp import solve_mtsp, warmup
     from grammps.planner.tsp import solve_tsp
 
-    K.warmup()
+    warmup()
     meas: list[tuple[str, int, int, float]] = []
 
     def sweep(kind: str, m: int, sizes: range | tuple[int, ...], share: float, f: Any) -> None:

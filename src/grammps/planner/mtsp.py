@@ -63,6 +63,7 @@ __all__ = [
     "lower_bound",
     "solve_mtsp",
     "solve_mtsp_closed",
+    "warmup",
 ]
 
 Method = Literal["auto", "exact", "heuristic", "ils", "anneal"]
@@ -774,7 +775,7 @@ def _heuristic(
     if warm_start is not None and P[11][5]:
         # a warm start that breaks a precedence is rebuilt from scratch
         seq = S[0][0, : S[1][0]].copy()
-        if not kern._prec_ok(P, seq, int(S[1][0]), posb):
+        if not kern.prec_ok(P, seq, int(S[1][0]), posb):
             S = kern.make_state(m, n)
             missing = list(range(n))
     for r in range(m):
@@ -784,14 +785,14 @@ def _heuristic(
         rem = np.array(missing, np.int64)
         kern.recreate(P, S, rng, rem, rem.size, 0.0, qa, qin, qs)
     for u in range(n):
-        kern._push(u, qa, qin, qs)
+        kern.push(u, qa, qin, qs)
     big_moves = 50 * (n + 10)
     kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
     rtc, lnc = S[0].copy(), S[1].copy()
     rtb, lnb = S[0].copy(), S[1].copy()
     S[10][:] = 0
     E = float(kern.energy(P, S))
-    V = float(kern._metric(P, S))
+    V = float(kern.metric_value(P, S))
     restart = params.restart_after if params.restart_after is not None else 20 * n + 200
     vals = np.array([E, V, E, 0.0, float(restart)])
     max_it = params.max_iterations
@@ -872,27 +873,27 @@ def _heuristic(
             best_seen = float(vals[1])
             improved_at = time.perf_counter() - t_begin
     # polish the best with a final local search (annealing ends wherever it cooled)
-    kern._load(P, S, rtb, lnb, True)
+    kern.load_routes(P, S, rtb, lnb, True)
     if method == "anneal":
         for u in range(n):
-            kern._push(u, qa, qin, qs)
+            kern.push(u, qa, qin, qs)
         kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
-        if not kern._better(kern._metric(P, S), kern.energy(P, S), vals[1], vals[2], 1e-12):
-            kern._load(P, S, rtb, lnb, True)
+        if not kern.better(kern.metric_value(P, S), kern.energy(P, S), vals[1], vals[2], 1e-12):
+            kern.load_routes(P, S, rtb, lnb, True)
     fp = P[12]
     if pb.metric.beta == 0 and fp[1] > 0 and n > 1:
         # a pure makespan: the energy's share of the travel can keep a route a hair longer
         # than needed to save travel elsewhere; a last local search on the makespan alone
         # (the travel at 1e-9 of its weight) takes those moves
-        best_v = float(kern._metric(P, S))
+        best_v = float(kern.metric_value(P, S))
         eb = fp[1]
         fp[1] = fp[0] * 1e-9
         for u in range(n):
-            kern._push(u, qa, qin, qs)
+            kern.push(u, qa, qin, qs)
         kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
         fp[1] = eb
-        if not kern._metric(P, S) < best_v - 1e-12 * (1.0 + abs(best_v)):
-            kern._load(P, S, rtb, lnb, True)
+        if not kern.metric_value(P, S) < best_v - 1e-12 * (1.0 + abs(best_v)):
+            kern.load_routes(P, S, rtb, lnb, True)
     rt, ln = S[0], S[1]
     routes = [[int(x) for x in rt[r, 1 : ln[r] - 1]] for r in range(m)]
     return routes, it
@@ -1169,3 +1170,44 @@ def _relabel(sol: Solution, goals: npt.NDArray[np.int64]) -> Solution:
         seconds=sol.seconds,
         by_end=by_end,
     )
+
+
+def warmup() -> None:
+    """Compile (or load from numba's cache) every TSP / MTSP kernel, on a tiny instance.
+
+    Processes that warm up at the same time (parallel test workers, several planners) take
+    turns through a lock file in the grammps cache directory, so the kernels are compiled
+    once and the others load them from numba's cache instead of compiling them again.
+    """
+    from grammps.planner.calibrate import cache_dir  # local: calibrate imports this module
+
+    def run() -> None:
+        rng = np.random.default_rng(0)
+        pts = rng.random((7, 2))
+        D = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
+        for method in ("exact", "ils", "anneal"):
+            for alpha, beta in ((1.0, 0.0), (1.0, 1.0)):
+                solve_mtsp(
+                    D[:2, 2:],
+                    D[2:, 2:],
+                    method=method,
+                    alpha=alpha,
+                    beta=beta,
+                    max_iterations=3,
+                )
+
+    try:
+        import fcntl
+
+        d = cache_dir()
+        d.mkdir(parents=True, exist_ok=True)
+        fh = (d / "kernels.lock").open("a")
+    except (ImportError, OSError):
+        run()  # no POSIX locks, or no writable cache directory: just compile
+        return
+    with fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            run()
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)

@@ -48,9 +48,9 @@ from grammps.mission.ast import Mission
 from grammps.mission.compile import compile_mission
 from grammps.mission.metric import INF, Metric, TravelCosts
 from grammps.mission.plannable import Component, PAnd, Plannable, PNode, POr, PThen, SlotRef
-from grammps.planner import _kernels, improve, whole
 from grammps.planner import components as comp_solvers
 from grammps.planner import gtsp as choice_solvers
+from grammps.planner import improve, mtsp, whole
 from grammps.planner.calibrate import Calibration, CalibrationSpec, check_spec, get_calibration
 from grammps.planner.flat import (
     CostRangeError,
@@ -891,7 +891,7 @@ class MissionPlanner:
         t0 = time.perf_counter()
         live = self._live(self.plannable.root)
         if live is not None and not self._warm and _needs_kernels(live):
-            _kernels.warmup()  # numba compiles or loads the kernels: not plan time
+            mtsp.warmup()  # numba compiles or loads the kernels: not plan time
             self._warm = True
             t0 = time.perf_counter()
         if live is not None and not self._warm_whole and self._couples(live):

@@ -29,9 +29,9 @@ import numpy as np
 import numpy.typing as npt
 
 from grammps.mission.metric import Metric
-from grammps.planner import _kernels
 from grammps.planner import _whole_kernels as K
 from grammps.planner.mtsp import ILS_SUM_WEIGHT, _seed_state
+from grammps.planner.mtsp import warmup as mtsp_warmup
 
 __all__ = ["WholeModel", "WholeParams", "WholeSearch"]
 
@@ -406,7 +406,7 @@ def _temp(T0: float, T1: float, p: float) -> float:
 
 def warmup() -> None:
     """Compile (or load from numba's cache) the whole-search kernels on a tiny instance."""
-    _kernels.warmup()
+    mtsp_warmup()
     G = np.array([[0.0, 1.0, 2.0], [1.0, 0.0, 1.5], [2.0, 1.5, 0.0]])
     model = WholeModel(
         goal_cost=G,
