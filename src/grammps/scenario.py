@@ -1,6 +1,6 @@
 """Scenario files: robots, goals, the mission, and where the costs come from.
 
-The format is the interfaces spec's (YAML; JSON is valid YAML)::
+The format (docs/interfaces.md, "Scenario file"; YAML, and JSON is valid YAML)::
 
     name: two-robots
     robots:

@@ -57,6 +57,7 @@ def run_block(block: Block, namespace: dict[str, object]) -> None:
         runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
         report: list[str] = []
         runner.run(test, out=report.append, clear_globs=False)
+        namespace.update(test.globs)  # DocTest ran on a copy: later blocks see what it defined
         assert runner.failures == 0, f"{where}: doctest failed\n" + "".join(report)
         return
     code = compile(block.text, where, "exec")
@@ -69,6 +70,17 @@ def test_the_pages_have_python_blocks() -> None:
     text = "\n".join(b.text for b in readme)
     assert "MissionPlanner" in text or "plan_mission" in text
     assert "Simulation" in text or "run_scenario" in text
+
+
+def test_blocks_share_a_namespace() -> None:
+    """A later block, Python or doctest, sees what an earlier one defined."""
+    page = ROOT / "README.md"
+    ns: dict[str, object] = {}
+    run_block(Block(page, 1, "pycon", ">>> x = 2\n"), ns)
+    run_block(Block(page, 2, "python", "y = x + 1\n"), ns)
+    run_block(Block(page, 3, "pycon", ">>> x + y\n5\n"), ns)
+    with pytest.raises(AssertionError, match="doctest failed"):
+        run_block(Block(page, 4, "pycon", ">>> x\n3\n"), ns)
 
 
 def test_fence_parser() -> None:

@@ -29,8 +29,8 @@ except where a robot's own order runs through another robot's visits (then the r
 component gets the implied order, as its Hasse diagram). Every step is linear in the size of
 the mission and of its plannable form.
 
-Every rewrite is an identity of the spec's meaning, so the optimum is preserved; the property
-tests check it against the reference evaluator.
+Every rewrite is an identity of the language's meaning (docs/mission-language.md), so the
+optimum is preserved; the property tests check it against the reference evaluator.
 
 >>> from grammps.mission.ast import And, Goal, Or, Robot, Task
 >>> p = compile_mission(Task(Robot("R1"), And((Goal("G1"), Goal("G2"), Goal("G3")))))

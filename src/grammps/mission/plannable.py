@@ -10,9 +10,10 @@ is visited, except in a ``choose_goal`` component, where exactly one slot is, an
 option a tuple of slot indices; exactly one option of each group is visited (all of its slots),
 the others not at all. A slot is in at most one group; the slots in no group are always visited.
 ``before`` lists precedences between slots of the same component, ``(i, j)``: slot ``i``
-completes before slot ``j`` does (waits included, as in the spec's timeline), whenever both are
-visited. The compiler states precedences minimally (not their transitive closure): a pair
-``(i, j)`` may stand for ``i`` before everything after ``j``.
+completes before slot ``j`` does (waits included, as in the timeline of
+docs/mission-language.md), whenever both are visited. The compiler states precedences
+minimally (not their transitive closure): a pair ``(i, j)`` may stand for ``i`` before
+everything after ``j``.
 
 ===================  =======================================  ================================
 kind                 form                                      slots / before
@@ -37,8 +38,8 @@ whole group: if a slot of one option must precede ``j``, so must a slot of every
 
 The tree: :class:`PAnd` (parts never share a robot), :class:`POr` (one part is chosen),
 :class:`PThen` (every visit of a part completes before any visit of the next). Where the tree
-cannot say an order exactly (the spec's "N shape"), a :class:`PAnd` carries explicit
-:class:`Edge` s between slots of its components.
+cannot say an order exactly (the "N shape" of docs/mission-language.md), a :class:`PAnd`
+carries explicit :class:`Edge` s between slots of its components.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """Reduction of a mission to a tree of ``&``, ``|``, ``->`` over atomic visits ``r(g)``.
 
-The spec's rules, the first that matches applied recursively:
+The language's reduction rules (docs/mission-language.md), the first that matches applied
+recursively:
 
 1. ``(R1 & R2)(G)  ≡  R1(G) & R2(G)``
 2. ``R(G1 & G2)    ≡  R(G1) & R(G2)``

@@ -1,5 +1,5 @@
-"""What a run produces: the summary (the interfaces spec's run summary JSON), the event log, and
-the record the figures are drawn from. Plain data; no plotting here."""
+"""What a run produces: the summary (the run summary JSON of docs/interfaces.md), the event
+log, and the record the figures are drawn from. Plain data; no plotting here."""
 
 from __future__ import annotations
 
