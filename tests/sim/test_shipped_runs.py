@@ -48,7 +48,7 @@ def test_shipped_scenario(name: str) -> None:
     assert needed <= kinds, kinds
     assert s["mission_time"] < sc.sim.max_time
     json.dumps(res.events, allow_nan=False)
-    json.dumps(s, allow_nan=False)
+    json.dumps(dict(s), allow_nan=False)
     # the spec's run summary fields
     for key in (
         "scenario",

@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from grammps.sim.vehicle import Command, Vehicle, VehicleParams, make_arcs
+from grammps.sim.vehicle import Command, VehicleParams, make_arcs, make_vehicle
 
 CAR = VehicleParams("car", 2.0, 4.0, 2.0, turn_radius=5.0, accel=1.0)
 OMNI = VehicleParams("omni", 0.8, 0.8, 1.5, accel=1.5)
 
 
 def test_car_drives_circles_no_tighter_than_its_radius() -> None:
-    v = Vehicle(CAR, 0.0, 0.0, 0.0)
+    v = make_vehicle(CAR, 0.0, 0.0, 0.0)
     v.speed = 2.0
     for _ in range(200):
         v.step(Command(2.0, 10.0), 0.05)  # asks for far too sharp a turn
@@ -24,7 +24,7 @@ def test_car_drives_circles_no_tighter_than_its_radius() -> None:
 
 
 def test_speed_ramps_and_cars_back_up() -> None:
-    v = Vehicle(CAR, 0.0, 0.0, 0.0)
+    v = make_vehicle(CAR, 0.0, 0.0, 0.0)
     v.step(Command(2.0), 1.0)
     assert v.speed == pytest.approx(1.0) and v.x == pytest.approx(0.5)
     for _ in range(4):
@@ -33,7 +33,7 @@ def test_speed_ramps_and_cars_back_up() -> None:
 
 
 def test_omni_drives_any_way_without_turning() -> None:
-    v = Vehicle(OMNI, 0.0, 0.0, 0.3)
+    v = make_vehicle(OMNI, 0.0, 0.0, 0.3)
     v.speed = 1.5
     v.step(Command(1.5, 0.0, math.pi / 2), 1.0)
     assert v.heading == pytest.approx(0.3)
@@ -67,7 +67,7 @@ def test_bad_params() -> None:
 def test_a_step_ramps_the_speed_linearly(params: VehicleParams, v0: float, target: float) -> None:
     """The model the module states: the speed changes by at most ``accel * dt`` and moves
     linearly over the step, so the distance is the mean speed times ``dt``."""
-    v = Vehicle(params, 0.0, 0.0, 0.0)
+    v = make_vehicle(params, 0.0, 0.0, 0.0)
     v.speed = v0
     v.step(Command(target), 0.5)
     assert abs(v.speed - v0) <= params.accel * 0.5 + 1e-12

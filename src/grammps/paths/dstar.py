@@ -28,15 +28,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
 
 from grammps.paths import _kernels as K
 from grammps.paths.grid import Cell, Changes, GridMap
+from grammps.paths.planner import PathPlanner
 
-__all__ = ["DStarLite", "PathPlanner", "PlannerStats"]
+__all__ = ["DStarLite", "PathPlanner", "PlannerStats"]  # PathPlanner: grammps.paths.planner
 
 FArr = npt.NDArray[np.float64]
 IArr = npt.NDArray[np.int64]
@@ -57,32 +57,6 @@ _SearchState = tuple[
 ]  # fmt: skip
 
 
-@runtime_checkable
-class PathPlanner(Protocol):
-    """A path planner to one goal: what the cost provider and the vote vectors use."""
-
-    @property
-    def goal(self) -> Cell:
-        """The goal cell."""
-        ...
-
-    def cost_to_goal(self, cell: Cell) -> float:
-        """Exact cost of the cheapest path from ``cell`` to the goal (``inf``: none)."""
-        ...
-
-    def costs_to_goal(self, cells: npt.ArrayLike) -> FArr:
-        """:meth:`cost_to_goal` of an ``(k, 2)`` array of cells, in one go."""
-        ...
-
-    def path_from(self, cell: Cell) -> list[Cell]:
-        """A cheapest path ``[cell, ..., goal]``, or ``[]`` when there is none."""
-        ...
-
-    def update(self, changes: Changes) -> None:
-        """Take new cell costs into account."""
-        ...
-
-
 @dataclass(frozen=True)
 class PlannerStats:
     """Counters of a :class:`DStarLite` since it was made (all cumulative).
@@ -100,7 +74,8 @@ class PlannerStats:
 
 
 class DStarLite:
-    """D* Lite from one goal over a grid (see the module docstring).
+    """D* Lite from one goal over a grid (see the module docstring): a
+    :class:`~grammps.paths.planner.PathPlanner`.
 
     Parameters
     ----------

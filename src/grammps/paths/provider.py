@@ -1,4 +1,10 @@
-"""Travel costs for the mission planner, from one D* Lite per goal.
+"""Travel costs for the mission planner, from one path planner per goal.
+
+:class:`CostProvider` is the protocol the base station of a simulation asks for costs (the
+mission planner's :class:`grammps.mission.metric.TravelCosts`, plus the path planners behind
+them, kept up to date as the map changes and the robots move); :class:`GridCostProvider` is the
+shipped implementation, over a grid with one :class:`~grammps.paths.planner.PathPlanner` per
+goal made by a :data:`~grammps.paths.planner.PathPlannerFactory` (default: D* Lite).
 
 :class:`GridCostProvider` implements :class:`grammps.mission.metric.TravelCosts` over a grid:
 ``robot_to_goal(r, g)`` is the planner of ``g`` queried at ``r``'s cell, ``goal_to_goal(a, b)``
@@ -31,7 +37,9 @@ unreachable (``inf``).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from functools import partial
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
@@ -39,15 +47,97 @@ import numpy.typing as npt
 from grammps.errors import InputError
 from grammps.paths.dstar import DStarLite
 from grammps.paths.grid import Cell, Changes, GridMap, Point
+from grammps.paths.planner import PathPlanner, PathPlannerFactory
 
-__all__ = ["GridCostProvider"]
+__all__ = ["CostProvider", "CostProviderFactory", "GridCostProvider"]
 
 IArr = npt.NDArray[np.int64]
 FArr = npt.NDArray[np.float64]
 
 
+@runtime_checkable
+class CostProvider(Protocol):
+    """Travel costs between robots and goals on a changing map, and the planners behind them.
+
+    Semantics every implementation keeps (``tests/contracts/test_cost_provider_contract.py``):
+
+    * ``robot_to_goal(r, g)`` is the cost of a cheapest path from the robot's position to the
+      goal, ``goal_to_goal(a, b)`` from goal ``a`` to goal ``b`` (0 when ``a == b``), on the
+      map as changed so far; ``inf`` when nothing connects them. A leg takes
+      ``cost / speed(robot)``.
+    * :meth:`robot_path` is a path of cells from the robot's cell to the goal's costing
+      :meth:`robot_to_goal` (``[]`` when that is ``inf``); :meth:`planner` is the goal's
+      :class:`~grammps.paths.planner.PathPlanner` (read it; change the map through
+      :meth:`apply`).
+    * :attr:`version` increases whenever any cost may have changed (:meth:`apply` of a
+      non-empty change list, a robot or goal moved to another cell), and only then may an
+      answer change; :meth:`settle` computes every cost now so that the queries until the
+      next change are look-ups.
+    * Unknown robot or goal names, positions off the map and speeds that are not positive
+      raise :class:`~grammps.errors.InputError`.
+    """
+
+    @property
+    def version(self) -> int:
+        """Increases whenever any cost may have changed."""
+        ...
+
+    @property
+    def grid(self) -> GridMap:
+        """The map as it stands, changes applied."""
+        ...
+
+    def robot_to_goal(self, robot: str, goal: str) -> float:
+        """Cost from the robot's position to the goal (``inf`` when unreachable)."""
+        ...
+
+    def goal_to_goal(self, a: str, b: str) -> float:
+        """Cost from goal ``a`` to goal ``b`` (0 when ``a == b``)."""
+        ...
+
+    def speed(self, robot: str) -> float:
+        """The robot's speed (cost units per time unit), > 0."""
+        ...
+
+    def planner(self, goal: str) -> PathPlanner:
+        """The path planner of a goal (for votes and paths)."""
+        ...
+
+    def robot_path(self, robot: str, goal: str) -> list[Cell]:
+        """A cheapest path of cells from the robot's cell to the goal's (``[]``: none)."""
+        ...
+
+    def settle(self) -> None:
+        """Compute every cost now."""
+        ...
+
+    def apply(self, changes: Changes) -> None:
+        """Apply a cost change list to the map and every planner."""
+        ...
+
+    def set_robot_position(self, robot: str, xy: Point) -> None:
+        """Move a robot."""
+        ...
+
+    def set_goal_position(self, goal: str, xy: Point) -> None:
+        """Move a goal."""
+        ...
+
+    def set_speed(self, robot: str, speed: float) -> None:
+        """Change a robot's speed."""
+        ...
+
+
+#: makes a cost provider: ``factory(grid, goals, robots, speeds)`` with goal and robot names
+#: mapped to world positions and robot names to speeds (e.g. :class:`GridCostProvider`)
+CostProviderFactory = Callable[
+    [GridMap, Mapping[str, Point], Mapping[str, Point], Mapping[str, float]], CostProvider
+]
+
+
 class GridCostProvider:
-    """Robot-to-goal and goal-to-goal costs on a grid, one :class:`DStarLite` per goal.
+    """Robot-to-goal and goal-to-goal costs on a grid, one path planner per goal: a
+    :class:`CostProvider`.
 
     Parameters
     ----------
@@ -59,8 +149,12 @@ class GridCostProvider:
         Robot name -> world position ``(x, y)``.
     speeds
         Robot name -> speed (``> 0``, cost units per time unit); missing robots get 1.0.
+    planner_factory
+        Makes each goal's path planner, ``planner_factory(grid, goal_cell)`` (default:
+        :class:`~grammps.paths.dstar.DStarLite`, focused).
     full_field
-        Passed to every planner (see :mod:`grammps.paths.dstar`).
+        Passed to every D* Lite of the default factory (see :mod:`grammps.paths.dstar`); with
+        a ``planner_factory`` it must stay ``False``.
     focus_robots
         Point every planner's heuristic at the robots (see above; off by default).
     focus_radius
@@ -78,12 +172,20 @@ class GridCostProvider:
         robots: Mapping[str, Point],
         speeds: Mapping[str, float] | None = None,
         *,
+        planner_factory: PathPlannerFactory | None = None,
         full_field: bool = False,
         focus_robots: bool = False,
         focus_radius: float = 0.0,
     ) -> None:
         if not (math.isfinite(focus_radius) and focus_radius >= 0):
             raise ValueError("focus_radius must be finite and >= 0")
+        if planner_factory is not None and full_field:
+            raise ValueError("full_field applies to the default planners: not with a factory")
+        factory: PathPlannerFactory = (
+            planner_factory
+            if planner_factory is not None
+            else partial(DStarLite, full_field=full_field)
+        )
         self._grid = grid
         self._costs = grid.costs.copy()
         self._focus_robots = bool(focus_robots)
@@ -107,9 +209,8 @@ class GridCostProvider:
             if not (math.isfinite(v) and v > 0):
                 raise InputError(f"robot {name!r}: speed must be a positive number, got {v}")
             self._speeds[name] = float(v)
-        self._planners = {
-            name: DStarLite(grid, cell, full_field=full_field)
-            for name, cell in self._goal_cells.items()
+        self._planners: dict[str, PathPlanner] = {
+            name: factory(grid, cell) for name, cell in self._goal_cells.items()
         }
         self._version = 0
         self._cache: dict[str, dict[Cell, float]] = {}
@@ -163,8 +264,9 @@ class GridCostProvider:
         """The planning map as it stands, changes applied."""
         return GridMap._trusted(self._costs.copy(), self._grid.origin, self._grid.resolution)
 
-    def planner(self, goal: str) -> DStarLite:
-        """The D* Lite of a goal (for votes and paths; change the map through :meth:`apply`)."""
+    def planner(self, goal: str) -> PathPlanner:
+        """The path planner of a goal (for votes and paths; change the map through
+        :meth:`apply`)."""
         self._goal(goal)
         return self._planners[goal]
 

@@ -5,9 +5,10 @@ over the transport and answers with assignments (mission planner) and votes (pat
 
 * Path planner cycle (:meth:`BaseStation.path_tick`): apply the cost change lists that came in,
   vote on each driving robot's arcs for the goal it is sent to, retry visits that had to wait.
-  The path planners are a :class:`grammps.paths.provider.GridCostProvider` (one D* Lite per
-  goal): it gives the mission planner its costs, and its planners give the votes
-  (:func:`grammps.paths.votes.arc_votes`).
+  The path planners are a :class:`~grammps.paths.provider.CostProvider` made by the
+  station's cost provider factory (default: a :class:`grammps.paths.provider.GridCostProvider`,
+  one D* Lite per goal): it gives the mission planner its costs, and its planners give the
+  votes (:func:`grammps.paths.votes.arc_votes`).
 * Mission planner cycle (:meth:`BaseStation.mission_tick`): replan with the current costs from
   where the robots are. Reached goals were pruned when reached; a failure replans at once.
 """
@@ -17,7 +18,7 @@ from __future__ import annotations
 import heapq
 import math
 import time as _time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -38,9 +39,9 @@ from grammps.intercom.messages import (
 from grammps.intercom.transport import Transport
 from grammps.mission.ast import Mission
 from grammps.mission.metric import Metric
-from grammps.paths.dstar import PathPlanner
-from grammps.paths.grid import Cell, Changes, GridMap
-from grammps.paths.provider import GridCostProvider
+from grammps.paths.grid import Cell, Changes, GridMap, Point
+from grammps.paths.planner import PathPlanner
+from grammps.paths.provider import CostProvider, CostProviderFactory, GridCostProvider
 from grammps.paths.votes import arc_votes
 from grammps.planner import EventKind, MissionPlanner, Plan, PlannerParams
 from grammps.sim.navigator import body_cells
@@ -110,6 +111,10 @@ class BaseStation:
     goal_tolerance
         Goal name -> how close to it counts as there (default 1.5 each): how much room a robot
         needs around a goal it is sent to, which idle robots keep clear.
+    cost_factory
+        Makes the path planners on the shared map, ``cost_factory(grid, goals, robots,
+        speeds)`` (a :data:`~grammps.paths.provider.CostProviderFactory`; default:
+        :class:`~grammps.paths.provider.GridCostProvider`, one D* Lite per goal).
     """
 
     #: clearance (metres) an idle robot keeps from another robot's goal or path, beyond bodies
@@ -132,6 +137,8 @@ class BaseStation:
         planner_params: PlannerParams,
         vote_scale: float | None = None,
         goal_tolerance: dict[str, float] | None = None,
+        *,
+        cost_factory: CostProviderFactory | None = None,
     ) -> None:
         self.mission = mission
         self.mission_text = mission_text
@@ -142,6 +149,7 @@ class BaseStation:
         self.shared = shared
         self.metric = metric
         self.planner_params = planner_params
+        self.cost_factory: CostProviderFactory = cost_factory or GridCostProvider
         self.vote_scale = vote_scale
         self.goal_tolerance = {g: (goal_tolerance or {}).get(g, 1.5) for g in goals}
         self.start = dict(start)
@@ -165,7 +173,7 @@ class BaseStation:
         self.timing = {"mission planner": 0.0, "path planners": 0.0}
         self._pending: list[Changes] = []
         self.map_cells_changed = 0
-        self.costs: GridCostProvider | None = None
+        self.costs: CostProvider | None = None
         self._grid: GridMap | None = None
         self.planner: MissionPlanner | None = None
         self.complete_time: float | None = None
@@ -179,7 +187,9 @@ class BaseStation:
         self.transport.subscribe("pose", self._on_pose)
         self.transport.subscribe("arcs", self._on_arcs)
         self.transport.subscribe("status", self._on_status)
-        costs = self.cost_provider(self.shared, self.goals, self.start, self.speeds)
+        costs = self.cost_provider(
+            self.shared, self.goals, self.start, self.speeds, self.cost_factory
+        )
         self.costs, self._grid = costs, costs.grid
         self.planner = MissionPlanner(
             self.mission, self.robots, costs, self.metric, self.planner_params
@@ -192,12 +202,14 @@ class BaseStation:
     @staticmethod
     def cost_provider(
         shared: SharedMap,
-        goals: dict[str, tuple[float, float]],
-        robots: dict[str, tuple[float, float]],
-        speeds: dict[str, float],
-    ) -> GridCostProvider:
-        """The path planners on a shared map: one D* Lite per goal (``GridCostProvider``)."""
-        return GridCostProvider(shared.grid, goals, robots, speeds)
+        goals: Mapping[str, Point],
+        robots: Mapping[str, Point],
+        speeds: Mapping[str, float],
+        factory: CostProviderFactory | None = None,
+    ) -> CostProvider:
+        """The path planners on a shared map, by ``factory`` (default: one D* Lite per goal,
+        :class:`~grammps.paths.provider.GridCostProvider`)."""
+        return (factory or GridCostProvider)(shared.grid, goals, robots, speeds)
 
     # -- messages ----------------------------------------------------------------------------
 
@@ -788,10 +800,17 @@ class _AroundBodies:
             out[~inside] = self._planner.costs_to_goal(cs[~inside])
         return out
 
-    def path_from(self, cell: Cell) -> list[Cell]:
+    def path_from(self, cell: Cell, max_cells: int | None = None) -> list[Cell]:
         """The planner's path (bodies are not planned around beyond the votes)."""
-        return self._planner.path_from(cell)
+        return self._planner.path_from(cell, max_cells)
 
     def update(self, changes: Changes) -> None:
         """Read only: change the map through the cost provider."""
         raise TypeError("a view around bodies is read only")
+
+    def move_goal(self, goal: Cell) -> None:
+        """Read only: move goals through the cost provider."""
+        raise TypeError("a view around bodies is read only")
+
+    def set_focus(self, cells: npt.ArrayLike, radius: float | npt.ArrayLike = 0.0) -> None:
+        """Nothing to focus: the window is searched whole."""

@@ -9,20 +9,32 @@ Recording and drawing hang on :class:`SimObserver` callbacks; the core prints no
 
 Example
 -------
->>> from grammps.sim.scenario import SimScenario, shipped_scenarios
->>> sc = SimScenario.load(shipped_scenarios()["one-car"])     # doctest: +SKIP
->>> result = Simulation(sc).run()                              # doctest: +SKIP
->>> result.summary["completed"]                                # doctest: +SKIP
-True
+One omni robot sent across an empty 12 x 8 m world (a shipped scenario loads the same way:
+``SimScenario.load(shipped_scenarios()["one-car"])``):
+
+>>> from grammps.sim.scenario import SimScenario
+>>> sc = SimScenario.from_data(
+...     {
+...         "world": {"size": [12, 8]},
+...         "robots": [{"name": "R1", "position": [2, 4], "kind": "omni", "speed": 1.5}],
+...         "goals": [{"name": "G1", "position": [10, 4]}],
+...         "mission": "R1(G1)",
+...     },
+...     source="example",
+... )
+>>> result = Simulation(sc, record_frames=False).run()
+>>> result.summary["completed"], [g["goal"] for g in result.summary["goals_reached"]]
+(True, ['G1'])
 """
 
 from __future__ import annotations
 
 import math
 import time as _time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
+from functools import partial
 from typing import Any, Protocol
 
 import numpy as np
@@ -30,19 +42,20 @@ import numpy.typing as npt
 
 from grammps.errors import InputError
 from grammps.intercom.mapping import SharedMap, obstacle_map
-from grammps.intercom.transport import InProcessTransport, Transport
+from grammps.intercom.transport import Transport
 from grammps.mission.metric import Metric
 from grammps.mission.parser import parse_mission
+from grammps.paths.planner import PathPlannerFactory
 from grammps.paths.processing import reduce_resolution
-from grammps.paths.provider import GridCostProvider
+from grammps.paths.provider import CostProvider, CostProviderFactory, GridCostProvider
 from grammps.planner import PlannerParams
 from grammps.sim import _kernels as K
+from grammps.sim import parts
 from grammps.sim.base import BaseStation
-from grammps.sim.navigator import ArcNavigator, LocalNavigator
-from grammps.sim.result import Frame, RobotRecord, RunResult, WorldRecord
+from grammps.sim.parts import NavigatorFactory, TransportFactory, VehicleFactory
+from grammps.sim.result import Frame, RobotRecord, RunResult, RunSummary, WorldRecord
 from grammps.sim.robot import Robot, RobotState, Sensor
-from grammps.sim.scenario import FailEvent, ObstacleEvent, SimRobotSpec, SimScenario
-from grammps.sim.vehicle import Vehicle, VehicleParams
+from grammps.sim.scenario import FailEvent, ObstacleEvent, SimScenario
 from grammps.sim.world import World, build_prior, build_world
 
 __all__ = [
@@ -52,6 +65,7 @@ __all__ = [
     "Simulation",
     "StartMap",
     "goal_positions",
+    "grid_costs",
     "rects_gap",
     "robot_speeds",
     "start_costs",
@@ -135,13 +149,6 @@ def rects_gap(
     return best
 
 
-def _vehicle_params(spec: SimRobotSpec) -> VehicleParams:
-    w, length = spec.body
-    return VehicleParams(
-        spec.kind, w, length, spec.speed, spec.turn_radius, accel=1.0 if spec.kind == "car" else 1.5
-    )
-
-
 @dataclass(frozen=True)
 class StartMap:
     """What the robots know of the world at the start, and the truth it was taken from.
@@ -207,31 +214,61 @@ def robot_speeds(scenario: SimScenario) -> dict[str, float]:
     return {r.name: float(r.speed) for r in scenario.robots}
 
 
-def start_costs(scenario: SimScenario) -> GridCostProvider:
+def grid_costs(path_planner: PathPlannerFactory) -> CostProviderFactory:
+    """The cost provider factory of a :class:`~grammps.paths.provider.GridCostProvider` whose
+    goals' planners ``path_planner`` makes."""
+    return partial(GridCostProvider, planner_factory=path_planner)
+
+
+def start_costs(
+    scenario: SimScenario, cost_factory: CostProviderFactory | None = None
+) -> CostProvider:
     """The path planners' costs over what the robots know at the start: the costs of the
     first plan of a run (:meth:`BaseStation.cost_provider` on :func:`start_map`'s shared map),
-    for planning a simulation scenario without simulating it.
+    for planning a simulation scenario without simulating it. ``cost_factory`` makes them
+    (default: a grid cost provider with the path planner the scenario's ``parts`` names).
 
     Raises :class:`~grammps.errors.InputError` for a robot or goal inside an obstacle or off
     the map.
     """
     shared = start_map(scenario).shared
+    factory = cost_factory or grid_costs(parts.path_planner_factory(scenario.parts))
     return BaseStation.cost_provider(
-        shared, goal_positions(scenario), start_positions(scenario), robot_speeds(scenario)
+        shared,
+        goal_positions(scenario),
+        start_positions(scenario),
+        robot_speeds(scenario),
+        factory,
     )
 
 
 class Simulation:
     """A whole mission in simulation (a Behaviour: ``setup``, ``tick``, ``shutdown``).
 
+    Every replaceable part (``grammps.sim.parts``) is the built-in one the scenario's
+    ``parts`` names unless a factory is given here.
+
     Parameters
     ----------
     scenario
         The scenario.
     navigator_factory
-        Makes each robot's navigator (default: an :class:`ArcNavigator`).
+        Makes each robot's navigator, ``navigator_factory(robot_spec)`` (any
+        :class:`~grammps.sim.navigator.LocalNavigator`).
+    vehicle_factory
+        Makes each robot's vehicle at its start pose, ``vehicle_factory(robot_spec)`` (any
+        :class:`~grammps.sim.vehicle.Vehicle`; default: by the robot's ``kind``).
     transport
-        The transport (default: an :class:`InProcessTransport`).
+        The transport (any :class:`~grammps.intercom.transport.Transport`), or
+    transport_factory
+        what makes it, ``transport_factory()`` (give at most one of the two).
+    path_planner_factory
+        Makes each goal's path planner, ``path_planner_factory(grid, goal_cell)`` (any
+        :class:`~grammps.paths.planner.PathPlanner`), for the default cost provider; or
+    cost_provider_factory
+        makes the base station's cost provider, ``cost_provider_factory(grid, goals, robots,
+        speeds)`` (any :class:`~grammps.paths.provider.CostProvider`; give at most one of the
+        two).
     observers
         Callbacks.
     record_frames
@@ -242,15 +279,34 @@ class Simulation:
         self,
         scenario: SimScenario,
         *,
-        navigator_factory: Callable[[SimRobotSpec], LocalNavigator] | None = None,
+        navigator_factory: NavigatorFactory | None = None,
+        vehicle_factory: VehicleFactory | None = None,
         transport: Transport | None = None,
+        transport_factory: TransportFactory | None = None,
+        path_planner_factory: PathPlannerFactory | None = None,
+        cost_provider_factory: CostProviderFactory | None = None,
         observers: Sequence[SimObserver] = (),
         record_frames: bool = True,
     ) -> None:
+        if transport is not None and transport_factory is not None:
+            raise ValueError("give a transport or a transport_factory, not both")
+        if path_planner_factory is not None and cost_provider_factory is not None:
+            raise ValueError("give a path_planner_factory or a cost_provider_factory, not both")
         self.scenario = scenario
         self.params = scenario.sim
-        self.navigator_factory = navigator_factory or (lambda spec: ArcNavigator())
-        self.transport: Transport = transport or InProcessTransport()
+        chosen = scenario.parts
+        self.navigator_factory: NavigatorFactory = navigator_factory or parts.navigator_factory(
+            chosen
+        )
+        self.vehicle_factory: VehicleFactory = vehicle_factory or parts.default_vehicle
+        self.cost_factory: CostProviderFactory = cost_provider_factory or grid_costs(
+            path_planner_factory or parts.path_planner_factory(chosen)
+        )
+        self.transport: Transport = (
+            transport
+            if transport is not None
+            else (transport_factory or parts.transport_factory(chosen))()
+        )
         self.observers = list(observers)
         self.record_frames = record_frames
         self.status = SimStatus.INVALID
@@ -299,8 +355,7 @@ class Simulation:
         stop_distance = p.stop_distance or (max(ranges) + max(s.body[1] for s in specs))
         self.robot_specs = {s.name: s for s in specs}
         for prio, spec in enumerate(specs):
-            vp = _vehicle_params(spec)
-            veh = Vehicle(vp, spec.position[0], spec.position[1], math.radians(spec.heading))
+            veh = self.vehicle_factory(spec)
             robot = Robot(
                 spec.name,
                 prio,
@@ -341,6 +396,7 @@ class Simulation:
             metric,
             PlannerParams(time_limit=p.plan_time_limit, seed=sc.seed),
             goal_tolerance=tol,
+            cost_factory=self.cost_factory,
         )
         self.transport.setup()
         try:
@@ -625,7 +681,7 @@ class Simulation:
         return RunResult(
             scenario=sc.name,
             description=sc.description or "",
-            summary=summary,
+            summary=RunSummary.from_dict(summary),
             events=list(self.events),
             robots=robots,
             goals=dict(self.goals),

@@ -74,7 +74,21 @@ class NavigatorView:
 
 @runtime_checkable
 class LocalNavigator(Protocol):
-    """A local navigator (replaceable by the user's own)."""
+    """A local navigator: keeps its vehicle safe and follows the advice when it is safe.
+
+    The simulation makes one per robot (a navigator factory, ``factory(robot_spec)``; shipped:
+    :class:`ArcNavigator`, and the user's own, ``docs/simulation.md``). Semantics every
+    implementation keeps (``tests/contracts/test_navigator_contract.py``):
+
+    * :meth:`setup` is called once, before any :meth:`tick`, with the vehicle's parameters; it
+      returns the arcs (in the robot's frame) the path planners vote on, in a fixed order:
+      :attr:`NavigatorView.votes` then has one vote per arc, in that order.
+    * :meth:`tick` returns the :class:`~grammps.sim.vehicle.Command` for the next cycle, and
+      does not change the view (nor its arrays). With no goal (``view.goal is None``) it
+      returns a command of speed 0. The vehicle clips the command to its limits; whether the
+      command is safe is the navigator's business (the simulation counts collisions).
+    * :meth:`shutdown` is called once at the end; it releases what :meth:`setup` took.
+    """
 
     def setup(self, vehicle: VehicleParams) -> list[Arc]:
         """Prepare for this vehicle; return the arcs the path planners should vote on."""

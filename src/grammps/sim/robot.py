@@ -342,7 +342,7 @@ class Robot:
         if self.state is RobotState.FAILED:
             return
         self.state = RobotState.FAILED
-        self.vehicle.speed = 0.0
+        self.vehicle.halt()
         self.command = STOP
         self.transport.publish("status", RobotStatus(self.name, t, robot=self.name, state="failed"))
         self._publish_pose(t)

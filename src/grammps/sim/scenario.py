@@ -83,7 +83,10 @@ __all__ = [
     "ClutterSpec",
     "FailEvent",
     "MapFileSpec",
+    "NavigatorName",
     "ObstacleEvent",
+    "PartsSpec",
+    "PathPlannerName",
     "PolygonSpec",
     "PriorSpec",
     "RectSpec",
@@ -93,6 +96,7 @@ __all__ = [
     "SimParams",
     "SimRobotSpec",
     "SimScenario",
+    "TransportName",
     "WorldSpec",
     "is_simulation_data",
     "resolve_scenario",
@@ -528,6 +532,38 @@ class SimParams(StrictModel):
         return self
 
 
+#: the built-in path planners a scenario may name (:data:`grammps.sim.parts.PATH_PLANNERS`)
+PathPlannerName = Literal["dstar", "dijkstra"]
+#: the built-in local navigators (:data:`grammps.sim.parts.NAVIGATORS`)
+NavigatorName = Literal["arc"]
+#: the built-in transports (:data:`grammps.sim.parts.TRANSPORTS`)
+TransportName = Literal["in-process", "serialized"]
+
+
+class PartsSpec(StrictModel):
+    """Which built-in implementation of each replaceable part a run uses (by name only: a
+    scenario never names code to import; Python callers pass their own to the simulation).
+
+    Parameters
+    ----------
+    path_planner
+        ``dstar`` (default): one D* Lite per goal, repaired after each map change;
+        ``dijkstra``: one cost field per goal recomputed from scratch after each change (a
+        baseline; slower on large maps, the same costs).
+    navigator
+        ``arc`` (default): :class:`~grammps.sim.navigator.ArcNavigator`.
+    transport
+        ``in-process`` (default); ``serialized``: in process, every message through JSON text
+        as a network would carry it.
+
+    The vehicle is each robot's ``kind`` (``car`` or ``omni``).
+    """
+
+    path_planner: PathPlannerName = "dstar"
+    navigator: NavigatorName = "arc"
+    transport: TransportName = "in-process"
+
+
 class _SimOnly(StrictModel):
     """Validates a :class:`SimParams` under its scenario field name (``sim.dt: ...``)."""
 
@@ -551,6 +587,7 @@ class SimScenario(Scenario):
     goals: list[SimGoalSpec] = Field(default_factory=list)  # type: ignore[assignment]
     events: list[EventSpec] = Field(default_factory=list)
     sim: SimParams = Field(default_factory=lambda: SimParams.model_validate({}))
+    parts: PartsSpec = Field(default_factory=lambda: PartsSpec.model_validate({}))
     #: the folder of the scenario file (map files are relative to it); set by :meth:`load`
     base_dir: str | None = None
 
@@ -979,8 +1016,9 @@ def _params_problems(sc: SimScenario, p: SimParams) -> list[str]:
 def is_simulation_data(data: Mapping[str, Any]) -> bool:
     """Whether a scenario file's data is a simulation scenario (it has a simulation field).
 
-    The fields only :class:`SimScenario` has are ``world``, ``prior``, ``events``, ``sim`` and
-    ``seed``; a file with any of them is read as a simulation scenario, else as a base one.
+    The fields only :class:`SimScenario` has are ``world``, ``prior``, ``events``, ``sim``,
+    ``parts`` and ``seed``; a file with any of them is read as a simulation scenario, else as
+    a base one.
     """
     own = set(SimScenario.model_fields) - set(Scenario.model_fields) - {"base_dir"}
     return any(k in own for k in data)
