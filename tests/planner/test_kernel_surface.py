@@ -91,3 +91,51 @@ def test_every_public_kernel_name_exists(module: str) -> None:
     mod = importlib.import_module(f"grammps.planner.{module}")
     assert all(hasattr(mod, name) for name in mod.__all__)
     assert all(not name.startswith("_") for name in mod.__all__)
+
+
+RECORDS = {"P", "S", "ip", "fp", "mv", "vals", "qs"}
+
+
+def _magic_indexes(tree: ast.AST) -> list[int]:
+    # lines that read a kernel tuple or record slot by an integer literal (P[11][5], S[7]...)
+    out = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Subscript):
+            continue
+        idx = node.slice
+        if not (isinstance(idx, ast.Constant) and isinstance(idx.value, int)):
+            continue
+        base = node.value
+        if isinstance(base, ast.Subscript):  # P[P_IP][5]: a parameter by number
+            inner = base.slice
+            slot = inner.attr if isinstance(inner, ast.Attribute) else getattr(inner, "id", "")
+            if slot in {"P_IP", "P_FP"}:
+                out.append(node.lineno)
+            continue
+        if isinstance(base, ast.Attribute) and base.attr == "_P":
+            name = "P"
+        elif isinstance(base, ast.Name):
+            name = base.id
+        else:
+            continue
+        if name in RECORDS:
+            out.append(node.lineno)
+    return out
+
+
+@pytest.mark.parametrize("module", [*KERNELS, "mtsp", "whole"])
+def test_kernel_state_is_read_by_name_never_by_magic_index(module: str) -> None:
+    tree = ast.parse((PLANNER / f"{module}.py").read_text(encoding="utf-8"))
+    for node in ast.walk(tree):  # the search over a problem/state tuple unpacked by position
+        if isinstance(node, ast.Assign) and isinstance(node.value, ast.Name):
+            assert not (node.value.id in {"P", "S"} and isinstance(node.targets[0], ast.Tuple)), (
+                f"{module}.py:{node.lineno} unpacks {node.value.id} by position"
+            )
+    assert _magic_indexes(tree) == [], f"{module}.py reads slots by number"
+
+
+@pytest.mark.parametrize("module", KERNELS)
+def test_slot_names_cover_their_tuples(module: str) -> None:
+    mod = importlib.import_module(f"grammps.planner.{module}")
+    slots = sorted(getattr(mod, n) for n in mod.__all__ if n.startswith("P_") and n != "P_LEN")
+    assert slots == list(range(mod.P_LEN))

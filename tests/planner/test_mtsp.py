@@ -395,8 +395,8 @@ class KernelContract:
             buf = np.zeros(n + 2, np.int64)
             buf2 = np.zeros(n + 2, np.int64)
             for r in range(m):
-                L = S[1][r]
-                assert S[6][r] == pytest.approx(k.route_cost(P, S[0][r], L), rel=1e-12)
+                L = S[k.S_LN][r]
+                assert S[k.S_C][r] == pytest.approx(k.route_cost(P, S[k.S_RT][r], L), rel=1e-12)
                 for i in range(1, L - 1):
                     for j in range(i, L - 1):
                         if j > i:
@@ -412,7 +412,7 @@ class KernelContract:
                                 Lb = k.mat_intra(S, r, i, j, p, rev, buf)
                                 assert c == pytest.approx(k.route_cost(P, buf, Lb), rel=1e-12)
             for a, b in itertools.permutations(range(m), 2):
-                La, Lb_ = S[1][a], S[1][b]
+                La, Lb_ = S[k.S_LN][a], S[k.S_LN][b]
                 for i1, j1, i2, j2 in itertools.product(
                     range(1, La), range(La - 1), range(1, Lb_), range(Lb_ - 1)
                 ):
@@ -438,12 +438,13 @@ class KernelContract:
             )
             for u in range(n):
                 k.push(u, qa, qin, qs)
-            P[11][6] = 1  # full check: a true local optimum of the granular neighbourhood
+            # full check: a true local optimum of the granular neighbourhood
+            P[k.P_IP][k.I_FULL_CHECK] = 1
             k.local_search(P, S, qa, qin, qs, buf1, buf2, posb, 10**6)
             E = k.energy(P, S)
             tol = 1e-9 * (1 + abs(E))
             for r in range(m):
-                L = S[1][r]
+                L = S[k.S_LN][r]
                 for i in range(1, L - 1):
                     for j in range(i + 1, L - 1):
                         c = k.ev_reverse(P, S, r, i, j)
@@ -453,8 +454,8 @@ class KernelContract:
                             c = k.ev_intra(P, S, r, i, i, p, 0)
                             assert k.energy_after(P, S, r, c, -1, 0.0) > E - tol
             for a, b in itertools.permutations(range(m), 2):
-                for i in range(1, S[1][a] - 1):
-                    for q in range(1, S[1][b]):
+                for i in range(1, S[k.S_LN][a] - 1):
+                    for q in range(1, S[k.S_LN][b]):
                         ca, cb = k.ev_exchange(P, S, a, i, i, b, q, q - 1, 0, 0)
                         assert k.energy_after(P, S, a, ca, b, cb) > E - tol
 

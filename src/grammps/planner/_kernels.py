@@ -26,10 +26,12 @@ Heuristic search
       spec (reverse, transport, swap, transplant).
     * :func:`recreate` — cheapest-insertion construction (also the repair step of ruin).
 
-The problem is a tuple ``P`` and the state a tuple ``S`` (see :func:`make_state`); every kernel
-takes them unpacked from the same layout. :func:`python_kernels` returns this module executed
-by the plain interpreter (no compilation): the reference implementation the tests run against
-the compiled one. Random numbers come from an explicit xorshift64 state (``uint64[1]``).
+The problem is a tuple ``P`` (see :func:`make_problem`) and the state a tuple ``S`` (see
+:func:`make_state`); every slot is read by its name (``P[P_W]``, ``P[P_IP][I_N]``,
+``S[S_RT]``), module-level integer constants that numba compiles in as literals.
+:func:`python_kernels` returns this module executed by the plain interpreter (no compilation):
+the reference implementation the tests run against the compiled one. Random numbers come from
+an explicit xorshift64 state (``uint64[1]``).
 """
 
 from __future__ import annotations
@@ -38,14 +40,84 @@ import sys
 import types
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar, cast
+from typing import Any, Final, TypeAlias, TypeVar, cast
 
 import numpy as np
 from numba import njit
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
+#: the problem tuple ``P`` (slots ``P_*``) and the state tuple ``S`` (slots ``S_*``)
+Problem: TypeAlias = tuple[Any, ...]
+State: TypeAlias = tuple[Any, ...]
+
 __all__ = [
+    "FP_LEN",
+    "F_ALPHA",
+    "F_BETA",
+    "F_BLINK",
+    "F_EA",
+    "F_EB",
+    "F_P_RUIN",
+    "F_RUIN_FRAC",
+    "F_TOL",
+    "IP_LEN",
+    "I_ALL_ELIG",
+    "I_FULL_CHECK",
+    "I_HAS_PREC",
+    "I_K",
+    "I_M",
+    "I_N",
+    "I_RUIN_LEN",
+    "I_SYM",
+    "M_A",
+    "M_B",
+    "M_I1",
+    "M_I2",
+    "M_J1",
+    "M_J2",
+    "M_LEN",
+    "M_NODE_I",
+    "M_NODE_J",
+    "M_TYP",
+    "M_X1",
+    "M_X2",
+    "P_ELIG",
+    "P_ENEAR",
+    "P_FP",
+    "P_INV_S",
+    "P_IP",
+    "P_LEN",
+    "P_NEIGH",
+    "P_PL",
+    "P_PP",
+    "P_SL",
+    "P_SNEAR",
+    "P_SP",
+    "P_T0",
+    "P_W",
+    "Q_COUNT",
+    "Q_HEAD",
+    "S_BW",
+    "S_C",
+    "S_DIRTY",
+    "S_F",
+    "S_FW",
+    "S_LEN",
+    "S_LN",
+    "S_POF",
+    "S_ROF",
+    "S_RT",
+    "S_TOT",
+    "S_TP",
+    "V_BEST",
+    "V_BEST_ENERGY",
+    "V_ENERGY",
+    "V_LEN",
+    "V_RESTART",
+    "V_STALL",
+    "Problem",
+    "State",
     "anneal_run",
     "better",
     "energy",
@@ -60,6 +132,7 @@ __all__ = [
     "jit",
     "load_routes",
     "local_search",
+    "make_problem",
     "make_state",
     "mat_exchange",
     "mat_intra",
@@ -101,25 +174,80 @@ _U17 = np.uint64(17)
 _U11 = np.uint64(11)
 _INV53 = 1.0 / 9007199254740992.0
 
-# Problem tuple P = (W, inv_s, t0, elig, neigh, snear, enear, pp, pl, sp, sl, ip, fp)
-#   W      (N, N) float64   extended costs, N = n + 2m, finite (inf replaced by a big value)
-#   inv_s  (m,)   float64   1 / speed
-#   t0     (m,)   float64   entry clocks
-#   elig   (m, n) uint8     robot r may visit goal g
-#   neigh  (n, K) int64     nearest goals of each goal
-#   snear  (n, m) uint8     goal is among the nearest to robot r's start
-#   enear  (n, m) uint8     goal is among the nearest to robot r's end (by tail)
-#   pp, pl / sp, sl         predecessors / successors of each goal (CSR), single robot only
-#   ip     int64[8]         n, m, K, sym, all_elig, has_prec, full_check, ruin_len
-#   fp     float64[8]       ea, eb, alpha, beta, blink, ruin_frac, p_ruin, tol
-# State tuple S = (rt, ln, rof, pof, fw, bw, C, F, tp, tot, dirty)
-#   rt  (m, n+2) int64  route entries: rt[r, 0] = start node, rt[r, ln[r]-1] = end node
-#   ln  (m,)     int64  entries per route (2 for an idle robot)
-#   rof, pof (n,) int64 route and position of each goal
-#   fw, bw (m, n+2)     prefix sums: fw[r, k] = sum_{t<k} W[rt[t], rt[t+1]];
-#                       bw[r, k] = sum_{1<=t<k} W[rt[t+1], rt[t]] (asymmetric only)
-#   C (m,) route cost, F (m,) finish time, tp int64[3] the three latest robots,
-#   tot float64[1] sum of travel times, dirty (m,) uint8 routes changed since the last save
+# Every tuple and record slot has a name: module-level ints, which numba freezes into the
+# compiled code as constants (a tuple read ``P[P_W]`` compiles exactly like ``P[0]``).
+
+# Problem tuple P (see make_problem)
+P_W: Final = 0  # (N, N) float64 extended costs, N = n + 2m, finite (inf replaced by a big value)
+P_INV_S: Final = 1  # (m,) float64 1 / speed
+P_T0: Final = 2  # (m,) float64 entry clocks
+P_ELIG: Final = 3  # (m, n) uint8 robot r may visit goal g
+P_NEIGH: Final = 4  # (n, K) int64 nearest goals of each goal
+P_SNEAR: Final = 5  # (n, m) uint8 goal is among the nearest to robot r's start
+P_ENEAR: Final = 6  # (n, m) uint8 goal is among the nearest to robot r's end (by tail)
+P_PP: Final = 7  # predecessors of each goal (CSR pointers), single robot only
+P_PL: Final = 8  # predecessors of each goal (CSR list)
+P_SP: Final = 9  # successors of each goal (CSR pointers)
+P_SL: Final = 10  # successors of each goal (CSR list)
+P_IP: Final = 11  # int64[IP_LEN] integer parameters, I_* below
+P_FP: Final = 12  # float64[FP_LEN] float parameters, F_* below
+P_LEN: Final = 13
+# P[P_IP]: integer parameters
+I_N: Final = 0  # goals
+I_M: Final = 1  # robots
+I_K: Final = 2  # neighbours per goal
+I_SYM: Final = 3  # 1: the goal costs are symmetric (no backward prefix sums)
+I_ALL_ELIG: Final = 4  # 1: every robot may visit every goal
+I_HAS_PREC: Final = 5  # 1: precedences (single robot)
+I_FULL_CHECK: Final = 6  # 1: the local search checks every pair, not only near ones
+I_RUIN_LEN: Final = 7  # longest string a ruin removes
+IP_LEN: Final = 8
+# P[P_FP]: float parameters
+F_EA: Final = 0  # energy weight of the makespan
+F_EB: Final = 1  # energy weight of the sum of travel times
+F_ALPHA: Final = 2  # metric weight of the makespan
+F_BETA: Final = 3  # metric weight of the sum
+F_BLINK: Final = 4  # probability of skipping the best insertion (SISR blinks)
+F_RUIN_FRAC: Final = 5  # share of the goals a ruin removes
+F_P_RUIN: Final = 6  # probability that a kick is a ruin (else a segment exchange)
+F_TOL: Final = 7  # relative tolerance of an improvement
+FP_LEN: Final = 8
+# State tuple S (see make_state)
+S_RT: Final = 0  # (m, n+2) int64 routes: rt[r, 0] start node, rt[r, ln[r]-1] end node
+S_LN: Final = 1  # (m,) int64 entries per route (2 for an idle robot)
+S_ROF: Final = 2  # (n,) int64 route of each goal
+S_POF: Final = 3  # (n,) int64 position of each goal
+S_FW: Final = 4  # (m, n+2) prefix sums fw[r, k] = sum_{t<k} W[rt[t], rt[t+1]]
+S_BW: Final = 5  # (m, n+2) bw[r, k] = sum_{1<=t<k} W[rt[t+1], rt[t]] (asymmetric only)
+S_C: Final = 6  # (m,) route cost
+S_F: Final = 7  # (m,) finish time
+S_TP: Final = 8  # int64[3] the three latest robots
+S_TOT: Final = 9  # float64[1] sum of travel times
+S_DIRTY: Final = 10  # (m,) uint8 routes changed since the last save
+S_LEN: Final = 11
+# a move record mv (int64[M_LEN]) and the candidate rows of the local search
+M_TYP: Final = 0  # 0 reverse a[i1..j1]; 1 move a[i1..j1] (intra); 2 exchange; 3 both reversed
+M_A: Final = 1  # route a
+M_I1: Final = 2  # first position of a's piece
+M_J1: Final = 3  # last position of a's piece
+M_B: Final = 4  # route b (exchange)
+M_I2: Final = 5  # first position of b's piece (intra: where a's piece goes)
+M_J2: Final = 6  # last position of b's piece
+M_X1: Final = 7  # intra: insertion position; exchange: a's piece reversed
+M_X2: Final = 8  # intra: the piece reversed; exchange: b's piece reversed
+M_NODE_I: Final = 9  # the node at a[i1] before the move
+M_NODE_J: Final = 10  # the node at a[j1] before the move
+M_LEN: Final = 11
+# the search values vals (float64[V_LEN]), read and updated by ils_run / anneal_run
+V_ENERGY: Final = 0  # current energy
+V_BEST: Final = 1  # best metric value
+V_BEST_ENERGY: Final = 2  # energy of the best
+V_STALL: Final = 3  # iterations since the best improved
+V_RESTART: Final = 4  # restart from the best after this many stalled iterations (0: never)
+V_LEN: Final = 5
+# the local search's queue state qs (int64[2])
+Q_HEAD: Final = 0
+Q_COUNT: Final = 1
 
 
 # ---------------------------------------------------------------------------------------------
@@ -490,32 +618,80 @@ def partition_pareto(F: Any, T: Any, alpha: float, beta: float) -> Any:
 # heuristic engine: state maintenance
 
 
-def make_state(m: int, n: int) -> tuple[Any, ...]:
+def make_problem(
+    *,
+    W: Any,
+    inv_s: Any,
+    t0: Any,
+    elig: Any,
+    neigh: Any,
+    snear: Any,
+    enear: Any,
+    pp: Any,
+    pl: Any,
+    sp: Any,
+    sl: Any,
+    ip: Any,
+    fp: Any,
+) -> Problem:
+    """The problem tuple ``P`` from its named parts (plain Python; slots ``P_*``)."""
+    parts = {
+        P_W: W,
+        P_INV_S: inv_s,
+        P_T0: t0,
+        P_ELIG: elig,
+        P_NEIGH: neigh,
+        P_SNEAR: snear,
+        P_ENEAR: enear,
+        P_PP: pp,
+        P_PL: pl,
+        P_SP: sp,
+        P_SL: sl,
+        P_IP: ip,
+        P_FP: fp,
+    }
+    assert ip.shape == (IP_LEN,) and fp.shape == (FP_LEN,)
+    return tuple(parts[k] for k in range(P_LEN))
+
+
+def make_state(m: int, n: int) -> State:
     """Allocate a state tuple ``S`` for ``m`` idle robots and ``n`` goals (plain Python)."""
     rt = np.zeros((m, n + 2), np.int64)
     for r in range(m):
         rt[r, 0] = n + r
         rt[r, 1] = n + m + r
-    return (
-        rt,
-        np.full(m, 2, np.int64),
-        np.full(n, -1, np.int64),
-        np.full(n, -1, np.int64),
-        np.zeros((m, n + 2)),
-        np.zeros((m, n + 2)),
-        np.zeros(m),
-        np.zeros(m),
-        np.full(3, -1, np.int64),
-        np.zeros(1),
-        np.zeros(m, np.uint8),
-    )
+    parts = {
+        S_RT: rt,
+        S_LN: np.full(m, 2, np.int64),
+        S_ROF: np.full(n, -1, np.int64),
+        S_POF: np.full(n, -1, np.int64),
+        S_FW: np.zeros((m, n + 2)),
+        S_BW: np.zeros((m, n + 2)),
+        S_C: np.zeros(m),
+        S_F: np.zeros(m),
+        S_TP: np.full(3, -1, np.int64),
+        S_TOT: np.zeros(1),
+        S_DIRTY: np.zeros(m, np.uint8),
+    }
+    return tuple(parts[k] for k in range(S_LEN))
 
 
 @hot
-def rebuild(P: Any, S: Any, r: int) -> None:
+def rebuild(P: Problem, S: State, r: int) -> None:
     """Recompute route ``r``'s prefix sums, cost, finish and goal positions from ``rt``."""
-    W, inv_s, t0, _elig, _neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, _fp = P
-    rt, ln, rof, pof, fw, bw, C, F, _tp, _tot, dirty = S
+    W = P[P_W]
+    inv_s = P[P_INV_S]
+    t0 = P[P_T0]
+    ip = P[P_IP]
+    rt = S[S_RT]
+    ln = S[S_LN]
+    rof = S[S_ROF]
+    pof = S[S_POF]
+    fw = S[S_FW]
+    bw = S[S_BW]
+    C = S[S_C]
+    F = S[S_F]
+    dirty = S[S_DIRTY]
     L = ln[r]
     acc = 0.0
     fw[r, 0] = 0.0
@@ -524,7 +700,7 @@ def rebuild(P: Any, S: Any, r: int) -> None:
         fw[r, t + 1] = acc
     C[r] = acc
     F[r] = t0[r] + acc * inv_s[r]
-    if ip[3] == 0:
+    if ip[I_SYM] == 0:
         b = 0.0
         bw[r, 0] = 0.0
         bw[r, 1] = 0.0
@@ -539,11 +715,15 @@ def rebuild(P: Any, S: Any, r: int) -> None:
 
 
 @hot
-def refresh(P: Any, S: Any) -> None:
+def refresh(P: Problem, S: State) -> None:
     """Recompute the three latest robots and the sum of travel times (O(m))."""
-    _W, inv_s, _t0, _elig, _neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, _fp = P
-    _rt, _ln, _rof, _pof, _fw, _bw, C, F, tp, tot, _dirty = S
-    m = ip[1]
+    inv_s = P[P_INV_S]
+    ip = P[P_IP]
+    C = S[S_C]
+    F = S[S_F]
+    tp = S[S_TP]
+    tot = S[S_TOT]
+    m = ip[I_M]
     tp[0] = -1
     tp[1] = -1
     tp[2] = -1
@@ -564,33 +744,33 @@ def refresh(P: Any, S: Any) -> None:
 
 
 @hot
-def energy(P: Any, S: Any) -> float:
+def energy(P: Problem, S: State) -> float:
     """The current energy ``ea * makespan + eb * sum``."""
-    fp = P[12]
-    F = S[7]
-    tp = S[8]
-    tot = S[9]
-    return float(fp[0] * F[tp[0]] + fp[1] * tot[0])
+    fp = P[P_FP]
+    F = S[S_F]
+    tp = S[S_TP]
+    tot = S[S_TOT]
+    return float(fp[F_EA] * F[tp[0]] + fp[F_EB] * tot[0])
 
 
 @hot
-def metric_value(P: Any, S: Any) -> float:
+def metric_value(P: Problem, S: State) -> float:
     """The current metric value ``alpha * makespan + beta * sum`` (the energy's tie-break off)."""
-    fp = P[12]
-    return float(fp[2] * S[7][S[8][0]] + fp[3] * S[9][0])
+    fp = P[P_FP]
+    return float(fp[F_ALPHA] * S[S_F][S[S_TP][0]] + fp[F_BETA] * S[S_TOT][0])
 
 
 @hot
-def energy_after(P: Any, S: Any, a: int, Ca: float, b: int, Cb: float) -> float:
+def energy_after(P: Problem, S: State, a: int, Ca: float, b: int, Cb: float) -> float:
     """The energy once route ``a`` costs ``Ca`` (and ``b``, if ``b >= 0``, ``Cb``); O(1)."""
-    inv_s = P[1]
-    t0 = P[2]
-    fp = P[12]
-    C = S[6]
-    F = S[7]
-    tp = S[8]
+    inv_s = P[P_INV_S]
+    t0 = P[P_T0]
+    fp = P[P_FP]
+    C = S[S_C]
+    F = S[S_F]
+    tp = S[S_TP]
     M = t0[a] + Ca * inv_s[a]
-    s = S[9][0] + (Ca - C[a]) * inv_s[a]
+    s = S[S_TOT][0] + (Ca - C[a]) * inv_s[a]
     if b >= 0:
         Fb = t0[b] + Cb * inv_s[b]
         if Fb > M:
@@ -604,13 +784,13 @@ def energy_after(P: Any, S: Any, a: int, Ca: float, b: int, Cb: float) -> float:
             if F[r] > M:
                 M = F[r]
             break
-    return float(fp[0] * M + fp[1] * s)
+    return float(fp[F_EA] * M + fp[F_EB] * s)
 
 
 @hot
-def route_cost(P: Any, seq: Any, L: int) -> float:
+def route_cost(P: Problem, seq: Any, L: int) -> float:
     """Cost of the route ``seq[:L]`` (start node first, end node last), summed leg by leg."""
-    W = P[0]
+    W = P[P_W]
     c = 0.0
     for t in range(L - 1):
         c += W[seq[t], seq[t + 1]]
@@ -622,23 +802,23 @@ def route_cost(P: Any, seq: Any, L: int) -> float:
 
 
 @hot
-def _seg(P: Any, S: Any, r: int, i: int, j: int, rev: int) -> float:
-    fw = S[4]
-    if rev != 0 and P[11][3] == 0:
-        bw = S[5]
+def _seg(P: Problem, S: State, r: int, i: int, j: int, rev: int) -> float:
+    fw = S[S_FW]
+    if rev != 0 and P[P_IP][I_SYM] == 0:
+        bw = S[S_BW]
         return float(bw[r, j] - bw[r, i])
     return float(fw[r, j] - fw[r, i])
 
 
 @hot
 def _repl(
-    P: Any, S: Any, r: int, i: int, j: int, x0: int, x1: int, cx: float, empty: bool
+    P: Problem, S: State, r: int, i: int, j: int, x0: int, x1: int, cx: float, empty: bool
 ) -> float:
     # cost of route r with rt[r, i..j] (j = i - 1: nothing) replaced by a piece x0..x1 of cost cx
-    W = P[0]
-    rt = S[0]
-    fw = S[4]
-    C = S[6]
+    W = P[P_W]
+    rt = S[S_RT]
+    fw = S[S_FW]
+    C = S[S_C]
     a = rt[r, i - 1]
     z = rt[r, j + 1]
     c = fw[r, i - 1] + (C[r] - fw[r, j + 1])
@@ -650,22 +830,22 @@ def _repl(
 
 
 @hot
-def ev_reverse(P: Any, S: Any, r: int, i: int, j: int) -> float:
+def ev_reverse(P: Problem, S: State, r: int, i: int, j: int) -> float:
     """New cost of route ``r`` after reversing positions ``i..j`` (``1 <= i < j <= ln-2``)."""
-    rt = S[0]
+    rt = S[S_RT]
     return _repl(P, S, r, i, j, rt[r, j], rt[r, i], _seg(P, S, r, i, j, 1), False)
 
 
 @hot
-def ev_intra(P: Any, S: Any, r: int, i: int, j: int, p: int, rev: int) -> float:
+def ev_intra(P: Problem, S: State, r: int, i: int, j: int, p: int, rev: int) -> float:
     """New cost of route ``r`` after moving positions ``i..j`` to just after position ``p``.
 
     ``p <= i - 2`` or ``j + 1 <= p <= ln - 2``; ``rev`` reverses the moved piece (transport).
     """
-    W = P[0]
-    rt = S[0]
-    fw = S[4]
-    C = S[6]
+    W = P[P_W]
+    rt = S[S_RT]
+    fw = S[S_FW]
+    C = S[S_C]
     if rev:
         x0 = rt[r, j]
         x1 = rt[r, i]
@@ -697,7 +877,7 @@ def ev_intra(P: Any, S: Any, r: int, i: int, j: int, p: int, rev: int) -> float:
 
 @hot
 def ev_exchange(
-    P: Any, S: Any, a: int, i1: int, j1: int, b: int, i2: int, j2: int, rev1: int, rev2: int
+    P: Problem, S: State, a: int, i1: int, j1: int, b: int, i2: int, j2: int, rev1: int, rev2: int
 ) -> Any:
     """New costs ``(Ca, Cb)`` after exchanging ``a[i1..j1]`` with ``b[i2..j2]`` (``a != b``).
 
@@ -705,7 +885,7 @@ def ev_exchange(
     this is transplant (one piece empty), swap, and tail exchange (2-opt*) in one. ``rev1``
     reverses ``a``'s piece on its way into ``b``, ``rev2`` ``b``'s piece into ``a``.
     """
-    rt = S[0]
+    rt = S[S_RT]
     if j2 >= i2:
         if rev2:
             y0 = rt[b, j2]
@@ -730,10 +910,10 @@ def ev_exchange(
 
 
 @hot
-def mat_reverse(S: Any, r: int, i: int, j: int, buf: Any) -> int:
+def mat_reverse(S: State, r: int, i: int, j: int, buf: Any) -> int:
     """Write route ``r`` with ``i..j`` reversed into ``buf``; return its length."""
-    rt = S[0]
-    L = S[1][r]
+    rt = S[S_RT]
+    L = S[S_LN][r]
     for t in range(L):
         buf[t] = rt[r, t]
     for t in range(i, j + 1):
@@ -742,10 +922,10 @@ def mat_reverse(S: Any, r: int, i: int, j: int, buf: Any) -> int:
 
 
 @hot
-def mat_intra(S: Any, r: int, i: int, j: int, p: int, rev: int, buf: Any) -> int:
+def mat_intra(S: State, r: int, i: int, j: int, p: int, rev: int, buf: Any) -> int:
     """Write route ``r`` with ``i..j`` moved after ``p`` (reversed if ``rev``) into ``buf``."""
-    rt = S[0]
-    L = S[1][r]
+    rt = S[S_RT]
+    L = S[S_LN][r]
     at = 0
     for t in range(L):
         if i <= t <= j:
@@ -761,10 +941,10 @@ def mat_intra(S: Any, r: int, i: int, j: int, p: int, rev: int, buf: Any) -> int
 
 @hot
 def _mat_repl(
-    S: Any, r: int, i: int, j: int, src: int, si: int, sj: int, rev: int, buf: Any
+    S: State, r: int, i: int, j: int, src: int, si: int, sj: int, rev: int, buf: Any
 ) -> int:
-    rt = S[0]
-    L = S[1][r]
+    rt = S[S_RT]
+    L = S[S_LN][r]
     at = 0
     for t in range(i):
         buf[at] = rt[r, t]
@@ -780,7 +960,7 @@ def _mat_repl(
 
 @hot
 def mat_exchange(
-    S: Any,
+    S: State,
     a: int,
     i1: int,
     j1: int,
@@ -799,21 +979,21 @@ def mat_exchange(
 
 
 @hot
-def _commit(P: Any, S: Any, r: int, buf: Any, L: int) -> None:
-    rt = S[0]
+def _commit(P: Problem, S: State, r: int, buf: Any, L: int) -> None:
+    rt = S[S_RT]
     for t in range(L):
         rt[r, t] = buf[t]
-    S[1][r] = L
+    S[S_LN][r] = L
     rebuild(P, S, r)
 
 
 @hot
-def _elig_ok(P: Any, S: Any, a: int, i: int, j: int, b: int) -> bool:
+def _elig_ok(P: Problem, S: State, a: int, i: int, j: int, b: int) -> bool:
     # may robot b take the goals rt[a, i..j]?
-    if P[11][4]:
+    if P[P_IP][I_ALL_ELIG]:
         return True
-    elig = P[3]
-    rt = S[0]
+    elig = P[P_ELIG]
+    rt = S[S_RT]
     for t in range(i, j + 1):  # noqa: SIM110 (a compiled loop, no generator)
         if elig[b, rt[a, t]] == 0:
             return False
@@ -821,10 +1001,10 @@ def _elig_ok(P: Any, S: Any, a: int, i: int, j: int, b: int) -> bool:
 
 
 @hot
-def prec_ok(P: Any, buf: Any, L: int, posb: Any) -> bool:
+def prec_ok(P: Problem, buf: Any, L: int, posb: Any) -> bool:
     """Whether the single route ``buf[:L]`` respects every precedence (``posb``: scratch)."""
-    pp = P[7]
-    pl = P[8]
+    pp = P[P_PP]
+    pl = P[P_PL]
     for t in range(1, L - 1):
         posb[buf[t]] = t
     for t in range(1, L - 1):
@@ -845,17 +1025,17 @@ def push(u: int, qa: Any, qin: Any, qs: Any) -> None:
     if qin[u]:
         return
     n = qa.shape[0]
-    qa[(qs[0] + qs[1]) % n] = u
-    qs[1] += 1
+    qa[(qs[Q_HEAD] + qs[Q_COUNT]) % n] = u
+    qs[Q_COUNT] += 1
     qin[u] = 1
 
 
 @hot
-def _push_around(P: Any, S: Any, r: int, t: int, qa: Any, qin: Any, qs: Any) -> None:
+def _push_around(P: Problem, S: State, r: int, t: int, qa: Any, qin: Any, qs: Any) -> None:
     # push the goals at positions t-1, t, t+1 of route r (if goals)
-    n = P[11][0]
-    rt = S[0]
-    L = S[1][r]
+    n = P[P_IP][I_N]
+    rt = S[S_RT]
+    L = S[S_LN][r]
     for q in range(t - 1, t + 2):
         if 0 <= q < L:
             x = rt[r, q]
@@ -865,8 +1045,8 @@ def _push_around(P: Any, S: Any, r: int, t: int, qa: Any, qin: Any, qs: Any) -> 
 
 @hot
 def _apply(
-    P: Any,
-    S: Any,
+    P: Problem,
+    S: State,
     mv: Any,
     buf1: Any,
     buf2: Any,
@@ -878,10 +1058,10 @@ def _apply(
 ) -> bool:
     # apply move mv = [typ, a, i1, j1, b, i2, j2, p/rev1, rev2]; typ 0 reverse, 1 intra,
     # 2 exchange. Returns False (nothing applied) if a precedence would break.
-    typ = mv[0]
-    a = mv[1]
-    i1 = mv[2]
-    j1 = mv[3]
+    typ = mv[M_TYP]
+    a = mv[M_A]
+    i1 = mv[M_I1]
+    j1 = mv[M_J1]
     if typ == 0:
         L = mat_reverse(S, a, i1, j1, buf1)
         if check_prec and not prec_ok(P, buf1, L, posb):
@@ -890,25 +1070,25 @@ def _apply(
         _push_around(P, S, a, i1, qa, qin, qs)
         _push_around(P, S, a, j1, qa, qin, qs)
     elif typ == 1:
-        p = mv[7]
-        L = mat_intra(S, a, i1, j1, p, mv[8], buf1)
+        p = mv[M_X1]
+        L = mat_intra(S, a, i1, j1, p, mv[M_X2], buf1)
         if check_prec and not prec_ok(P, buf1, L, posb):
             return False
         _commit(P, S, a, buf1, L)
         for t in (i1, j1, p):
-            if t < S[1][a]:
+            if t < S[S_LN][a]:
                 _push_around(P, S, a, t, qa, qin, qs)
         # the moved piece now sits elsewhere: push its ends by node
-        n = P[11][0]
+        n = P[P_IP][I_N]
         for q in range(1, L - 1):
-            x = S[0][a, q]
-            if x < n and (x == mv[9] or x == mv[10]):
+            x = S[S_RT][a, q]
+            if x < n and (x == mv[M_NODE_I] or x == mv[M_NODE_J]):
                 _push_around(P, S, a, q, qa, qin, qs)
     else:
-        b = mv[4]
-        i2 = mv[5]
-        j2 = mv[6]
-        La, Lb = mat_exchange(S, a, i1, j1, b, i2, j2, mv[7], mv[8], buf1, buf2)
+        b = mv[M_B]
+        i2 = mv[M_I2]
+        j2 = mv[M_J2]
+        La, Lb = mat_exchange(S, a, i1, j1, b, i2, j2, mv[M_X1], mv[M_X2], buf1, buf2)
         _commit(P, S, a, buf1, La)
         _commit(P, S, b, buf2, Lb)
         _push_around(P, S, a, i1, qa, qin, qs)
@@ -920,11 +1100,11 @@ def _apply(
 
 
 @hot
-def _prec_move_ok(P: Any, S: Any, typ: int, i: int, j: int, p: int, rev: int) -> bool:
+def _prec_move_ok(P: Problem, S: State, typ: int, i: int, j: int, p: int, rev: int) -> bool:
     # single route: does reversing i..j (typ 0) or moving i..j after p (typ 1, reversed if rev)
     # keep every precedence? O(piece length x degree), no materialization.
-    pp, pl, sp, sl = P[7], P[8], P[9], P[10]
-    rt, pof = S[0], S[3]
+    pp, pl, sp, sl = P[P_PP], P[P_PL], P[P_SP], P[P_SL]
+    rt, pof = S[S_RT], S[S_POF]
     ok = True
     flip = typ == 0 or rev != 0
     lo = 0
@@ -951,8 +1131,8 @@ def _prec_move_ok(P: Any, S: Any, typ: int, i: int, j: int, p: int, rev: int) ->
 
 @hot
 def _cand(
-    P: Any,
-    S: Any,
+    P: Problem,
+    S: State,
     best: Any,
     mv: Any,
     E: float,
@@ -967,23 +1147,25 @@ def _cand(
     x8: int,
 ) -> None:
     # record a candidate move if it beats best[0] (and keeps every precedence)
-    if best[0] > E and (P[11][5] == 0 or typ == 2 or _prec_move_ok(P, S, typ, i1, j1, x7, x8)):
+    if best[0] > E and (
+        P[P_IP][I_HAS_PREC] == 0 or typ == 2 or _prec_move_ok(P, S, typ, i1, j1, x7, x8)
+    ):
         best[0] = E
-        mv[0] = typ
-        mv[1] = a
-        mv[2] = i1
-        mv[3] = j1
-        mv[4] = b
-        mv[5] = i2
-        mv[6] = j2
-        mv[7] = x7
-        mv[8] = x8
+        mv[M_TYP] = typ
+        mv[M_A] = a
+        mv[M_I1] = i1
+        mv[M_J1] = j1
+        mv[M_B] = b
+        mv[M_I2] = i2
+        mv[M_J2] = j2
+        mv[M_X1] = x7
+        mv[M_X2] = x8
 
 
 @hot
 def _price(
-    P: Any,
-    S: Any,
+    P: Problem,
+    S: State,
     best: Any,
     mv: Any,
     typ: int,
@@ -995,7 +1177,7 @@ def _price(
     j2: int,
 ) -> None:
     # price one listed candidate (see _try_node) in every orientation that matters
-    ln = S[1]
+    ln = S[S_LN]
     ok = True
     n1 = 1
     n2 = 1
@@ -1042,26 +1224,31 @@ def _price(
 
 @hot
 def _add(cb: Any, cnt: int, typ: int, a: int, i1: int, j1: int, b: int, i2: int, j2: int) -> int:
-    cb[cnt, 0] = typ
-    cb[cnt, 1] = a
-    cb[cnt, 2] = i1
-    cb[cnt, 3] = j1
-    cb[cnt, 4] = b
-    cb[cnt, 5] = i2
-    cb[cnt, 6] = j2
+    cb[cnt, M_TYP] = typ
+    cb[cnt, M_A] = a
+    cb[cnt, M_I1] = i1
+    cb[cnt, M_J1] = j1
+    cb[cnt, M_B] = b
+    cb[cnt, M_I2] = i2
+    cb[cnt, M_J2] = j2
     return cnt + 1
 
 
 @hot
-def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any, cb: Any) -> None:
+def _try_node(P: Problem, S: State, u: int, best: Any, mv: Any, cb: Any) -> None:
     # scan the granular neighbourhood of goal u; best[0] holds the energy to beat. The
     # candidate moves are listed in cb first (typ 0 reverse a[i1..j1]; 1 move a[i1..j1] after
     # position i2; 2 exchange a[i1..j1] with b[i2..j2]; 3 the same, both pieces reversed) and
     # priced in one loop: one call site per move kind keeps the compiled code small.
-    _W, _inv_s, _t0, _elig, neigh, snear, enear, _pp, _pl, _sp, _sl, ip, _fp = P
-    _rt, ln, rof, pof, _fw, _bw, _C, _F, _tp, _tot, _dirty = S
-    m = ip[1]
-    K = ip[2]
+    neigh = P[P_NEIGH]
+    snear = P[P_SNEAR]
+    enear = P[P_ENEAR]
+    ip = P[P_IP]
+    ln = S[S_LN]
+    rof = S[S_ROF]
+    pof = S[S_POF]
+    m = ip[I_M]
+    K = ip[I_K]
     a = rof[u]
     i = pof[u]
     La = ln[a]
@@ -1135,13 +1322,25 @@ def _try_node(P: Any, S: Any, u: int, best: Any, mv: Any, cb: Any) -> None:
                 c = _add(cb, c, 2, a, i, last, b, 1, Lb - 2)
                 c = _add(cb, c, 2, a, i, last, b, 1, 0)
     for q in range(c):
-        _price(P, S, best, mv, cb[q, 0], cb[q, 1], cb[q, 2], cb[q, 3], cb[q, 4], cb[q, 5], cb[q, 6])
+        _price(
+            P,
+            S,
+            best,
+            mv,
+            cb[q, M_TYP],
+            cb[q, M_A],
+            cb[q, M_I1],
+            cb[q, M_J1],
+            cb[q, M_B],
+            cb[q, M_I2],
+            cb[q, M_J2],
+        )
 
 
 @hot
 def _ls_core(
-    P: Any,
-    S: Any,
+    P: Problem,
+    S: State,
     qa: Any,
     qin: Any,
     qs: Any,
@@ -1153,24 +1352,24 @@ def _ls_core(
     mv: Any,
     cb: Any,
 ) -> int:
-    ip = P[11]
-    tol_rel = P[12][7]
-    check_prec = ip[5] != 0
+    ip = P[P_IP]
+    tol_rel = P[P_FP][F_TOL]
+    check_prec = ip[I_HAS_PREC] != 0
     moves = 0
     n = qa.shape[0]
-    while qs[1] > 0 and moves < max_moves:
-        u = qa[qs[0]]
-        qs[0] = (qs[0] + 1) % n
-        qs[1] -= 1
+    while qs[Q_COUNT] > 0 and moves < max_moves:
+        u = qa[qs[Q_HEAD]]
+        qs[Q_HEAD] = (qs[Q_HEAD] + 1) % n
+        qs[Q_COUNT] -= 1
         qin[u] = 0
         E0 = energy(P, S)
         best[0] = E0 - tol_rel * (1.0 + abs(E0))
-        mv[0] = -1
+        mv[M_TYP] = -1
         _try_node(P, S, u, best, mv, cb)
-        if mv[0] >= 0:
-            rt = S[0]
-            mv[9] = rt[mv[1], mv[2]]
-            mv[10] = rt[mv[1], mv[3]]
+        if mv[M_TYP] >= 0:
+            rt = S[S_RT]
+            mv[M_NODE_I] = rt[mv[M_A], mv[M_I1]]
+            mv[M_NODE_J] = rt[mv[M_A], mv[M_J1]]
             if _apply(P, S, mv, buf1, buf2, posb, check_prec, qa, qin, qs):
                 moves += 1
                 push(u, qa, qin, qs)
@@ -1179,22 +1378,31 @@ def _ls_core(
 
 @jit
 def local_search(
-    P: Any, S: Any, qa: Any, qin: Any, qs: Any, buf1: Any, buf2: Any, posb: Any, max_moves: int
+    P: Problem,
+    S: State,
+    qa: Any,
+    qin: Any,
+    qs: Any,
+    buf1: Any,
+    buf2: Any,
+    posb: Any,
+    max_moves: int,
 ) -> int:
     """Descend to a local optimum of the energy from the goals queued in ``qa``.
 
     ``qa`` (n,), ``qin`` (n,) uint8 and ``qs = [head, count]`` are the don't-look queue;
     ``buf1``, ``buf2`` (n + 2,) and ``posb`` (n,) are scratch. With ``full_check`` set
-    (``ip[6]``), an empty queue is refilled with every goal until a full pass finds nothing.
+    (``ip[I_FULL_CHECK]``), an empty queue is refilled with every goal until a full pass
+    finds nothing.
     Returns the number of moves applied.
     """
-    ip = P[11]
-    n = ip[0]
+    ip = P[P_IP]
+    n = ip[I_N]
     best = np.zeros(1)
-    mv = np.zeros(11, np.int64)
-    cb = np.zeros((4 + 30 * ip[2] + 14 * ip[1], 7), np.int64)
+    mv = np.zeros(M_LEN, np.int64)
+    cb = np.zeros((4 + 30 * ip[I_K] + 14 * ip[I_M], M_J2 + 1), np.int64)
     total = _ls_core(P, S, qa, qin, qs, buf1, buf2, posb, max_moves, best, mv, cb)
-    if ip[6] != 0:
+    if ip[I_FULL_CHECK] != 0:
         while total < max_moves:
             for u in range(n):
                 push(u, qa, qin, qs)
@@ -1211,7 +1419,7 @@ def local_search(
 
 @hot
 def recreate(
-    P: Any, S: Any, rng: Any, rem: Any, cnt: int, blink: float, qa: Any, qin: Any, qs: Any
+    P: Problem, S: State, rng: Any, rem: Any, cnt: int, blink: float, qa: Any, qin: Any, qs: Any
 ) -> None:
     """Insert the goals ``rem[:cnt]`` (not on any route) one by one at their cheapest place.
 
@@ -1219,10 +1427,20 @@ def recreate(
     each place with that probability (randomized insertion). Precedences are respected for a
     single robot. Inserted goals and their new neighbours are queued for local search.
     """
-    W, _inv_s, _t0, elig, _neigh, _snear, _enear, pp, pl, sp, sl, ip, _fp = P
-    rt, ln, rof, pof, _fw, _bw, C, _F, _tp, _tot, _dirty = S
-    m = ip[1]
-    has_prec = ip[5] != 0
+    W = P[P_W]
+    elig = P[P_ELIG]
+    pp = P[P_PP]
+    pl = P[P_PL]
+    sp = P[P_SP]
+    sl = P[P_SL]
+    ip = P[P_IP]
+    rt = S[S_RT]
+    ln = S[S_LN]
+    rof = S[S_ROF]
+    pof = S[S_POF]
+    C = S[S_C]
+    m = ip[I_M]
+    has_prec = ip[I_HAS_PREC] != 0
     for t in range(cnt - 1, 0, -1):
         q = rng_int(rng, t + 1)
         x = rem[t]
@@ -1279,13 +1497,17 @@ def recreate(
 
 @hot
 def _ruin(
-    P: Any, S: Any, rng: Any, rem: Any, flags: Any, rflag: Any, buf: Any, qmax: int, lmax: int
+    P: Problem, S: State, rng: Any, rem: Any, flags: Any, rflag: Any, buf: Any, qmax: int, lmax: int
 ) -> int:
     # remove strings of goals around a random seed goal (SISR-like); return how many
-    _W, _inv_s, _t0, _elig, neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, _fp = P
-    rt, ln, rof, pof, _fw, _bw, _C, _F, _tp, _tot, _dirty = S
-    n = ip[0]
-    m = ip[1]
+    neigh = P[P_NEIGH]
+    ip = P[P_IP]
+    rt = S[S_RT]
+    ln = S[S_LN]
+    rof = S[S_ROF]
+    pof = S[S_POF]
+    n = ip[I_N]
+    m = ip[I_M]
     K = neigh.shape[1]
     q = 1 + rng_int(rng, qmax)
     c = rng_int(rng, n)
@@ -1342,11 +1564,11 @@ def _ruin(
 
 @hot
 def _kick(
-    P: Any, S: Any, rng: Any, buf: Any, posb: Any, qa: Any, qin: Any, qs: Any, lmax: int
+    P: Problem, S: State, rng: Any, buf: Any, posb: Any, qa: Any, qin: Any, qs: Any, lmax: int
 ) -> bool:
     # segment exchange inside one route (the double bridge of a path: A B C D -> A C B D)
-    n = P[11][0]
-    ln, rof, pof = S[1], S[2], S[3]
+    n = P[P_IP][I_N]
+    ln, rof, pof = S[S_LN], S[S_ROF], S[S_POF]
     u = rng_int(rng, n)
     r = rof[u]
     L = ln[r] - 2
@@ -1362,7 +1584,7 @@ def _kick(
     if j + l2 - 1 > L:
         return False
     blen = mat_intra(S, r, j, j + l2 - 1, i - 1, 0, buf)
-    if P[11][5] != 0 and not prec_ok(P, buf, blen, posb):
+    if P[P_IP][I_HAS_PREC] != 0 and not prec_ok(P, buf, blen, posb):
         return False
     _commit(P, S, r, buf, blen)
     refresh(P, S)
@@ -1373,9 +1595,9 @@ def _kick(
 
 
 @hot
-def save_routes(S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
+def save_routes(S: State, rtc: Any, lnc: Any, all_routes: bool) -> None:
     """Copy the routes (all, or those changed since the last save) into ``rtc``, ``lnc``."""
-    rt, ln, dirty = S[0], S[1], S[10]
+    rt, ln, dirty = S[S_RT], S[S_LN], S[S_DIRTY]
     m = ln.shape[0]
     for r in range(m):
         if all_routes or dirty[r]:
@@ -1387,9 +1609,9 @@ def save_routes(S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
 
 
 @hot
-def load_routes(P: Any, S: Any, rtc: Any, lnc: Any, all_routes: bool) -> None:
+def load_routes(P: Problem, S: State, rtc: Any, lnc: Any, all_routes: bool) -> None:
     """Restore the routes saved in ``rtc``, ``lnc`` (all, or the changed ones) and rebuild."""
-    rt, ln, dirty = S[0], S[1], S[10]
+    rt, ln, dirty = S[S_RT], S[S_LN], S[S_DIRTY]
     m = ln.shape[0]
     for r in range(m):
         if all_routes or dirty[r]:
@@ -1413,8 +1635,8 @@ def better(v: float, e: float, bv: float, be: float, tol: float) -> bool:
 
 @jit
 def ils_run(
-    P: Any,
-    S: Any,
+    P: Problem,
+    S: State,
     rtc: Any,
     lnc: Any,
     rtb: Any,
@@ -1430,14 +1652,15 @@ def ils_run(
     ``S`` is the working state and must equal the current solution ``(rtc, lnc)`` on entry;
     ``(rtb, lnb)`` is the best. ``vals`` = [current energy, best metric, best energy,
     iterations since the best improved, restart-after] is read and updated. Each iteration
-    perturbs (ruin-and-recreate with probability ``fp[6]``, else a segment exchange), runs
+    perturbs (ruin-and-recreate with probability ``fp[F_P_RUIN]``, else a segment exchange), runs
     :func:`local_search` and accepts by Metropolis at a temperature falling geometrically from
     ``T_start`` (first iteration) towards ``T_end`` (reached after the last). Returns the
     number of improvements of the best.
     """
-    _W, _inv_s, _t0, _elig, _neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, fp = P
-    n = ip[0]
-    tol = fp[7]
+    ip = P[P_IP]
+    fp = P[P_FP]
+    n = ip[I_N]
+    tol = fp[F_TOL]
     qa = np.zeros(n, np.int64)
     qin = np.zeros(n, np.uint8)
     qs = np.zeros(2, np.int64)
@@ -1446,9 +1669,9 @@ def ils_run(
     posb = np.zeros(n, np.int64)
     rem = np.zeros(n, np.int64)
     flags = np.zeros(n, np.uint8)
-    rflag = np.zeros(ip[1], np.uint8)
-    lmax = ip[7]
-    qmax = int(fp[5] * n) + 1
+    rflag = np.zeros(ip[I_M], np.uint8)
+    lmax = ip[I_RUIN_LEN]
+    qmax = int(fp[F_RUIN_FRAC] * n) + 1
     if qmax < min(n // 2, 8):
         qmax = min(n // 2, 8)  # small instances: ruins of up to half the goals
     if qmax > n:
@@ -1462,37 +1685,37 @@ def ils_run(
             T = T_start * (T_end / T_start) ** (it / n_iter)
         else:
             T = T_start
-        if rng_float(rng) < fp[6] or not _kick(P, S, rng, buf1, posb, qa, qin, qs, lmax):
+        if rng_float(rng) < fp[F_P_RUIN] or not _kick(P, S, rng, buf1, posb, qa, qin, qs, lmax):
             cnt = _ruin(P, S, rng, rem, flags, rflag, buf1, qmax, lmax)
-            recreate(P, S, rng, rem, cnt, fp[4], qa, qin, qs)
+            recreate(P, S, rng, rem, cnt, fp[F_BLINK], qa, qin, qs)
         local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
         E = energy(P, S)
-        dE = E - vals[0]
+        dE = E - vals[V_ENERGY]
         if dE < 0.0 or (T > 0.0 and rng_float(rng) < np.exp(-dE / T)):
-            vals[0] = E
+            vals[V_ENERGY] = E
             save_routes(S, rtc, lnc, False)
             V = metric_value(P, S)
-            if better(V, E, vals[1], vals[2], tol):
-                vals[1] = V
-                vals[2] = E
-                vals[3] = 0.0
+            if better(V, E, vals[V_BEST], vals[V_BEST_ENERGY], tol):
+                vals[V_BEST] = V
+                vals[V_BEST_ENERGY] = E
+                vals[V_STALL] = 0.0
                 save_routes(S, rtb, lnb, True)
                 improved += 1
         else:
             load_routes(P, S, rtc, lnc, False)
-        vals[3] += 1.0
-        if vals[4] > 0 and vals[3] > 0 and vals[3] % vals[4] == 0:
+        vals[V_STALL] += 1.0
+        if vals[V_RESTART] > 0 and vals[V_STALL] > 0 and vals[V_STALL] % vals[V_RESTART] == 0:
             # stagnation: go back to the best
             load_routes(P, S, rtb, lnb, True)
             save_routes(S, rtc, lnc, True)
-            vals[0] = energy(P, S)
+            vals[V_ENERGY] = energy(P, S)
     return improved
 
 
 @jit
 def anneal_run(
-    P: Any,
-    S: Any,
+    P: Problem,
+    S: State,
     rtb: Any,
     lnb: Any,
     rng: Any,
@@ -1510,20 +1733,25 @@ def anneal_run(
     priced in O(1) against the energy and accepted by Metropolis. ``vals`` as in
     :func:`ils_run` (only the first three entries). Returns the number of best improvements.
     """
-    _W, _inv_s, _t0, _elig, neigh, _snear, _enear, _pp, _pl, _sp, _sl, ip, fp = P
-    rt, ln, rof, pof, _fw, _bw, _C, _F, _tp, _tot, _dirty = S
-    n = ip[0]
-    m = ip[1]
-    K = ip[2]
-    tol = fp[7]
-    check_prec = ip[5] != 0
+    neigh = P[P_NEIGH]
+    ip = P[P_IP]
+    fp = P[P_FP]
+    rt = S[S_RT]
+    ln = S[S_LN]
+    rof = S[S_ROF]
+    pof = S[S_POF]
+    n = ip[I_N]
+    m = ip[I_M]
+    K = ip[I_K]
+    tol = fp[F_TOL]
+    check_prec = ip[I_HAS_PREC] != 0
     buf1 = np.zeros(n + 2, np.int64)
     buf2 = np.zeros(n + 2, np.int64)
     posb = np.zeros(n, np.int64)
     qa = np.zeros(n, np.int64)
     qin = np.zeros(n, np.uint8)
     qs = np.zeros(2, np.int64)
-    mv = np.zeros(11, np.int64)
+    mv = np.zeros(M_LEN, np.int64)
     improved = 0
     E0 = energy(P, S)
     for it in range(n_iter):
@@ -1543,7 +1771,7 @@ def anneal_run(
         b = rof[v]
         k = pof[v]
         la = ln[a] - 2
-        mv[0] = -1
+        mv[M_TYP] = -1
         typ = rng_int(rng, 4)
         if m > 1 and rng_float(rng) < 0.1:
             # transplant into a random robot's route at a random place (reaches idle robots)
@@ -1564,10 +1792,10 @@ def anneal_run(
                     si, sj = k + 1, i
                 if sj > si:
                     Enew = energy_after(P, S, a, ev_reverse(P, S, a, si, sj), -1, 0.0)
-                    mv[0] = 0
-                    mv[1] = a
-                    mv[2] = si
-                    mv[3] = sj
+                    mv[M_TYP] = 0
+                    mv[M_A] = a
+                    mv[M_I1] = si
+                    mv[M_J1] = sj
             else:
                 # transport u's piece after v (or before v)
                 si = i
@@ -1577,12 +1805,12 @@ def anneal_run(
                 p = k if typ == 2 else k - 1
                 if not (p < 0 or p > la or (si - 1 <= p <= sj)):
                     Enew = energy_after(P, S, a, ev_intra(P, S, a, si, sj, p, rev), -1, 0.0)
-                    mv[0] = 1
-                    mv[1] = a
-                    mv[2] = si
-                    mv[3] = sj
-                    mv[7] = p
-                    mv[8] = rev
+                    mv[M_TYP] = 1
+                    mv[M_A] = a
+                    mv[M_I1] = si
+                    mv[M_J1] = sj
+                    mv[M_X1] = p
+                    mv[M_X2] = rev
         else:
             lb = ln[b] - 2
             si = i
@@ -1611,35 +1839,35 @@ def anneal_run(
             if _elig_ok(P, S, a, si, sj, b) and (j2 < i2 or _elig_ok(P, S, b, i2, j2, a)):
                 Ca, Cb = ev_exchange(P, S, a, si, sj, b, i2, j2, rev, rev2)
                 Enew = energy_after(P, S, a, Ca, b, Cb)
-                mv[0] = 2
-                mv[1] = a
-                mv[2] = si
-                mv[3] = sj
-                mv[4] = b
-                mv[5] = i2
-                mv[6] = j2
-                mv[7] = rev
-                mv[8] = rev2
-        if mv[0] < 0:
+                mv[M_TYP] = 2
+                mv[M_A] = a
+                mv[M_I1] = si
+                mv[M_J1] = sj
+                mv[M_B] = b
+                mv[M_I2] = i2
+                mv[M_J2] = j2
+                mv[M_X1] = rev
+                mv[M_X2] = rev2
+        if mv[M_TYP] < 0:
             continue
         dE = Enew - E0
         if dE < 0.0 or (T > 0.0 and rng_float(rng) < np.exp(-dE / T)):
-            mv[9] = rt[mv[1], mv[2]]
-            mv[10] = rt[mv[1], mv[3]]
+            mv[M_NODE_I] = rt[mv[M_A], mv[M_I1]]
+            mv[M_NODE_J] = rt[mv[M_A], mv[M_J1]]
             if not _apply(P, S, mv, buf1, buf2, posb, check_prec, qa, qin, qs):
                 continue
-            for t in range(qs[1]):
-                qin[qa[(qs[0] + t) % n]] = 0
-            qs[0] = 0
-            qs[1] = 0
+            for t in range(qs[Q_COUNT]):
+                qin[qa[(qs[Q_HEAD] + t) % n]] = 0
+            qs[Q_HEAD] = 0
+            qs[Q_COUNT] = 0
             E0 = energy(P, S)
             V = metric_value(P, S)
-            if better(V, E0, vals[1], vals[2], tol):
-                vals[1] = V
-                vals[2] = E0
+            if better(V, E0, vals[V_BEST], vals[V_BEST_ENERGY], tol):
+                vals[V_BEST] = V
+                vals[V_BEST_ENERGY] = E0
                 save_routes(S, rtb, lnb, True)
                 improved += 1
-    vals[0] = E0
+    vals[V_ENERGY] = E0
     return improved
 
 

@@ -25,25 +25,26 @@ beta * travel`` (waits count in the makespan, not in the travel) and the energy 
   the best found; :func:`ruin` removes strings of visits around a random one; :func:`ils_run`
   iterates ruin, insertion and local search with Metropolis acceptance.
 
-Problem tuple ``P`` (see :func:`grammps.planner.whole.WholeSearch`):
+Problem tuple ``P`` (see :func:`grammps.planner.whole.WholeSearch`), each slot read by its name
+(``P[P_G]`` ... ``P[P_FP]``, module-level integer constants numba compiles in as literals):
 
-=====  ==========  ======================================================================
-index  array       meaning
-=====  ==========  ======================================================================
-0      ``G``       ``(K, K)`` goal-to-goal costs; NaN: not known (a move needing it is not
-                   made); diagonal 0
-1      ``SC``      ``(m, K)`` cost from each robot's entry position to each goal (NaN: not
-                   known)
-2      ``vg``      ``(V,)`` goal of each visit
-3      ``el``      ``(V, m)`` uint8, robot may make the visit
-4, 5   ``pp, pl``  predecessors of each node (``N = V + B`` nodes; CSR)
-6, 7   ``sp, sl``  successors of each node (CSR)
-8      ``neigh``   ``(V, KN)`` nearest visits by goal cost (-1: none)
-9      ``inv_s``   ``(m,)`` 1 / speed
-10     ``t0``      ``(m,)`` entry clocks
-11     ``ip``      int64, ``I_*`` below
-12     ``fp``      float64, ``F_*`` below
-=====  ==========  ======================================================================
+=======  =========  ======================================================================
+slot     array      meaning
+=======  =========  ======================================================================
+P_G      ``G``      ``(K, K)`` goal-to-goal costs; NaN: not known (a move needing it is not
+                    made); diagonal 0
+P_SC     ``SC``     ``(m, K)`` cost from each robot's entry position to each goal (NaN: not
+                    known)
+P_VG     ``vg``     ``(V,)`` goal of each visit
+P_EL     ``el``     ``(V, m)`` uint8, robot may make the visit
+P_PP/PL  ``pp/pl``  predecessors of each node (``N = V + B`` nodes; CSR)
+P_SP/SL  ``sp/sl``  successors of each node (CSR)
+P_NEIGH  ``neigh``  ``(V, KN)`` nearest visits by goal cost (-1: none)
+P_INV_S  ``inv_s``  ``(m,)`` 1 / speed
+P_T0     ``t0``     ``(m,)`` entry clocks
+P_IP     ``ip``     int64, ``I_*`` below
+P_FP     ``fp``     float64, ``F_*`` below
+=======  =========  ======================================================================
 
 State tuple ``S`` (see :func:`make_state`): routes ``rt`` ``(m, V)`` and lengths ``ln``, each
 visit's robot and position ``rof``, ``pof`` (-1: not on a route), ``act`` (uint8: the visit is
@@ -53,7 +54,7 @@ last evaluation, ``cur`` its ``C_*`` values, and scratch arrays.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 
@@ -77,11 +78,32 @@ __all__ = [
     "I_LMAX",
     "I_M",
     "I_V",
+    "P_EL",
+    "P_FP",
+    "P_G",
+    "P_INV_S",
+    "P_IP",
+    "P_LEN",
+    "P_NEIGH",
+    "P_PL",
+    "P_PP",
+    "P_SC",
+    "P_SL",
+    "P_SP",
+    "P_T0",
+    "P_VG",
+    "Q_COUNT",
+    "Q_HEAD",
+    "V_BEST",
+    "V_ENERGY",
+    "V_LEN",
+    "V_STALL",
     "evaluate",
     "ils_run",
     "insert",
     "load_routes",
     "local_search",
+    "make_problem",
     "make_state",
     "remove",
     "route_cost",
@@ -89,6 +111,21 @@ __all__ = [
     "save_routes",
 ]
 
+# problem tuple P (see grammps.planner.whole.WholeSearch); the table above
+P_G: Final = 0
+P_SC: Final = 1
+P_VG: Final = 2
+P_EL: Final = 3
+P_PP: Final = 4
+P_PL: Final = 5
+P_SP: Final = 6
+P_SL: Final = 7
+P_NEIGH: Final = 8
+P_INV_S: Final = 9
+P_T0: Final = 10
+P_IP: Final = 11
+P_FP: Final = 12
+P_LEN: Final = 13
 # ip: integer parameters
 I_V = 0  # visits
 I_B = 1  # barrier nodes
@@ -110,9 +147,53 @@ C_COST = 1
 C_MAKESPAN = 2
 C_TRAVEL = 3
 
+# a visit queue's state qs (int64[2])
+Q_HEAD: Final = 0
+Q_COUNT: Final = 1
+# ils_run's search values vals (float64[V_LEN])
+V_ENERGY: Final = 0  # current energy
+V_BEST: Final = 1  # best energy
+V_STALL: Final = 2  # iterations since the best improved
+V_LEN: Final = 3
 # state tuple indexes
 _RT, _LN, _ROF, _POF, _ACT, _DC, _COMP, _CUR, _INDEG, _QUEUE, _BUF, _BAK, _BKI, _BKF = range(14)
 _FLAGS, _RFLAG, _CLB, _CR, _CP = range(14, 19)
+
+
+def make_problem(
+    *,
+    G: Any,
+    SC: Any,
+    vg: Any,
+    el: Any,
+    pp: Any,
+    pl: Any,
+    sp: Any,
+    sl: Any,
+    neigh: Any,
+    inv_s: Any,
+    t0: Any,
+    ip: Any,
+    fp: Any,
+) -> tuple[Any, ...]:
+    """The problem tuple ``P`` from its named parts (plain Python; slots ``P_*``)."""
+    parts = {
+        P_G: G,
+        P_SC: SC,
+        P_VG: vg,
+        P_EL: el,
+        P_PP: pp,
+        P_PL: pl,
+        P_SP: sp,
+        P_SL: sl,
+        P_NEIGH: neigh,
+        P_INV_S: inv_s,
+        P_T0: t0,
+        P_IP: ip,
+        P_FP: fp,
+    }
+    assert ip.shape == (IP_LEN,) and fp.shape == (FP_LEN,)
+    return tuple(parts[k] for k in range(P_LEN))
 
 
 def make_state(m: int, V: int, B: int, kn: int) -> tuple[Any, ...]:
@@ -150,14 +231,14 @@ def make_state(m: int, V: int, B: int, kn: int) -> tuple[Any, ...]:
 @hot
 def _leg(P: Any, r: int, x: int, y: int) -> float:
     # cost of robot r's leg from visit x (-1: its entry position) to visit y
-    vg = P[2]
+    vg = P[P_VG]
     gy = vg[y]
     if x < 0:
-        return float(P[1][r, gy])
+        return float(P[P_SC][r, gy])
     gx = vg[x]
     if gx == gy:
         return 0.0
-    return float(P[0][gx, gy])
+    return float(P[P_G][gx, gy])
 
 
 @hot
@@ -234,7 +315,14 @@ def evaluate(P: Any, S: Any) -> float:
     as are its precedences). ``inf`` when a leg is unreachable or not known, or when robots
     would wait on each other in a cycle.
     """
-    _G, _SC, _vg, _el, pp, pl, sp, sl, _neigh, inv_s, t0, ip, fp = P
+    pp = P[P_PP]
+    pl = P[P_PL]
+    sp = P[P_SP]
+    sl = P[P_SL]
+    inv_s = P[P_INV_S]
+    t0 = P[P_T0]
+    ip = P[P_IP]
+    fp = P[P_FP]
     rt, ln, rof, pof = S[_RT], S[_LN], S[_ROF], S[_POF]
     comp, cur, indeg, queue = S[_COMP], S[_CUR], S[_INDEG], S[_QUEUE]
     V = ip[I_V]
@@ -321,7 +409,7 @@ def evaluate(P: Any, S: Any) -> float:
 def _bound(P: Any, S: Any, a: int, ca: float, b: int, cb: float) -> float:
     # energy bound when routes a (and b >= 0) drive ca (cb): each robot finishes no earlier
     # than its entry clock plus its driving time; the travel is exact
-    inv_s, t0, ip, fp = P[9], P[10], P[11], P[12]
+    inv_s, t0, ip, fp = P[P_INV_S], P[P_T0], P[P_IP], P[P_FP]
     dc = S[_DC]
     M = fp[F_RELEASE]
     tr = 0.0
@@ -504,14 +592,14 @@ def _reverse(P: Any, S: Any, a: int, lo: int, hi: int, thr: float) -> bool:
 @hot
 def _threshold(P: Any, S: Any) -> float:
     E0 = S[_CUR][C_ENERGY]
-    return float(E0 - P[12][F_TOL] * (1.0 + abs(E0)))
+    return float(E0 - P[P_FP][F_TOL] * (1.0 + abs(E0)))
 
 
 @hot
 def _improve(P: Any, S: Any, u: int) -> int:
     # the first improving move of visit u; returns the other visit involved (u itself for a
     # move to the front of a route), -1 when none improves
-    el, neigh, ip = P[3], P[8], P[11]
+    el, neigh, ip = P[P_EL], P[P_NEIGH], P[P_IP]
     rt, ln, rof, pof, act = S[_RT], S[_LN], S[_ROF], S[_POF], S[_ACT]
     m = ip[I_M]
     lmax = ip[I_LMAX]
@@ -561,8 +649,8 @@ def _push(u: int, qa: Any, qin: Any, qs: Any) -> None:
     if qin[u]:
         return
     n = qa.shape[0]
-    qa[(qs[0] + qs[1]) % n] = u
-    qs[1] += 1
+    qa[(qs[Q_HEAD] + qs[Q_COUNT]) % n] = u
+    qs[Q_COUNT] += 1
     qin[u] = 1
 
 
@@ -587,15 +675,15 @@ def local_search(P: Any, S: Any, qa: Any, qin: Any, qs: Any, max_moves: int, swe
     queued), so the result is a local optimum of the whole neighbourhood unless ``max_moves``
     stopped it; without, the search ends when the queue is empty.
     """
-    V = P[11][I_V]
+    V = P[P_IP][I_V]
     act, rof, rt, ln = S[_ACT], S[_ROF], S[_RT], S[_LN]
     moves = 0
     swept_at = -1
     while True:
-        while qs[1] > 0 and moves < max_moves:
-            u = qa[qs[0]]
-            qs[0] = (qs[0] + 1) % qa.shape[0]
-            qs[1] -= 1
+        while qs[Q_COUNT] > 0 and moves < max_moves:
+            u = qa[qs[Q_HEAD]]
+            qs[Q_HEAD] = (qs[Q_HEAD] + 1) % qa.shape[0]
+            qs[Q_COUNT] -= 1
             qin[u] = 0
             if act[u] == 0 or rof[u] < 0:
                 continue
@@ -636,7 +724,7 @@ def remove(P: Any, S: Any, rem: Any, cnt: int) -> None:
         if rof[x] >= 0:
             flags[x] = 1
             rflag[rof[x]] = 1
-    for r in range(P[11][I_M]):
+    for r in range(P[P_IP][I_M]):
         if rflag[r] == 0:
             continue
         at = 0
@@ -706,7 +794,7 @@ def insert(
     place of every route that may take it. Inserted visits and their neighbours are queued.
     Returns False when some visit found no feasible place (it is then placed anyway).
     """
-    el, neigh, ip = P[3], P[8], P[11]
+    el, neigh, ip = P[P_EL], P[P_NEIGH], P[P_IP]
     rof, pof, ln, act = S[_ROF], S[_POF], S[_LN], S[_ACT]
     clb, cr, cp = S[_CLB], S[_CR], S[_CP]
     m = ip[I_M]
@@ -791,7 +879,7 @@ def ruin(P: Any, S: Any, rng: Any, rem: Any, qmax: int) -> int:
     At most ``1 + rng_int(qmax)`` visits, in strings of at most ``lmax`` around the visit and
     its nearest routed visits. ``evaluate`` afterwards.
     """
-    neigh, ip = P[8], P[11]
+    neigh, ip = P[P_NEIGH], P[P_IP]
     rt, ln, rof, pof, act, flags = S[_RT], S[_LN], S[_ROF], S[_POF], S[_ACT], S[_FLAGS]
     V = ip[I_V]
     lmax = ip[I_LMAX]
@@ -893,8 +981,8 @@ def ils_run(
     updated. The temperature falls geometrically from ``T_start`` to ``T_end``. Returns the
     number of improvements of the best.
     """
-    V = P[11][I_V]
-    tol = P[12][F_TOL]
+    V = P[P_IP][I_V]
+    tol = P[P_FP][F_TOL]
     qa = np.zeros(max(V, 1), np.int64)
     qin = np.zeros(max(V, 1), np.uint8)
     qs = np.zeros(2, np.int64)
@@ -909,20 +997,20 @@ def ils_run(
         insert(P, S, rng, rem, cnt, blink, qa, qin, qs)
         local_search(P, S, qa, qin, qs, max_moves, False)
         E = S[_CUR][C_ENERGY]
-        dE = E - vals[0]
+        dE = E - vals[V_ENERGY]
         if np.inf > E and (dE < 0.0 or (T > 0.0 and rng_float(rng) < np.exp(-dE / T))):
-            vals[0] = E
+            vals[V_ENERGY] = E
             save_routes(S, rtc, lnc)
-            if vals[1] - tol * (1.0 + abs(vals[1])) > E:
-                vals[1] = E
-                vals[2] = 0.0
+            if vals[V_BEST] - tol * (1.0 + abs(vals[V_BEST])) > E:
+                vals[V_BEST] = E
+                vals[V_STALL] = 0.0
                 save_routes(S, rtb, lnb)
                 improved += 1
         else:
             load_routes(P, S, rtc, lnc)
-        vals[2] += 1.0
-        while qs[1] > 0:  # leave the queue empty
-            qin[qa[qs[0]]] = 0
-            qs[0] = (qs[0] + 1) % qa.shape[0]
-            qs[1] -= 1
+        vals[V_STALL] += 1.0
+        while qs[Q_COUNT] > 0:  # leave the queue empty
+            qin[qa[qs[Q_HEAD]]] = 0
+            qs[Q_HEAD] = (qs[Q_HEAD] + 1) % qa.shape[0]
+            qs[Q_COUNT] -= 1
     return improved

@@ -631,39 +631,43 @@ def _build(
         p_ruin = params.p_ruin
     else:
         p_ruin = 0.5 if m == 1 or pb.metric.alpha == 0 else 1.0
-    ip = np.array(
-        [
-            n,
-            m,
-            k,
-            int(sym),
-            int(pb.elig.all()),
-            int(bool(pb.pred) and m == 1),
-            int(full_check),
-            params.ruin_length,
-        ],
-        np.int64,
-    )
+    ip = np.zeros(K.IP_LEN, np.int64)
+    ip[K.I_N] = n
+    ip[K.I_M] = m
+    ip[K.I_K] = k
+    ip[K.I_SYM] = int(sym)
+    ip[K.I_ALL_ELIG] = int(pb.elig.all())
+    ip[K.I_HAS_PREC] = int(bool(pb.pred) and m == 1)
+    ip[K.I_FULL_CHECK] = int(full_check)
+    ip[K.I_RUIN_LEN] = params.ruin_length
     # several robots: larger ruins (on mTSPLib and He & Hao's sets at 1 and 10 s, 0.3 was
     # ahead of 0.15 on 9 of 11 instances and behind on none but mtsp150_5)
     ruin = params.ruin_fraction
     if ruin is None:
         ruin = 0.15 if m == 1 else 0.3
-    fp = np.array([ea, eb, a, b, params.blink, ruin, p_ruin, 1e-12], np.float64)
-    P = (
-        W,
-        1.0 / pb.speeds,
-        pb.t0.astype(np.float64) * scale,
-        pb.elig.astype(np.uint8),
-        neigh,
-        snear,
-        enear,
-        pp,
-        pl,
-        sp,
-        sl,
-        ip,
-        fp,
+    fp = np.zeros(K.FP_LEN, np.float64)
+    fp[K.F_EA] = ea
+    fp[K.F_EB] = eb
+    fp[K.F_ALPHA] = a
+    fp[K.F_BETA] = b
+    fp[K.F_BLINK] = params.blink
+    fp[K.F_RUIN_FRAC] = ruin
+    fp[K.F_P_RUIN] = p_ruin
+    fp[K.F_TOL] = 1e-12
+    P = kern.make_problem(
+        W=W,
+        inv_s=1.0 / pb.speeds,
+        t0=pb.t0.astype(np.float64) * scale,
+        elig=pb.elig.astype(np.uint8),
+        neigh=neigh,
+        snear=snear,
+        enear=enear,
+        pp=pp,
+        pl=pl,
+        sp=sp,
+        sl=sl,
+        ip=ip,
+        fp=fp,
     )
     S = kern.make_state(m, n)
     return P, S, big
@@ -729,7 +733,7 @@ def _place(pb: _Problem, S: Any, warm: Sequence[Sequence[int]]) -> list[int]:
     m, n = pb.m, pb.n
     if len(warm) != m:
         raise InputError(f"warm_start must list one route per robot ({m}), not {len(warm)}")
-    rt, ln = S[0], S[1]
+    rt, ln = S[K.S_RT], S[K.S_LN]
     seen = np.zeros(n, bool)
     for r, seq in enumerate(warm):
         at = 1
@@ -772,10 +776,10 @@ def _heuristic(
     buf2 = np.zeros(n + 2, np.int64)
     posb = np.zeros(n, np.int64)
     missing = _place(pb, S, warm_start) if warm_start is not None else list(range(n))
-    if warm_start is not None and P[11][5]:
+    if warm_start is not None and P[K.P_IP][K.I_HAS_PREC]:
         # a warm start that breaks a precedence is rebuilt from scratch
-        seq = S[0][0, : S[1][0]].copy()
-        if not kern.prec_ok(P, seq, int(S[1][0]), posb):
+        seq = S[K.S_RT][0, : S[K.S_LN][0]].copy()
+        if not kern.prec_ok(P, seq, int(S[K.S_LN][0]), posb):
             S = kern.make_state(m, n)
             missing = list(range(n))
     for r in range(m):
@@ -788,13 +792,18 @@ def _heuristic(
         kern.push(u, qa, qin, qs)
     big_moves = 50 * (n + 10)
     kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
-    rtc, lnc = S[0].copy(), S[1].copy()
-    rtb, lnb = S[0].copy(), S[1].copy()
-    S[10][:] = 0
+    rtc, lnc = S[K.S_RT].copy(), S[K.S_LN].copy()
+    rtb, lnb = S[K.S_RT].copy(), S[K.S_LN].copy()
+    S[K.S_DIRTY][:] = 0
     E = float(kern.energy(P, S))
     V = float(kern.metric_value(P, S))
     restart = params.restart_after if params.restart_after is not None else 20 * n + 200
-    vals = np.array([E, V, E, 0.0, float(restart)])
+    vals = np.zeros(K.V_LEN)
+    vals[K.V_ENERGY] = E
+    vals[K.V_BEST] = V
+    vals[K.V_BEST_ENERGY] = E
+    vals[K.V_STALL] = 0.0
+    vals[K.V_RESTART] = float(restart)
     max_it = params.max_iterations
     if max_it is None and time_limit is None:
         max_it = _auto_iterations(n, m, method)
@@ -802,8 +811,8 @@ def _heuristic(
     if method == "anneal":
         patience = 0
     # temperature scale: the energy of an average leg
-    legs = float(np.sum(S[6] * P[1])) / max(n + int(np.sum(S[1] > 2)), 1)
-    unit = (P[12][0] + P[12][1]) * max(legs, 1e-12)
+    legs = float(np.sum(S[K.S_C] * P[K.P_INV_S])) / max(n + int(np.sum(S[K.S_LN] > 2)), 1)
+    unit = (P[K.P_FP][K.F_EA] + P[K.P_FP][K.F_EB]) * max(legs, 1e-12)
     t_start = params.t_start
     if t_start is None:
         t_start = 1.0 if method == "anneal" or m == 1 else 0.3
@@ -829,7 +838,7 @@ def _heuristic(
     it = 0
     per_it = 0.0
     chunk = 1 if method != "anneal" else 256
-    best_seen = float(vals[1])
+    best_seen = float(vals[K.V_BEST])
     # a value at the lower bound is optimal: nothing left to find (the search's own scale)
     goal = target * _search_scale(_max_finite(pb.S, pb.D, pb.tail, pb.tail_idle))
     goal *= 1.0 + BOUND_TOL
@@ -840,9 +849,9 @@ def _heuristic(
             break
         if time_limit is not None and el >= time_limit:
             break
-        if patience and vals[3] >= patience:
+        if patience and vals[K.V_STALL] >= patience:
             break
-        if vals[1] <= goal:
+        if vals[K.V_BEST] <= goal:
             break
         if (
             stop is not None
@@ -858,7 +867,7 @@ def _heuristic(
         if max_it is not None:
             chunk = min(chunk, max_it - it)
         if patience:
-            chunk = min(chunk, max(1, patience - int(vals[3])))
+            chunk = min(chunk, max(1, patience - int(vals[K.V_STALL])))
         p0 = progress(it, el)
         p1 = progress(it + chunk, el + chunk * per_it)
         tic = time.perf_counter()
@@ -869,8 +878,8 @@ def _heuristic(
         dt = time.perf_counter() - tic
         per_it = dt / chunk if per_it == 0 else 0.5 * per_it + 0.5 * dt / chunk
         it += chunk
-        if vals[1] < best_seen:
-            best_seen = float(vals[1])
+        if vals[K.V_BEST] < best_seen:
+            best_seen = float(vals[K.V_BEST])
             improved_at = time.perf_counter() - t_begin
     # polish the best with a final local search (annealing ends wherever it cooled)
     kern.load_routes(P, S, rtb, lnb, True)
@@ -878,23 +887,24 @@ def _heuristic(
         for u in range(n):
             kern.push(u, qa, qin, qs)
         kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
-        if not kern.better(kern.metric_value(P, S), kern.energy(P, S), vals[1], vals[2], 1e-12):
+        v, e = kern.metric_value(P, S), kern.energy(P, S)
+        if not kern.better(v, e, vals[K.V_BEST], vals[K.V_BEST_ENERGY], 1e-12):
             kern.load_routes(P, S, rtb, lnb, True)
-    fp = P[12]
-    if pb.metric.beta == 0 and fp[1] > 0 and n > 1:
+    fp = P[K.P_FP]
+    if pb.metric.beta == 0 and fp[K.F_EB] > 0 and n > 1:
         # a pure makespan: the energy's share of the travel can keep a route a hair longer
         # than needed to save travel elsewhere; a last local search on the makespan alone
         # (the travel at 1e-9 of its weight) takes those moves
         best_v = float(kern.metric_value(P, S))
-        eb = fp[1]
-        fp[1] = fp[0] * 1e-9
+        eb = fp[K.F_EB]
+        fp[K.F_EB] = fp[K.F_EA] * 1e-9
         for u in range(n):
             kern.push(u, qa, qin, qs)
         kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
-        fp[1] = eb
+        fp[K.F_EB] = eb
         if not kern.metric_value(P, S) < best_v - 1e-12 * (1.0 + abs(best_v)):
             kern.load_routes(P, S, rtb, lnb, True)
-    rt, ln = S[0], S[1]
+    rt, ln = S[K.S_RT], S[K.S_LN]
     routes = [[int(x) for x in rt[r, 1 : ln[r] - 1]] for r in range(m)]
     return routes, it
 

@@ -212,20 +212,20 @@ class WholeSearch:
         fp = np.zeros(K.FP_LEN)
         fp[K.F_EA], fp[K.F_EB], fp[K.F_ALPHA], fp[K.F_BETA] = ea, eb, a, b
         fp[K.F_RELEASE], fp[K.F_TOL] = model.release, 1e-12
-        self._P = (
-            np.ascontiguousarray(model.goal_cost, dtype=np.float64),
-            np.ascontiguousarray(model.start_cost, dtype=np.float64),
-            np.ascontiguousarray(model.visit_goal, dtype=np.int64),
-            np.ascontiguousarray(model.eligible, dtype=np.uint8),
-            pp,
-            pl,
-            sp,
-            sl,
-            neigh,
-            1.0 / np.asarray(model.speed, dtype=np.float64),
-            np.asarray(model.entry_clock, dtype=np.float64),
-            ip,
-            fp,
+        self._P = K.make_problem(
+            G=np.ascontiguousarray(model.goal_cost, dtype=np.float64),
+            SC=np.ascontiguousarray(model.start_cost, dtype=np.float64),
+            vg=np.ascontiguousarray(model.visit_goal, dtype=np.int64),
+            el=np.ascontiguousarray(model.eligible, dtype=np.uint8),
+            pp=pp,
+            pl=pl,
+            sp=sp,
+            sl=sl,
+            neigh=neigh,
+            inv_s=1.0 / np.asarray(model.speed, dtype=np.float64),
+            t0=np.asarray(model.entry_clock, dtype=np.float64),
+            ip=ip,
+            fp=fp,
         )
         self._S = K.make_state(m, V, B, neigh.shape[1])
         self._rng = _seed_state(seed)
@@ -302,7 +302,7 @@ class WholeSearch:
         The energy's share of the travel can keep a route a hair longer than needed, to save
         travel elsewhere: this takes those moves.
         """
-        fp = self._P[12]
+        fp = self._P[K.P_FP]
         if self.metric.beta != 0 or fp[K.F_EB] <= 0:
             return False
         before, c0 = self.routes(), self.cost
@@ -364,7 +364,9 @@ class WholeSearch:
         lnc = np.zeros(m, np.int64)
         K.save_routes(self._S, rtc, lnc)
         rtb, lnb = rtc.copy(), lnc.copy()
-        vals = np.array([e0, e0, 0.0])
+        vals = np.zeros(K.V_LEN)
+        vals[K.V_ENERGY] = e0
+        vals[K.V_BEST] = e0
         unit = e0 / max(V, 1)
         T0, T1 = prm.t_start * unit, prm.t_end * unit
         qmax = max(1, min(prm.ruin, V // 2))
@@ -389,8 +391,8 @@ class WholeSearch:
             )  # fmt: skip
             dt = time.perf_counter() - tic
             per_it = dt / chunk if per_it == 0 else 0.5 * per_it + 0.5 * dt / chunk
-            if vals[1] < last_best:
-                last_best = float(vals[1])
+            if vals[K.V_BEST] < last_best:
+                last_best = float(vals[K.V_BEST])
                 best_at = time.perf_counter() - t_begin
         K.load_routes(self._P, self._S, rtb, lnb)
         return bool(self.energy < e0 - 1e-12 * (1 + abs(e0)))
