@@ -231,3 +231,53 @@ def test_a_users_navigator_runs_a_mission(tmp_path: object) -> None:
     res = Simulation(sc, navigator_factory=factory, record_frames=False).run()
     assert res.completed
     assert navs[0].ticks > 10 and navs[0].shut
+
+
+#: numbers the navigator's cycle may hold: none tunes it (halves and doubles of physics and of
+#: the documented vote formula, signs, float tolerances)
+_PLAIN_NUMBERS = {0, 1, 2, 0.5, 1e-9, 1e-12}
+
+
+@pytest.mark.parametrize("method", ["tick", "_margin", "_advice", "_inside_turn", "_dt"])
+def test_the_cycle_has_no_tuning_constant_outside_its_params(method: str) -> None:
+    """Every tuning number of ArcNavigator's cycle is a field of ArcNavigatorParams."""
+    import ast
+    import inspect
+    import textwrap
+
+    tree = ast.parse(textwrap.dedent(inspect.getsource(getattr(ArcNavigator, method))))
+    body = tree.body[0]
+    assert isinstance(body, ast.FunctionDef)
+    doc = ast.get_docstring(body)
+    numbers = {
+        n.value
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Constant)
+        and isinstance(n.value, int | float)
+        and not isinstance(n.value, bool)
+        and n.value != doc
+    }
+    assert numbers <= _PLAIN_NUMBERS, sorted(numbers - _PLAIN_NUMBERS)
+
+
+def test_the_moved_constants_tune_the_navigator() -> None:
+    """The approach speed, the creep speed and the squeeze margin come from the params."""
+    local = _empty()
+    default = ArcNavigator()
+    default.setup(OMNI)
+    brisk = ArcNavigator(ArcNavigatorParams(approach_time=0.25, approach_fraction=1.0))
+    brisk.setup(OMNI)
+    near_goal = (21.0, 20.0)  # 1 m ahead
+    slow = default.tick(_view(default, local, (20.0, 20.0, 0.0), near_goal)).speed
+    fast = brisk.tick(_view(brisk, local, (20.0, 20.0, 0.0), near_goal)).speed
+    assert slow == pytest.approx(0.5)  # max(0.3 * 1.5, 1 m / 2 s)
+    assert fast > slow
+    # a vehicle that made no headway for stuck_time squeezes with squeeze_margin
+    nav = ArcNavigator(ArcNavigatorParams(stuck_time=1.0, squeeze_margin=0.01, margin=0.3))
+    nav.setup(OMNI)
+    margins = [nav._margin(_view(nav, local, (5.0, 5.0, 0.0), (9.0, 9.0), t=t)) for t in (0, 1)]
+    assert margins == [0.3, 0.01]
+    with pytest.raises(ValueError, match="min_speed_fraction"):
+        ArcNavigatorParams(min_speed_fraction=0.0)
+    with pytest.raises(ValueError, match="approach_time"):
+        ArcNavigatorParams(approach_time=0.0)

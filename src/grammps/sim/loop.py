@@ -55,7 +55,7 @@ from grammps.sim.base import BaseStation
 from grammps.sim.parts import NavigatorFactory, TransportFactory, VehicleFactory
 from grammps.sim.result import Frame, RobotRecord, RunResult, RunSummary, WorldRecord
 from grammps.sim.robot import Robot, RobotState, Sensor
-from grammps.sim.scenario import FailEvent, ObstacleEvent, SimScenario
+from grammps.sim.scenario import FailEvent, ObstacleEvent, SimRobotSpec, SimScenario
 from grammps.sim.world import World, build_prior, build_world
 
 __all__ = [
@@ -326,34 +326,52 @@ class Simulation:
     # -- setup -------------------------------------------------------------------------------
 
     def setup(self) -> None:
-        """Build the world, the robots and the base; make the first plan."""
+        """Build the world, the robots and the base; connect them; make the first plan."""
         t0 = _time.perf_counter()
         self._t_wall0 = t0
+        known = self._build_world()
+        specs = self._priority_order()
+        self._build_robots(specs, known)
+        self._schedule_events()
+        self.base = self._build_base(specs, known.shared)
+        self._connect()
+        self._start_clocks(setup_seconds=_time.perf_counter() - t0)
+        self._collect_events()
+        self._frame()
+        for o in self.observers:
+            o.on_start(self)
+
+    # the parts of setup, one responsibility each
+
+    def _build_world(self) -> StartMap:
+        """The true world, its raster, and what the robots know of it at the start."""
         sc, p = self.scenario, self.params
-        robot_names, goal_names = sc.robot_names, sc.goal_names
-        assert sc.mission is not None
-        mission = parse_mission(
-            sc.mission, robots=robot_names, goals=goal_names, source="scenario mission"
-        )
-        metric = Metric.parse(sc.metric) if sc.metric else Metric()
         known = start_map(sc)
         self.world: World = known.world
         self.truth = self.world.occupancy.astype(np.uint8)
-        prior_fine = known.prior_fine
-        self.factor = f = known.factor
-        order = sorted(
-            range(len(sc.robots)),
-            key=lambda i: (sc.robots[i].priority if sc.robots[i].priority is not None else i, i),
-        )
-        specs = [sc.robots[i] for i in order]
-        shared = known.shared
+        self.factor = known.factor
         self.prior_coarse = known.prior_coarse
-        goals = goal_positions(sc)
-        tol = {g.name: g.tolerance or p.goal_tolerance for g in sc.goals}
-        self.goals = goals
-        ranges = [s.sensor_range for s in specs]
-        stop_distance = p.stop_distance or (max(ranges) + max(s.body[1] for s in specs))
+        self.goals = goal_positions(sc)
+        self.goal_tolerance = {g.name: g.tolerance or p.goal_tolerance for g in sc.goals}
+        return known
+
+    def _priority_order(self) -> list[SimRobotSpec]:
+        """The robots by stop-and-wait priority (``priority``, else file order)."""
+        robots = self.scenario.robots
+        order = sorted(
+            range(len(robots)),
+            key=lambda i: (robots[i].priority if robots[i].priority is not None else i, i),
+        )
+        specs = [robots[i] for i in order]
         self.robot_specs = {s.name: s for s in specs}
+        return specs
+
+    def _build_robots(self, specs: list[SimRobotSpec], known: StartMap) -> None:
+        """Each robot with its vehicle and navigator (from the factories), in priority order."""
+        p = self.params
+        stop_distance = p.stop_distance or (
+            max(s.sensor_range for s in specs) + max(s.body[1] for s in specs)
+        )
         for prio, spec in enumerate(specs):
             veh = self.vehicle_factory(spec)
             robot = Robot(
@@ -363,19 +381,22 @@ class Simulation:
                 Sensor(spec.sensor_range, math.radians(spec.sensor_fov)),
                 self.navigator_factory(spec),
                 self.transport,
-                prior_fine,
+                known.prior_fine,
                 self.world.origin,
                 self.world.resolution,
-                f,
+                self.factor,
                 stop_distance,
-                goals,
-                tol,
+                self.goals,
+                self.goal_tolerance,
             )
             self.robots.append(robot)
             self._tracks[spec.name] = [(0.0, veh.x, veh.y, veh.heading)]
+
+    def _schedule_events(self) -> None:
+        """Failures go to their robots; obstacles wait in time order for :meth:`tick`."""
         by_name = {r.name: r for r in self.robots}
         self._obstacle_events: list[ObstacleEvent] = []
-        for ev in sc.events:
+        for ev in self.scenario.events:
             if isinstance(ev, FailEvent):
                 if ev.at is not None:
                     by_name[ev.robot].fail_at = ev.at
@@ -384,46 +405,60 @@ class Simulation:
             else:
                 self._obstacle_events.append(ev)
         self._obstacle_events.sort(key=lambda e: e.at)
-        self.base = BaseStation(
+
+    def planner_params(self) -> PlannerParams:
+        """The mission planner's parameters for this run (see ``docs/simulation.md``)."""
+        return PlannerParams(time_limit=self.params.plan_time_limit, seed=self.scenario.seed)
+
+    def _build_base(self, specs: list[SimRobotSpec], shared: SharedMap) -> BaseStation:
+        """The base station: the mission, the shared map's replica, the path planners (from
+        the cost provider factory) and the mission planner."""
+        sc = self.scenario
+        assert sc.mission is not None
+        mission = parse_mission(
+            sc.mission, robots=sc.robot_names, goals=sc.goal_names, source="scenario mission"
+        )
+        return BaseStation(
             mission,
             sc.mission,
             [s.name for s in specs],
             robot_speeds(sc),
-            goals,
+            self.goals,
             start_positions(sc),
             self.transport,
             shared,
-            metric,
-            PlannerParams(time_limit=p.plan_time_limit, seed=sc.seed),
-            goal_tolerance=tol,
+            Metric.parse(sc.metric) if sc.metric else Metric(),
+            self.planner_params(),
+            goal_tolerance=self.goal_tolerance,
             cost_factory=self.cost_factory,
         )
+
+    def _connect(self) -> None:
+        """Open the transport, set the base and the robots up, and make the first plan."""
         self.transport.setup()
         try:
             self.base.setup()
         except ValueError as exc:
-            raise InputError(f"{sc.name}: {exc}") from None
+            raise InputError(f"{self.scenario.name}: {exc}") from None
         for r in self.robots:
             r.setup()
         self.transport.deliver()
         self.base.replan(0.0, "start")
         self.transport.deliver()
-        self._next_path = p.path_period
-        self._next_mission = p.mission_period
-        self._next_frame = 0.0
+
+    def _start_clocks(self, setup_seconds: float) -> None:
+        """The parts' next deadlines, the status and the timing table."""
+        self._next_path = self.params.path_period
+        self._next_mission = self.params.mission_period
         self._idle_since: float | None = None
         self.status = SimStatus.RUNNING
         self.timing = {
-            "setup": _time.perf_counter() - t0,
+            "setup": setup_seconds,
             "perception": 0.0,
             "navigator": 0.0,
             "path planners": 0.0,
             "mission planner": 0.0,
         }
-        self._collect_events()
-        self._frame()
-        for o in self.observers:
-            o.on_start(self)
 
     def shutdown(self) -> None:
         """Close the transport and the navigators."""

@@ -139,8 +139,34 @@ class ArcNavigatorParams:
         Once a car starts backing up it keeps going this far (metres) before looking forward
         again (default: one vehicle length), so it does not rock back and forth.
     stuck_time
-        A vehicle that has a goal but has not moved half a metre in this many seconds squeezes
-        through with a thin margin for as long.
+        A vehicle that has a goal but has not moved ``stuck_headway`` metres in this many
+        seconds squeezes through with ``squeeze_margin`` for as long.
+    stuck_headway
+        The headway (metres) that counts as moving, for ``stuck_time``.
+    squeeze_margin
+        The thin clearance margin of a squeeze (never more than ``margin``).
+    turn_direction_weight
+        Cost per radian of change in driving direction (omni robots), beside ``turn_weight``.
+    reverse_stop_distance
+        A backward arc is safe when it is clear for this long (at most ``stop_distance``).
+    backup_unknown_after
+        A car blocked for longer than this (seconds) may back up into unknown space too (only
+        into space seen free before).
+    three_point_weight
+        Cost per unit change of curvature (times the arc length) of a backward arc away from
+        the one that turns the way the best forward arc wants to go (a three-point turn).
+    min_speed_fraction
+        The slowest the vehicle slows to for a short clear length, as a share of its top speed.
+    creep_speed
+        The speed (m/s) it may always creep at, however little of the arc is clear.
+    approach_fraction, approach_time
+        Near the goal it drives no faster than ``max(approach_fraction * top speed,
+        distance to the goal / approach_time)``.
+    reverse_speed_fraction
+        Backing up, at most this share of the top speed.
+    aside_turn_weight
+        A car sent aside weighs how far from facing the point each arc leaves it by this times
+        its turning radius per radian.
     """
 
     lookahead: float | None = None
@@ -155,6 +181,18 @@ class ArcNavigatorParams:
     reverse_penalty: float = 20.0
     backup_distance: float | None = None
     stuck_time: float = 5.0
+    stuck_headway: float = 0.5
+    squeeze_margin: float = 0.05
+    turn_direction_weight: float = 0.5
+    reverse_stop_distance: float = 1.0
+    backup_unknown_after: float = 3.0
+    three_point_weight: float = 5.0
+    min_speed_fraction: float = 0.15
+    creep_speed: float = 0.25
+    approach_fraction: float = 0.3
+    approach_time: float = 2.0
+    reverse_speed_fraction: float = 0.5
+    aside_turn_weight: float = 0.5
 
     def __post_init__(self) -> None:
         if self.lookahead is not None and not self.lookahead > 0:
@@ -175,10 +213,24 @@ class ArcNavigatorParams:
             "blocked_weight",
             "reverse_penalty",
             "stuck_time",
+            "stuck_headway",
+            "squeeze_margin",
+            "turn_direction_weight",
+            "reverse_stop_distance",
+            "backup_unknown_after",
+            "three_point_weight",
+            "creep_speed",
+            "aside_turn_weight",
         ):
             v = getattr(self, name)
             if not (v >= 0 and math.isfinite(v)):
                 raise ValueError(f"{name} must be >= 0")
+        for name in ("min_speed_fraction", "approach_fraction", "reverse_speed_fraction"):
+            v = getattr(self, name)
+            if not 0 < v <= 1:
+                raise ValueError(f"{name} must be in (0, 1]")
+        if not (self.approach_time > 0 and math.isfinite(self.approach_time)):
+            raise ValueError("approach_time must be > 0")
 
 
 class ArcNavigator:
@@ -320,7 +372,10 @@ class ArcNavigator:
             ).any()
         ):
             # backing up: only into space seen free (the sensor does not look back)
-            stuck = self._blocked_since is not None and view.time - self._blocked_since > 3.0
+            stuck = (
+                self._blocked_since is not None
+                and view.time - self._blocked_since > p.backup_unknown_after
+            )
             # after a while stuck, unknown space is good enough (obstacles still are not)
             seen = (
                 view.local_map
@@ -341,7 +396,9 @@ class ArcNavigator:
             free[idx] = self._free_length(back, idx)
         braking = view.speed**2 / (2 * veh.accel)
         need = np.where(
-            reverse, min(p.stop_distance, 1.0), np.minimum(lengths, p.stop_distance + braking)
+            reverse,
+            min(p.stop_distance, p.reverse_stop_distance),
+            np.minimum(lengths, p.stop_distance + braking),
         )
         safe = free >= need - 1e-9
         self.vetoed = int((~safe).sum())
@@ -360,7 +417,8 @@ class ArcNavigator:
         direc = self._direc
         last = self._arcs[self._last]
         turn = (
-            np.abs(kappa - last.curvature) * lengths + np.abs(_wrap(direc - last.direction)) * 0.5
+            np.abs(kappa - last.curvature) * lengths
+            + np.abs(_wrap(direc - last.direction)) * p.turn_direction_weight
         )
         advice = score
         score = score + p.turn_weight * turn + p.blocked_weight * (lengths - free)
@@ -372,7 +430,9 @@ class ArcNavigator:
             back_k = (
                 -math.copysign(1.0, want) * float(np.abs(kappa).max()) if abs(want) > 1e-9 else 0.0
             )
-            score = score + np.where(reverse, 5.0 * np.abs(kappa - back_k) * lengths, 0.0)
+            score = score + np.where(
+                reverse, p.three_point_weight * np.abs(kappa - back_k) * lengths, 0.0
+            )
         forward_ok = safe & ~reverse
         dt = self._dt(view)
         continuing = self._backing > 0 and bool(safe[self._backing_arc])
@@ -394,17 +454,17 @@ class ArcNavigator:
         # an arc that grazes something, judge the clearance by the neighbouring arcs too
         near = self._neighbours[i]
         clear = float(min(free[i], free[near].min(initial=math.inf))) - p.stop_distance
-        v = veh.max_speed * min(1.0, max(0.15, clear / p.slow_distance))
+        v = veh.max_speed * min(1.0, max(p.min_speed_fraction, clear / p.slow_distance))
         # never faster than it can stop within the clear part of the arc
-        v = min(v, max(0.25, math.sqrt(2.0 * veh.accel * max(0.0, clear))))
+        v = min(v, max(p.creep_speed, math.sqrt(2.0 * veh.accel * max(0.0, clear))))
         if view.goal is not None:
             d_goal = math.dist(view.pose[:2], view.goal)
-            v = min(v, max(0.3 * veh.max_speed, d_goal / 2.0))
+            v = min(v, max(p.approach_fraction * veh.max_speed, d_goal / p.approach_time))
         if arc.reverse:
             if not continuing:
                 self._backing = p.backup_distance or veh.length
                 self._backing_arc = i
-            return Command(-min(v, 0.5 * veh.max_speed), arc.curvature, 0.0)
+            return Command(-min(v, p.reverse_speed_fraction * veh.max_speed), arc.curvature, 0.0)
         return Command(v, arc.curvature, arc.direction)
 
     @staticmethod
@@ -431,12 +491,13 @@ class ArcNavigator:
         while hist and hist[0][0] < view.time - p.stuck_time:
             hist.pop(0)
         if view.time < self._tight_until:
-            return min(p.margin, 0.05)
+            return min(p.margin, p.squeeze_margin)
         span = hist[-1][0] - hist[0][0]
-        if span >= p.stuck_time - 1e-9 and max(math.hypot(a - x, b - y) for _, a, b in hist) < 0.5:
+        moved = max(math.hypot(a - x, b - y) for _, a, b in hist)
+        if span >= p.stuck_time - 1e-9 and moved < p.stuck_headway:
             self._tight_until = view.time + p.stuck_time
             hist.clear()
-            return min(p.margin, 0.05)
+            return min(p.margin, p.squeeze_margin)
         return p.margin
 
     def _dt(self, view: NavigatorView) -> float:
@@ -478,7 +539,9 @@ class ArcNavigator:
             # and forth)
             end = poses[np.arange(n), self._nsamp - 1]
             bearing = np.arctan2(gy - end[:, 1], gx - end[:, 0])
-            d = d + 0.5 * veh.turn_radius * np.abs(_wrap(bearing - end[:, 2]))
+            d = d + self.params.aside_turn_weight * veh.turn_radius * np.abs(
+                _wrap(bearing - end[:, 2])
+            )
         out = d - d.min()
         return out
 
