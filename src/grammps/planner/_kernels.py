@@ -29,8 +29,9 @@ Heuristic search
 The problem is a tuple ``P`` (see :func:`make_problem`) and the state a tuple ``S`` (see
 :func:`make_state`); every slot is read by its name (``P[P_W]``, ``P[P_IP][I_N]``,
 ``S[S_RT]``), module-level integer constants that numba compiles in as literals.
-:func:`python_kernels` returns this module executed by the plain interpreter (no compilation):
-the reference implementation the tests run against the compiled one. Random numbers come from
+:func:`python_kernels` returns this module with every kernel replaced by numba's uncompiled
+original (``py_func``, callees rebound to the uncompiled ones): the reference implementation the
+tests run against the compiled one. Random numbers come from
 an explicit xorshift64 state (``uint64[1]``).
 """
 
@@ -39,11 +40,11 @@ from __future__ import annotations
 import sys
 import types
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any, Final, TypeAlias, TypeVar, cast
 
 import numpy as np
 from numba import njit
+from numba.core.dispatcher import Dispatcher
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
@@ -143,6 +144,7 @@ __all__ = [
     "prec_ok",
     "push",
     "python_kernels",
+    "python_twin",
     "rebuild",
     "recreate",
     "refresh",
@@ -1875,27 +1877,39 @@ def anneal_run(
 # the plain-Python twin
 
 
+def python_twin(module: types.ModuleType) -> types.ModuleType:
+    """A kernel module with every numba dispatcher replaced by its uncompiled original.
+
+    Each compiled function's ``py_func`` (numba keeps the Python function it compiled) is
+    rebound to the twin's own namespace, so the kernels it calls resolve to the twin's
+    uncompiled functions too, never to the compiled ones: the same algorithms, run by the
+    plain interpreter. Constants, numpy and plain-Python helpers are shared.
+    """
+    name = module.__name__ + "_python"
+    twin = sys.modules.get(name)
+    if twin is not None:
+        return twin
+    twin = types.ModuleType(name, module.__doc__)
+    ns = twin.__dict__
+    for key, value in vars(module).items():
+        if key in ("__name__", "__doc__", "__spec__", "__loader__"):
+            continue
+        ns[key] = value
+    for key, value in list(ns.items()):
+        if isinstance(value, Dispatcher):
+            f = value.py_func
+            g = types.FunctionType(f.__code__, ns, f.__name__, f.__defaults__, f.__closure__)
+            g.__doc__, g.__qualname__ = f.__doc__, f.__qualname__
+            g.__kwdefaults__ = f.__kwdefaults__
+            ns[key] = g
+    sys.modules[name] = twin
+    return twin
+
+
 def python_kernels() -> types.ModuleType:
-    """This module's source executed by the plain interpreter (``njit`` is the identity).
+    """This module with every kernel uncompiled (:func:`python_twin`).
 
     The reference implementation: same algorithms, no compilation, so tests can run one test
     class against both and catch anything compilation changes.
     """
-    name = __name__ + "_python"
-    mod = sys.modules.get(name)
-    if mod is not None:
-        return mod
-    src = Path(__file__).read_text(encoding="utf-8")
-    mod = types.ModuleType(name)
-    mod.__file__ = __file__
-
-    def _identity(*args: Any, **kwargs: Any) -> Any:
-        if len(args) == 1 and callable(args[0]) and not kwargs:
-            return args[0]
-        return lambda f: f
-
-    code = compile(src.replace("from numba import njit", "njit = _identity_"), __file__, "exec")
-    mod.__dict__["_identity_"] = _identity
-    exec(code, mod.__dict__)
-    sys.modules[name] = mod
-    return mod
+    return python_twin(sys.modules[__name__])
