@@ -21,6 +21,9 @@ from grammps.intercom.messages import (
     GoalArrival,
     MapUpdate,
     Message,
+    MissionState,
+    NodeEvent,
+    NodeReport,
     Pose,
     RobotStatus,
     Votes,
@@ -60,6 +63,51 @@ def map_updates(draw: st.DrawFn) -> MapUpdate:
     cells = draw(st.lists(st.lists(cell_index, min_size=2, max_size=2), max_size=30))
     obstacle = draw(st.lists(st.booleans(), min_size=len(cells), max_size=len(cells)))
     return MapUpdate(draw(names), draw(times), cells=cells, obstacle=obstacle)
+
+
+#: free-form plain data as node events and reports carry it
+plain_data = st.recursive(
+    st.one_of(
+        st.none(),
+        st.booleans(),
+        st.integers(-(2**63), 2**64 - 1),
+        st.floats(-1e300, 1e300, allow_nan=False),
+        st.text(max_size=30),
+    ),
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=4)
+    ),
+    max_leaves=15,
+)
+plain_maps = st.dictionaries(st.text(max_size=8), plain_data, max_size=5)
+
+
+@st.composite
+def mission_states(draw: st.DrawFn) -> MissionState:
+    visit = st.tuples(names, names, times).map(list)
+    failed = draw(st.lists(names, max_size=4))
+    return MissionState(
+        draw(names),
+        draw(times),
+        term=draw(st.integers(0, 2**63 - 1)),
+        revision=draw(st.integers(0, 2**63 - 1)),
+        leader=draw(names),
+        start=draw(times),
+        scale=draw(st.floats(1e-6, 1e6)),
+        mission=draw(st.text(max_size=300)),
+        visits=draw(st.lists(visit, max_size=5)),
+        failed=failed,
+        failed_times=draw(st.lists(times, min_size=len(failed), max_size=len(failed))),
+        plan=draw(st.dictionaries(names, st.lists(names, max_size=4), max_size=4)),
+        assigned=draw(st.dictionaries(names, st.one_of(st.none(), names), max_size=4)),
+        holding=draw(st.dictionaries(names, names, max_size=4)),
+        acked=draw(st.lists(visit, max_size=5)),
+        leaders=draw(st.lists(st.tuples(names, times).map(list), max_size=3)),
+        status=draw(st.sampled_from(["starting", "running", "complete", "incomplete"])),
+        end_time=draw(st.one_of(st.none(), times)),
+        unreachable=draw(st.lists(names, max_size=3)),
+        replans=draw(st.integers(0, 1000)),
+    )
 
 
 def _aside() -> dict[str, st.SearchStrategy[Any]]:
@@ -120,6 +168,22 @@ def _message_strategies() -> dict[str, st.SearchStrategy[Message]]:
         "goal_arrival": st.builds(GoalArrival, names, times, robot=names, goal=names),
         "robot_status": st.builds(
             RobotStatus, names, times, robot=names, state=st.sampled_from(["ok", "failed"])
+        ),
+        "mission_state": mission_states(),
+        "node_event": st.builds(NodeEvent, names, times, event=names, data=plain_maps),
+        "node_report": st.builds(
+            NodeReport,
+            names,
+            times,
+            robot=names,
+            exit=st.integers(0, 255),
+            state=st.text(max_size=20),
+            pose=st.lists(coords, max_size=3),
+            distance=sizes,
+            collisions=st.integers(0, 100),
+            too_close=st.integers(0, 100),
+            min_gap=st.one_of(st.none(), coords),
+            stats=plain_maps,
         ),
     }
 

@@ -50,6 +50,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "compile": ("grammps.cli.compile_cmd", "print the plannable form of a mission"),
     "plan": ("grammps.cli.plan_cmd", "plan a mission on a scenario's costs"),
     "run": ("grammps.cli.run_cmd", "run a whole mission in simulation"),
+    "node": ("grammps.cli.node_cmd", "run one robot of a mission across processes (Zenoh)"),
     "path": (
         "grammps.cli.path_cmd",
         "shortest path cost on a grid map, or a whole Moving AI scenario",

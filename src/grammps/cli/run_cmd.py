@@ -74,6 +74,58 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--fast", action="store_true", help="coarser time steps and shorter plans (quick checks)"
     )
+    _add_distributed_arguments(parser)
+
+
+# -- --distributed: one `grammps node` process per robot over Zenoh (grammps.node.launch) --------
+
+
+def _add_distributed_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--distributed [--topology full|ring] [--time-scale X]``."""
+    parser.add_argument(
+        "--distributed",
+        action="store_true",
+        help="run one `grammps node` process per robot on loopback, over Zenoh",
+    )
+    parser.add_argument(
+        "--topology",
+        choices=("full", "ring"),
+        default=None,
+        help="with --distributed: every node linked to every other (full, default), or each "
+        "to its two neighbours (ring)",
+    )
+    parser.add_argument(
+        "--time-scale",
+        type=float,
+        default=None,
+        metavar="X",
+        help="with --distributed: mission seconds per wall second (default 4)",
+    )
+
+
+def _run_distributed(args: argparse.Namespace, out: Path, staging: Path | None) -> int:
+    """``--distributed``: start the team, gather the result from the network, write it."""
+    from grammps.cli.node_cmd import load_scenario
+    from grammps.node.launch import TeamParams, run_team
+
+    name = args.scenario or DEFAULT_SCENARIO
+    scenario = load_scenario(name, seed=args.seed, fast=args.fast)
+    params = TeamParams(
+        str(resolve_scenario(name)),
+        topology=args.topology or "full",
+        time_scale=4.0 if args.time_scale is None else args.time_scale,
+        seed=args.seed,
+        fast=args.fast,
+    )
+    err = _StderrConsole()
+    err.print(
+        f"{scenario.name}: {len(scenario.robots)} node processes ({params.topology} topology, "
+        f"time scale {params.time_scale:g})",
+        markup=False,
+        highlight=False,
+    )
+    result, _codes, _team = run_team(scenario, params)
+    return _report(args, result, out, staging, err)
 
 
 class _BestEffortStream(io.TextIOBase):
@@ -341,7 +393,16 @@ def run(args: argparse.Namespace) -> int:
     """Run the scenario; exit status 0 when the mission was completed, else 1."""
     if args.list:
         return _list(args.json)
+    if not args.distributed and (args.topology is not None or args.time_scale is not None):
+        raise InputError("--topology and --time-scale go with --distributed")
     out = Path(args.out) if args.out else Path("grammps-out")
+    if args.distributed:
+        staging = None if args.no_files else prepare_output(out)
+        try:
+            return _run_distributed(args, out, staging)
+        finally:
+            if staging is not None:
+                shutil.rmtree(staging, ignore_errors=True)
     path = resolve_scenario(args.scenario or DEFAULT_SCENARIO)
     scenario = SimScenario.load(path)
     if args.seed is not None:
@@ -392,6 +453,17 @@ def _run(args: argparse.Namespace, scenario: SimScenario, out: Path, staging: Pa
             total=max(1, len(result.summary["goals_reached"])),
             sim_time=f"{result.sim_time:7.1f}",
         )
+    return _report(args, result, out, staging, err)
+
+
+def _report(
+    args: argparse.Namespace,
+    result: RunResult,
+    out: Path,
+    staging: Path | None,
+    err: _StderrConsole,
+) -> int:
+    """Write the files and print the summary; the exit status."""
     write_error: OSError | None = None
     try:
         if staging is not None:

@@ -11,6 +11,9 @@ Topics (see :mod:`grammps.intercom.transport`):
 ``votes/<robot>``         :class:`Votes` for that robot (from the path planner guiding it)
 ``assign``                :class:`Assignment` (from the mission planner)
 ``status``                :class:`GoalArrival`, :class:`RobotStatus` (robots to the planner)
+``state``                 :class:`MissionState` (the leader, after every change; processes)
+``events``                :class:`NodeEvent` (every node: its part of the run log)
+``report``                :class:`NodeReport` (every node, once, when it ends)
 ========================  ==================================================================
 """
 
@@ -28,6 +31,9 @@ __all__ = [
     "GoalArrival",
     "MapUpdate",
     "Message",
+    "MissionState",
+    "NodeEvent",
+    "NodeReport",
     "Pose",
     "RobotStatus",
     "Votes",
@@ -184,3 +190,69 @@ class RobotStatus(Message):
     type_name: ClassVar[str] = "robot_status"
     robot: str = ""
     state: str = "ok"
+
+
+@dataclass(frozen=True)
+class MissionState(Message):
+    """The leader's replicated mission state, published after every change (topic ``state``).
+
+    Every node keeps the latest one: the one of the highest ``(term, revision)``. ``term``
+    counts leaders (each new leader takes the term after the latest it holds), ``revision``
+    the leader's changes. ``start`` is the wall-clock instant (UNIX seconds) mission time
+    counts from and ``scale`` the mission seconds per wall second. ``visits`` are the completed
+    visits ``[robot, goal, time]`` in the order they were credited; ``failed`` the failed
+    robots and ``failed_times`` when each failed; ``plan`` each robot's route; ``assigned``
+    each robot's current goal (None: standing by); ``holding`` the goal a robot reported
+    standing on; ``acked`` every goal arrival ``[robot, goal, time]`` the mission planner has
+    taken in (a robot repeats an arrival until it is here); ``leaders`` each leader
+    ``[robot, time]`` since the start; ``status`` ``"starting"``, ``"running"``,
+    ``"complete"`` or ``"incomplete"``; ``end_time`` when it ended (None: not yet);
+    ``unreachable`` goals the last plan could not reach; ``replans`` plans made so far.
+    """
+
+    type_name: ClassVar[str] = "mission_state"
+    term: int = 0
+    revision: int = 0
+    leader: str = ""
+    start: float = 0.0
+    scale: float = 1.0
+    mission: str = ""
+    visits: list[list[Any]] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+    failed_times: list[float] = field(default_factory=list)
+    plan: dict[str, list[str]] = field(default_factory=dict)
+    assigned: dict[str, str | None] = field(default_factory=dict)
+    holding: dict[str, str] = field(default_factory=dict)
+    acked: list[list[Any]] = field(default_factory=list)
+    leaders: list[list[Any]] = field(default_factory=list)
+    status: str = "starting"
+    end_time: float | None = None
+    unreachable: list[str] = field(default_factory=list)
+    replans: int = 0
+
+
+@dataclass(frozen=True)
+class NodeEvent(Message):
+    """An event of a node's run log (topic ``events``): ``event`` is its name, ``data`` its
+    other fields (plain JSON-like data), as in ``events.jsonl``."""
+
+    type_name: ClassVar[str] = "node_event"
+    event: str = ""
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class NodeReport(Message):
+    """What a node reports when it ends (topic ``report``): its robot's odometer, safety
+    counts, final state and pose, exit status and transport statistics (plain data)."""
+
+    type_name: ClassVar[str] = "node_report"
+    robot: str = ""
+    exit: int = 0
+    state: str = ""
+    pose: list[float] = field(default_factory=list)
+    distance: float = 0.0
+    collisions: int = 0
+    too_close: int = 0
+    min_gap: float | None = None
+    stats: dict[str, Any] = field(default_factory=dict)

@@ -54,6 +54,9 @@ from grammps.intercom.messages import (
     GoalArrival,
     MapUpdate,
     Message,
+    MissionState,
+    NodeEvent,
+    NodeReport,
     Pose,
     RobotStatus,
     Votes,
@@ -65,6 +68,7 @@ __all__ = [
     "MAX_BODY_BYTES",
     "MAX_NAME_LEN",
     "MAX_SEQ",
+    "MAX_TEXT",
     "SCHEMA_VERSION",
     "TOPIC_TYPES",
     "WIRE_ERROR_CODES",
@@ -113,7 +117,12 @@ MAX_TIME: Final = 1e11
 MAX_CELL: Final = 2**31 - 1
 #: votes may exceed [-1, 1] by this much (rounding)
 VOTE_SLACK: Final = 1e-9
+#: longest string of most fields (names are shorter still: :data:`MAX_NAME_LEN`)
 _MAX_STR: Final = 256
+#: longest string of all: a mission's text in the mission state
+MAX_TEXT: Final = 1 << 16
+#: deepest nesting of free-form data (event fields, statistics)
+MAX_DEPTH: Final = 8
 _MAX_MAP: Final = 64
 _MAX_TOPIC_CHUNKS: Final = 4
 
@@ -282,6 +291,75 @@ def _nan_vetoes(fields: dict[str, Any]) -> None:
         fields["votes"] = [None if isinstance(x, float) and math.isnan(x) else x for x in v]
 
 
+def _text(limit: int) -> _Check:
+    def check(v: Any, where: str) -> str:
+        if type(v) is not str or len(v.encode("utf-8", "surrogatepass")) > limit:
+            raise _bad(where, f"a string of at most {limit} bytes", v)
+        return v
+
+    return check
+
+
+def _tuple(*items: _Check) -> _Check:
+    """A list of exactly ``len(items)`` values, each checked by its own check."""
+
+    def check(v: Any, where: str) -> list[Any]:
+        if not isinstance(v, list | tuple) or len(v) != len(items):
+            raise _bad(where, f"a list of {len(items)} items", v)
+        return [c(x, where) for c, x in zip(items, v, strict=True)]
+
+    return check
+
+
+def _name_map(value: _Check) -> _Check:
+    """A map from names to values each checked by ``value``."""
+
+    def check(v: Any, where: str) -> dict[str, Any]:
+        if not isinstance(v, dict):
+            raise _bad(where, "a map of names", v)
+        return {_name(k, where + " key"): value(x, f"{where}[{k}]") for k, x in v.items()}
+
+    return check
+
+
+_PLAIN_INT: Final = _int(-(2**63), 2**64 - 1)
+_PLAIN_FLOAT: Final = _float(-1e300, 1e300)
+_PLAIN_STR: Final = _text(_MAX_STR)
+
+
+def _plain_data(v: Any, where: str, depth: int = 0) -> Any:
+    """Free-form plain data (event fields, statistics): null, booleans, finite numbers,
+    strings of at most 256 bytes, lists, and maps with string keys, at most
+    :data:`MAX_DEPTH` deep."""
+    if v is None or type(v) is bool:
+        return v
+    if type(v) is int:
+        return _PLAIN_INT(v, where)
+    if type(v) is float:
+        return _PLAIN_FLOAT(v, where)
+    if type(v) is str:
+        return _PLAIN_STR(v, where)
+    if depth >= MAX_DEPTH:
+        raise _bad(where, f"data at most {MAX_DEPTH} levels deep", "deeper")
+    if isinstance(v, list | tuple):
+        return [_plain_data(x, where + "[]", depth + 1) for x in v]
+    if isinstance(v, dict):
+        out = {}
+        for k, x in v.items():
+            out[_PLAIN_STR(k, where + " key")] = _plain_data(x, f"{where}.{k}", depth + 1)
+        return out
+    if isinstance(v, np.generic):  # numpy's, when sending
+        return _plain_data(v.item(), where, depth)
+    raise _bad(where, "plain data (null, booleans, numbers, strings, lists, maps)", v)
+
+
+def _plain_map(v: Any, where: str) -> dict[str, Any]:
+    if not isinstance(v, dict):
+        raise _bad(where, "a map", v)
+    out: dict[str, Any] = _plain_data(v, where)
+    return out
+
+
 _CELL: Final = _vec(_int(0, MAX_CELL), 2)
 _BOOLS: Final = _list(_bool)
 _VOTE: Final = _float(-1.0 - VOTE_SLACK, 1.0 + VOTE_SLACK)
@@ -347,6 +425,44 @@ _SCHEMAS: Final[dict[str, tuple[type[Message], _Schema]]] = {
     ),
     GoalArrival.type_name: (GoalArrival, (("robot", _name), ("goal", _name))),
     RobotStatus.type_name: (RobotStatus, (("robot", _name), ("state", _choice("ok", "failed")))),
+    MissionState.type_name: (
+        MissionState,
+        (
+            ("term", _int(0, MAX_SEQ)),
+            ("revision", _int(0, MAX_SEQ)),
+            ("leader", _name),
+            ("start", _TIME),
+            ("scale", _float(1e-6, 1e6)),
+            ("mission", _text(MAX_TEXT)),
+            ("visits", _list(_tuple(_name, _name, _TIME), 0, 65536)),
+            ("failed", _list(_name, 0, 4096)),
+            ("failed_times", _list(_TIME, 0, 4096)),
+            ("plan", _name_map(_list(_name, 0, 65536))),
+            ("assigned", _name_map(_optional(_name))),
+            ("holding", _name_map(_name)),
+            ("acked", _list(_tuple(_name, _name, _TIME), 0, 65536)),
+            ("leaders", _list(_tuple(_name, _TIME), 0, 65536)),
+            ("status", _choice("starting", "running", "complete", "incomplete")),
+            ("end_time", _optional(_TIME)),
+            ("unreachable", _list(_name, 0, 65536)),
+            ("replans", _int(0, MAX_SEQ)),
+        ),
+    ),
+    NodeEvent.type_name: (NodeEvent, (("event", _name), ("data", _plain_map))),
+    NodeReport.type_name: (
+        NodeReport,
+        (
+            ("robot", _name),
+            ("exit", _int(0, 255)),
+            ("state", _PLAIN_STR),
+            ("pose", _list(_COORD, 0, 3)),
+            ("distance", _SIZE),
+            ("collisions", _int(0, MAX_SEQ)),
+            ("too_close", _int(0, MAX_SEQ)),
+            ("min_gap", _optional(_float(-MAX_COORD, MAX_COORD))),
+            ("stats", _plain_map),
+        ),
+    ),
 }
 
 
@@ -366,6 +482,7 @@ _PREPARE: Final[dict[str, Callable[[dict[str, Any]], None]]] = {Votes.type_name:
 #: checks across fields of one type
 _CROSS: Final[dict[str, Callable[[dict[str, Any]], None]]] = {
     MapUpdate.type_name: _same_length("cells", "obstacle"),
+    MissionState.type_name: _same_length("failed", "failed_times"),
 }
 
 #: topic -> wire types allowed on it; ``votes`` stands for every ``votes/<robot>`` (where the
@@ -377,6 +494,9 @@ TOPIC_TYPES: Final[dict[str, frozenset[str]]] = {
     "votes": frozenset({Votes.type_name}),
     "assign": frozenset({Assignment.type_name}),
     "status": frozenset({GoalArrival.type_name, RobotStatus.type_name}),
+    "state": frozenset({MissionState.type_name}),
+    "events": frozenset({NodeEvent.type_name}),
+    "report": frozenset({NodeReport.type_name}),
 }
 
 
@@ -500,7 +620,7 @@ def decode(body: bytes | bytearray | memoryview, *, max_bytes: int = MAX_BODY_BY
             raw=False,
             use_list=True,
             strict_map_key=True,
-            max_str_len=_MAX_STR,
+            max_str_len=MAX_TEXT,
             max_bin_len=0,
             max_ext_len=0,
             max_map_len=_MAX_MAP,

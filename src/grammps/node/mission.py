@@ -1,0 +1,404 @@
+"""What every node derives from the scenario alone, and the leader: the mission planner and the
+path planners of a :class:`~grammps.sim.base.BaseStation`, resumable from a mission state.
+
+The leader is the first robot, in the scenario's robot order, whose liveliness token is alive
+and that the mission state does not name failed (:func:`leader_of`). It alone runs a
+:class:`Leader`; a node that becomes leader mid-mission builds its :class:`Leader` from the
+latest :class:`~grammps.intercom.messages.MissionState` it holds (:meth:`Leader.resume`):
+completed visits and failures are replayed into a new mission planner in the order they
+happened, arrivals already taken in stay taken in, and the next plan goes out at once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from grammps.errors import InputError
+from grammps.intercom.mapping import SharedMap
+from grammps.intercom.messages import ArcSet, MissionState, Pose
+from grammps.intercom.transport import Transport
+from grammps.mission.ast import Mission
+from grammps.mission.metric import Metric
+from grammps.mission.parser import parse_mission
+from grammps.planner import PlannerParams
+from grammps.sim.base import BaseStation
+from grammps.sim.loop import goal_positions, robot_speeds, start_positions
+from grammps.sim.scenario import SimParams, SimRobotSpec, SimScenario
+
+__all__ = ["Leader", "MissionContext", "leader_of", "newer"]
+
+
+def leader_of(order: Sequence[str], alive: Iterable[str], failed: Iterable[str]) -> str | None:
+    """The first robot of ``order`` that is alive and not failed (None: nobody).
+
+    >>> leader_of(["R1", "R2", "R3"], {"R2", "R3"}, set())
+    'R2'
+    >>> leader_of(["R1", "R2", "R3"], {"R1", "R2"}, {"R1"})
+    'R2'
+    """
+    up, down = set(alive), set(failed)
+    return next((r for r in order if r in up and r not in down), None)
+
+
+def newer(state: MissionState, than: MissionState | None) -> bool:
+    """Whether ``state`` supersedes ``than``: a later term, or the same term's later revision.
+
+    >>> a = MissionState("R1", 0.0, term=1, revision=5, leader="R1")
+    >>> newer(MissionState("R2", 0.0, term=2, revision=1, leader="R2"), a)
+    True
+    >>> newer(MissionState("R1", 0.0, term=1, revision=5, leader="R1"), a)
+    False
+    """
+    return than is None or (state.term, state.revision) > (than.term, than.revision)
+
+
+@dataclass(frozen=True)
+class MissionContext:
+    """The mission as every node reads it from the scenario.
+
+    Parameters
+    ----------
+    scenario
+        The scenario (seed and step options applied).
+    mission
+        Its parsed mission.
+    order
+        The robots in priority order (the leader order, and the stop-and-wait priorities).
+    """
+
+    scenario: SimScenario
+    mission: Mission
+    order: tuple[str, ...]
+
+    @classmethod
+    def of(cls, scenario: SimScenario) -> MissionContext:
+        """Read the mission of ``scenario``.
+
+        Raises
+        ------
+        InputError
+            The scenario has no mission.
+        """
+        sc = scenario
+        if sc.mission is None:
+            raise InputError(f"{sc.name}: the scenario has no mission")
+        mission = parse_mission(
+            sc.mission, robots=sc.robot_names, goals=sc.goal_names, source="scenario mission"
+        )
+        idx = sorted(
+            range(len(sc.robots)),
+            key=lambda i: (sc.robots[i].priority if sc.robots[i].priority is not None else i, i),
+        )
+        return cls(sc, mission, tuple(sc.robots[i].name for i in idx))
+
+    @property
+    def params(self) -> SimParams:
+        """The simulation parameters."""
+        return self.scenario.sim
+
+    @property
+    def specs(self) -> dict[str, SimRobotSpec]:
+        """Robot name -> its spec."""
+        return {s.name: s for s in self.scenario.robots}
+
+    @property
+    def goals(self) -> dict[str, tuple[float, float]]:
+        """Goal name -> position."""
+        return goal_positions(self.scenario)
+
+    @property
+    def tolerance(self) -> dict[str, float]:
+        """Goal name -> how close counts as there."""
+        p = self.params
+        return {g.name: g.tolerance or p.goal_tolerance for g in self.scenario.goals}
+
+    @property
+    def metric(self) -> Metric:
+        """The mission's metric."""
+        sc = self.scenario
+        return Metric.parse(sc.metric) if sc.metric else Metric()
+
+
+def _visit(v: Sequence[Any]) -> tuple[str, str, float]:
+    return (str(v[0]), str(v[1]), float(v[2]))
+
+
+class Leader:
+    """The mission planner and path planners while this node leads.
+
+    Parameters
+    ----------
+    ctx
+        The mission.
+    name
+        This node's robot (the sender of what the leader publishes).
+    link
+        The leader's transport (it publishes as ``name``).
+    shared
+        This node's shared map (the base station applies map changes to it from now on).
+    term, start, scale
+        The leader's term, the start instant (UNIX seconds) and the time scale.
+    """
+
+    def __init__(
+        self,
+        ctx: MissionContext,
+        name: str,
+        link: Transport,
+        shared: SharedMap,
+        *,
+        term: int,
+        start: float,
+        scale: float,
+    ) -> None:
+        self.ctx = ctx
+        self.name = name
+        self.link = link
+        self.term = term
+        self.start = start
+        self.scale = scale
+        p = ctx.params
+        sc = ctx.scenario
+        self.base = BaseStation(
+            ctx.mission,
+            sc.mission or "",
+            list(ctx.order),
+            robot_speeds(sc),
+            ctx.goals,
+            start_positions(sc),
+            link,
+            shared,
+            ctx.metric,
+            PlannerParams(time_limit=p.plan_time_limit, seed=sc.seed),
+            goal_tolerance=ctx.tolerance,
+        )
+        self.revision = 0
+        self.status = "running"
+        self.end_time: float | None = None
+        self.leaders: list[list[Any]] = []
+        self.failed_times: dict[str, float] = {}
+        self.acked: list[tuple[str, str, float]] = []
+        self._acked_set: set[tuple[str, str, float]] = set()
+        self._last_content: tuple[Any, ...] | None = None
+        self._idle_since: float | None = None
+        self.events: list[dict[str, Any]] = []
+
+    # -- life cycle ------------------------------------------------------------------------
+
+    def setup(
+        self,
+        t: float,
+        *,
+        arcs: dict[str, ArcSet],
+        poses: dict[str, Pose],
+        state: MissionState | None,
+        lost: Iterable[str] = (),
+    ) -> None:
+        """Build the planners; resume from ``state`` (None: the mission starts); fail the
+        robots ``lost`` (gone from liveliness); make and send the first plan.
+
+        Raises
+        ------
+        InputError
+            The scenario cannot be planned (a goal inside an obstacle).
+        """
+        base = self.base
+        try:
+            base.setup()
+        except ValueError as exc:
+            raise InputError(f"{self.ctx.scenario.name}: {exc}") from None
+        for a in arcs.values():
+            base._on_arcs(a)
+        for p in poses.values():
+            base._on_pose(p)
+        if state is not None:
+            self._resume(state)
+        self.leaders.append([self.name, round(t, 3)])
+        self.events.append(
+            {
+                "event": "leader",
+                "time": round(t, 3),
+                "robot": self.name,
+                "term": self.term,
+                "from": state.leader if state is not None else None,
+            }
+        )
+        for r in lost:
+            self.lost(r, t, replan=False)
+        base.replan(t, "start" if state is None else "leader_change")
+
+    def _resume(self, state: MissionState) -> None:
+        """Replay ``state`` into the new mission planner."""
+        base = self.base
+        planner = base.planner
+        assert planner is not None
+        timeline: list[tuple[float, int, int, Any]] = []
+        for i, v in enumerate(state.visits):
+            timeline.append((float(v[2]), 0, i, _visit(v)))
+        for i, (r, ft) in enumerate(zip(state.failed, state.failed_times, strict=True)):
+            timeline.append((float(ft), 1, i, (r, float(ft))))
+        for _, kind, _, item in sorted(timeline, key=lambda e: (e[0], e[1], e[2])):
+            if kind == 0:
+                robot, goal, t = item
+                planner.goal_reached(robot, goal, t)
+                base.reached.append({"goal": goal, "robot": robot, "time": t})
+            else:
+                robot, t = item
+                planner.robot_failed(robot, t)
+                base.failed.add(robot)
+                self.failed_times[robot] = t
+        base.routes = {r: list(state.plan.get(r, [])) for r in self.ctx.order}
+        base.assigned = {r: state.assigned.get(r) for r in self.ctx.order}
+        base.holding = {r: g for r, g in state.holding.items() if r not in base.failed}
+        base.replans = state.replans
+        if planner.finished and base.reached:
+            base.complete_time = float(base.reached[-1]["time"])  # type: ignore[arg-type]
+        self.acked = [_visit(a) for a in state.acked]
+        self._acked_set = set(self.acked)
+        self.leaders = [list(x) for x in state.leaders]
+        self.revision = 0
+
+    # -- inputs ------------------------------------------------------------------------------
+
+    def arrival(self, robot: str, goal: str, t: float) -> bool:
+        """A robot's (possibly repeated) goal arrival; whether it was new."""
+        key = (robot, goal, round(float(t), 6))
+        if key in self._acked_set or self.status != "running":
+            return False
+        self._acked_set.add(key)
+        self.acked.append(key)
+        self.base._arrival(robot, goal, t)
+        return True
+
+    def lost(self, robot: str, t: float, *, replan: bool = True) -> None:
+        """``robot``'s liveliness token is gone: it is failed and its goals re-planned."""
+        base = self.base
+        if robot in base.failed or robot not in self.ctx.order or self.status != "running":
+            return  # after the end, nodes leave: that is no failure
+        self.events.append({"event": "robot_lost", "time": round(t, 3), "robot": robot})
+        self.failed_times[robot] = t
+        if replan:
+            base._failure(robot, t)
+        else:
+            assert base.planner is not None
+            for e in base.planner.robot_failed(robot, t):
+                base._emit({**e.to_dict(), "time": t})
+            base.failed.add(robot)
+            base.waiting.pop(robot, None)
+            base.holding.pop(robot, None)
+
+    def failed_status(self, robot: str, t: float) -> None:
+        """Record when a robot reported its own failure (the base station fails it)."""
+        self.failed_times.setdefault(robot, t)
+
+    # -- cycles -----------------------------------------------------------------------------
+
+    def path_tick(self, t: float) -> None:
+        """The path planners' cycle."""
+        before = self.base.map_cells_changed
+        self.base.path_tick(t)
+        if self.base.map_cells_changed > before:
+            self.events.append(
+                {
+                    "event": "map_update",
+                    "time": round(t, 3),
+                    "cells": self.base.map_cells_changed - before,
+                }
+            )
+
+    def mission_tick(self, t: float) -> None:
+        """The mission planner's cycle."""
+        self.base.mission_tick(t)
+
+    def check_end(self, t: float) -> None:
+        """Whether the mission is over: complete, or nothing more can be done, or time is up."""
+        if self.status != "running":
+            return
+        base, p = self.base, self.ctx.params
+        if base.complete_time is not None:
+            self.status, self.end_time = "complete", base.complete_time
+            return
+        alive = [r for r in self.ctx.order if r not in base.failed]
+        idle = all(base.assigned.get(r) is None for r in alive) and not base.waiting
+        if idle:
+            if self._idle_since is None:
+                self._idle_since = t
+            elif t - self._idle_since >= p.mission_period + p.dt:
+                self.status, self.end_time = "incomplete", t
+                return
+        else:
+            self._idle_since = None
+        if t >= p.max_time - 1e-9:
+            self.status, self.end_time = "incomplete", t
+
+    def drain_events(self) -> list[dict[str, Any]]:
+        """The events since the last call (the base station's and the leader's own)."""
+        out = list(self.base.events) + self.events
+        self.base.events.clear()
+        self.events = []
+        return out
+
+    # -- the state --------------------------------------------------------------------------
+
+    def state(self, t: float) -> MissionState | None:
+        """The mission state when it changed since the last call (a new revision), else None."""
+        base = self.base
+        plan = base.last_plan
+        unreachable = list(dict.fromkeys(u.goal for u in plan.unreachable)) if plan else []
+        failed = [r for r in self.ctx.order if r in base.failed]
+        content = (
+            tuple((str(v["robot"]), str(v["goal"]), float(v["time"])) for v in base.reached),  # type: ignore[arg-type]
+            tuple(failed),
+            tuple((r, tuple(rt)) for r, rt in sorted(base.routes.items())),
+            tuple(sorted((r, g or "") for r, g in base.assigned.items())),
+            tuple(sorted(base.holding.items())),
+            len(self.acked),
+            len(self.leaders),
+            self.status,
+            tuple(unreachable),
+        )
+        if content == self._last_content:
+            return None
+        self._last_content = content
+        self.revision += 1
+        return self.current(t)
+
+    def current(self, t: float) -> MissionState:
+        """The mission state now (at the current revision)."""
+        base = self.base
+        plan = base.last_plan
+        unreachable = list(dict.fromkeys(u.goal for u in plan.unreachable)) if plan else []
+        failed = [r for r in self.ctx.order if r in base.failed]
+        return MissionState(
+            self.name,
+            max(0.0, t),
+            term=self.term,
+            revision=self.revision,
+            leader=self.name,
+            start=self.start,
+            scale=self.scale,
+            mission=self.ctx.scenario.mission or "",
+            visits=[
+                [str(v["robot"]), str(v["goal"]), float(v["time"])]  # type: ignore[arg-type]
+                for v in base.reached
+            ],
+            failed=failed,
+            failed_times=[float(self.failed_times.get(r, t)) for r in failed],
+            plan={r: list(base.routes.get(r, [])) for r in self.ctx.order},
+            assigned={r: base.assigned.get(r) for r in self.ctx.order},
+            holding={r: g for r, g in base.holding.items() if r in self.ctx.order},
+            acked=[list(a) for a in self.acked],
+            leaders=[list(x) for x in self.leaders],
+            status=self.status,
+            end_time=self.end_time,
+            unreachable=unreachable,
+            replans=base.replans,
+        )
+
+
+def finite_or_none(x: float) -> float | None:
+    """``x`` when finite, else None."""
+    return x if math.isfinite(x) else None

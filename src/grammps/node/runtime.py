@@ -1,0 +1,629 @@
+"""One robot's process: its vehicle, navigator and Intercom over Zenoh, and the leader's planners
+while it leads.
+
+:class:`Node` (a Behaviour: ``setup``, ``tick``, ``shutdown``; :meth:`Node.run` loops) holds
+
+* its **robot** (:class:`~grammps.sim.robot.Robot`): a vehicle simulated against the
+  scenario's true world (obstacle events included), its sensor and own navigator, stepping by
+  the scenario's ``dt`` on mission time;
+* its **replica of the shared map** (:class:`~grammps.intercom.mapping.SharedMap`), the
+  others' poses and arc sets, and the **latest mission state** (the highest ``(term,
+  revision)``, :func:`~grammps.node.mission.newer`);
+* the **leader** (:class:`~grammps.node.mission.Leader`) while it is the first robot, in the
+  scenario's order, whose liveliness token is alive and that the mission state does not name
+  failed.
+
+Mission time is wall-clock time since the start instant of the mission state, times its
+scale. Before the start, nobody leads until every robot's token is alive (or
+:attr:`NodeParams.startup_timeout` has passed): then the first of them publishes the start.
+
+A robot repeats each goal arrival every :attr:`NodeParams.repeat_period` seconds until the
+mission state acknowledges it. A robot the mission state names failed (it hung past the lease,
+then came back) stops where it is and stays out of the mission. A robot cut off from the
+leader finishes its current visit and then waits where it is; it goes on when the link (and
+a mission state) comes back.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from grammps.intercom.mapping import SharedMap
+from grammps.intercom.messages import (
+    ArcSet,
+    Assignment,
+    ClearFootprint,
+    GoalArrival,
+    MapUpdate,
+    Message,
+    MissionState,
+    NodeEvent,
+    NodeReport,
+    Pose,
+    RobotStatus,
+)
+from grammps.intercom.zenoh_transport import ZenohParams, ZenohTransport
+from grammps.node.bus import Link, NodeBus
+from grammps.node.mission import Leader, MissionContext, leader_of, newer
+from grammps.sim import _kernels as K
+from grammps.sim.loop import rects_gap, start_map
+from grammps.sim.parts import default_vehicle, navigator_factory
+from grammps.sim.robot import Robot, RobotState, Sensor
+from grammps.sim.scenario import FailEvent, ObstacleEvent, SimScenario
+
+__all__ = ["EXIT_COMPLETE", "EXIT_INCOMPLETE", "Node", "NodeParams"]
+
+_log = logging.getLogger(__name__)
+
+#: exit status of a node whose mission was completed
+EXIT_COMPLETE = 0
+#: exit status of a node whose mission ended incomplete (or that never started)
+EXIT_INCOMPLETE = 1
+
+
+@dataclass(frozen=True)
+class NodeParams:
+    """How a node runs.
+
+    Parameters
+    ----------
+    robot
+        The robot this node is.
+    transport
+        Mission id, endpoints, mode and lease of its Zenoh session.
+    time_scale
+        Mission seconds per wall second, when this node publishes the start.
+    startup_timeout
+        Wall seconds to wait for every robot's token before the first leader starts anyway
+        (the missing robots are failed).
+    repeat_period
+        Wall seconds between repeats of an unacknowledged goal arrival.
+    state_period
+        Wall seconds between the leader's repeats of the current mission state.
+    linger
+        Wall seconds a node stays on the network after the mission ended (so that its last
+        messages and report get out).
+    max_lag
+        Mission seconds the robot may fall behind mission time before it skips ahead.
+    """
+
+    robot: str
+    transport: ZenohParams
+    time_scale: float = 1.0
+    startup_timeout: float = 60.0
+    repeat_period: float = 0.3
+    state_period: float = 1.0
+    linger: float = 1.0
+    max_lag: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.time_scale, int | float) and 1e-3 <= self.time_scale <= 1e3):
+            raise ValueError(f"time scale must be in [0.001, 1000], got {self.time_scale!r}")
+        for name in ("startup_timeout", "repeat_period", "state_period", "linger", "max_lag"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and 0 <= v <= 3600):
+                raise ValueError(f"{name} must be seconds in [0, 3600], got {v!r}")
+
+
+@dataclass
+class _Safety:
+    collisions: int = 0
+    too_close: int = 0
+    min_gap: float = math.inf
+    logged: int = 0
+    pairs: set[str] = field(default_factory=set)
+
+
+class Node:
+    """One robot's process on the network.
+
+    Parameters
+    ----------
+    scenario
+        The scenario (seed and step options applied), the same on every node.
+    params
+        This node's parameters.
+    clock
+        Wall clock (UNIX seconds; tests may pass their own).
+    """
+
+    def __init__(
+        self,
+        scenario: SimScenario,
+        params: NodeParams,
+        *,
+        clock: Callable[[], float] = time.time,
+    ) -> None:
+        self.ctx = MissionContext.of(scenario)
+        if params.robot not in self.ctx.order:
+            from grammps.errors import InputError
+
+            raise InputError(
+                f"--robot {params.robot!r}: {scenario.name} has no such robot (its robots: "
+                f"{', '.join(self.ctx.order)})"
+            )
+        self.params = params
+        self.name = params.robot
+        self.clock = clock
+        self.transport = ZenohTransport(params.transport)
+        self.bus = NodeBus(self.transport, self.ctx.order, self.ctx.goals)
+        self.state: MissionState | None = None
+        self.leader: Leader | None = None
+        self._leader_link: Link | None = None
+        self.others: dict[str, Pose] = {}
+        self.arcs: dict[str, ArcSet] = {}
+        self.lost: set[str] = set()
+        self.pending_arrivals: list[GoalArrival] = []
+        self.sim_time = 0.0
+        self.exit_status: int | None = None
+        self.safety = _Safety()
+        self._started_robot = False
+        self._stopping = False
+        self._t_wall0 = 0.0
+        self._next_repeat = 0.0
+        self._next_state = 0.0
+        self._next_arcs = 0.0
+        self._next_path = 0.0
+        self._next_mission = 0.0
+        self._ended_at: float | None = None
+        self._event_seq = 0
+        self._failed_self = False
+        self._lag_logged = False
+        self._lost_at: dict[str, float] = {}
+
+    # -- life cycle ------------------------------------------------------------------------
+
+    def setup(self) -> None:
+        """Build the world and the robot, open the session, hold the token.
+
+        Raises
+        ------
+        grammps.intercom.zenoh_transport.TransportError
+            The session cannot be opened (an endpoint in use).
+        """
+        self._t_wall0 = self.clock()
+        sc, p = self.ctx.scenario, self.ctx.params
+        known = start_map(sc)
+        self.world = known.world
+        self.truth = self.world.occupancy.astype(np.uint8)
+        self.shared: SharedMap = known.shared
+        spec = self.ctx.specs[self.name]
+        specs = list(self.ctx.specs.values())
+        ranges = [s.sensor_range for s in specs]
+        stop_distance = p.stop_distance or (max(ranges) + max(s.body[1] for s in specs))
+        self.robot_link = Link(self.bus, accept=self._robot_accepts, on_publish=self._published)
+        self.robot = Robot(
+            self.name,
+            self.ctx.order.index(self.name),
+            default_vehicle(spec),
+            Sensor(spec.sensor_range, math.radians(spec.sensor_fov)),
+            navigator_factory(sc.parts)(spec),
+            self.robot_link,
+            known.prior_fine,
+            self.world.origin,
+            self.world.resolution,
+            known.factor,
+            stop_distance,
+            self.ctx.goals,
+            self.ctx.tolerance,
+        )
+        self._obstacle_events: list[ObstacleEvent] = sorted(
+            (e for e in sc.events if isinstance(e, ObstacleEvent)), key=lambda e: e.at
+        )
+        for ev in sc.events:
+            if isinstance(ev, FailEvent) and ev.robot == self.name:
+                if ev.at is not None:
+                    self.robot.fail_at = ev.at
+                elif ev.on_goal is not None:
+                    self.robot.fail_on_goal.add(ev.on_goal)
+        self.bus.subscribe("pose", self._on_pose)
+        self.bus.subscribe("arcs", self._on_arcs)
+        self.bus.subscribe("map", self._on_map)
+        self.bus.subscribe("status", self._on_status)
+        self.bus.subscribe("state", self._on_state)
+        self.transport.watch_alive(self._on_appear, self._on_disappear)
+        self.transport.declare_alive(self.name)
+        self.transport.setup()
+
+    def shutdown(self) -> None:
+        """Leave the network (the token goes with the session)."""
+        if self._leader_link is not None:
+            self._leader_link.shutdown()
+        if self._started_robot:
+            self.robot.shutdown()
+        self.transport.shutdown()
+
+    def stop(self) -> None:
+        """Ask :meth:`run` to end at the next cycle (SIGTERM, SIGINT)."""
+        self._stopping = True
+
+    # -- mission time ------------------------------------------------------------------------
+
+    def mission_time(self) -> float | None:
+        """Mission seconds now (None: not started)."""
+        s = self.state
+        if s is None or s.status == "starting":
+            return None
+        return max(0.0, (self.clock() - s.start) * s.scale)
+
+    # -- messages -----------------------------------------------------------------------------
+
+    def _robot_accepts(self, topic: str, m: Message) -> bool:
+        if isinstance(m, Assignment):
+            return m.sender in self._leaders()
+        return True
+
+    def _leaders(self) -> set[str]:
+        """Whom assignments are taken from: the mission state's leader and the one this node
+        would elect (they differ while a new leader's first state is on its way)."""
+        failed = set(self.state.failed) if self.state is not None else set()
+        out = set()
+        elected = leader_of(self.ctx.order, self.transport.alive() | {self.name}, failed)
+        if elected is not None:
+            out.add(elected)
+        if self.state is not None and self.state.leader not in self.lost | failed:
+            out.add(self.state.leader)
+        return out
+
+    def _published(self, topic: str, m: Message) -> None:
+        if isinstance(m, GoalArrival):
+            self.pending_arrivals.append(m)
+
+    def _on_pose(self, m: Message) -> None:
+        assert isinstance(m, Pose)
+        if m.sender != self.name:
+            self.others[m.sender] = m
+
+    def _on_arcs(self, m: Message) -> None:
+        assert isinstance(m, ArcSet)
+        self.arcs[m.sender] = m
+
+    def _on_map(self, m: Message) -> None:
+        if self.leader is not None:
+            return  # the base station applies it to the same shared map
+        if isinstance(m, MapUpdate):
+            self.shared.apply(m)
+        elif isinstance(m, ClearFootprint):
+            self.shared.clear(m)
+
+    def _on_status(self, m: Message) -> None:
+        if self.leader is None:
+            return
+        if isinstance(m, GoalArrival):
+            self.leader.arrival(m.robot, m.goal, m.time)
+        elif isinstance(m, RobotStatus) and m.state == "failed":
+            self.leader.failed_status(m.robot, m.time)
+
+    def _on_state(self, m: Message) -> None:
+        assert isinstance(m, MissionState)
+        if not newer(m, self.state):
+            return
+        if self.leader is not None and m.sender != self.name and m.term >= self.leader.term:
+            self._resign(f"{m.sender} leads term {m.term}")
+        self.state = m
+        acked = {(str(a[0]), str(a[1]), round(float(a[2]), 6)) for a in m.acked}
+        self.pending_arrivals = [
+            a for a in self.pending_arrivals if (a.robot, a.goal, round(a.time, 6)) not in acked
+        ]
+        if self.name in m.failed and not self._failed_self:
+            self._failed_self = True
+            self.robot.fail(self.sim_time)
+            self._note({"event": "failed_by_leader", "robot": self.name, "leader": m.sender})
+
+    def _on_appear(self, robot: str) -> None:
+        if robot in self.lost:
+            self.lost.discard(robot)
+            self._note({"event": "robot_back", "robot": robot})
+
+    def _on_disappear(self, robot: str) -> None:
+        if robot == self.name or robot not in self.ctx.order:
+            return
+        self.lost.add(robot)
+        self._lost_at[robot] = self.clock()
+        if self.leader is not None:
+            t = self.mission_time()
+            if t is not None:
+                self.leader.lost(robot, t)
+
+    # -- leading ------------------------------------------------------------------------------
+
+    def _resign(self, why: str) -> None:
+        if self.leader is None:
+            return
+        self._note({"event": "resign", "robot": self.name, "why": why})
+        assert self._leader_link is not None
+        self._leader_link.shutdown()
+        self.leader = None
+        self._leader_link = None
+
+    def _lead(self, t: float, start: float, scale: float) -> None:
+        """Become the leader at mission time ``t``."""
+        prior = self.state
+        term = (prior.term if prior is not None else 0) + 1
+        # arrivals reach the base station through Leader.arrival (which drops repeats)
+        link = Link(
+            self.bus,
+            sender=self.name,
+            hold=("assign",),
+            accept=lambda topic, m: (
+                not isinstance(m, GoalArrival)
+                and (self.leader is None or self.leader.status == "running")
+            ),
+        )
+        leader = Leader(self.ctx, self.name, link, self.shared, term=term, start=start, scale=scale)
+        self._leader_link, self.leader = link, leader
+        lost = [r for r in self.ctx.order if r not in self.transport.alive() and r != self.name]
+        resumed = prior if prior is not None and prior.status != "starting" else None
+        leader.setup(t, arcs=self.arcs, poses=self._poses(), state=resumed, lost=lost)
+        if resumed is None:
+            leader.start = self.clock()  # mission time starts once the first plan is out
+        self._next_path = t + self.ctx.params.path_period
+        self._next_mission = t + self.ctx.params.mission_period
+        self._publish_state(t, force=True)
+
+    def _poses(self) -> dict[str, Pose]:
+        out = dict(self.others)
+        if self._started_robot:
+            out[self.name] = self.robot._pose_message(self.sim_time)
+        return out
+
+    def _publish_state(self, t: float, *, force: bool = False) -> None:
+        leader = self.leader
+        if leader is None:
+            return
+        st = leader.state(t)
+        if st is None and force:
+            st = leader.current(t)
+        if st is not None:
+            self.bus.publish("state", st)
+            self._next_state = self.clock() + self.params.state_period
+        assert self._leader_link is not None
+        self._leader_link.flush()
+        for e in leader.drain_events():
+            self._publish_event(e)
+
+    # -- events -------------------------------------------------------------------------------
+
+    def _note(self, e: dict[str, Any]) -> None:
+        e.setdefault("time", round(self.mission_time() or 0.0, 3))
+        self._publish_event(e)
+
+    def _publish_event(self, e: dict[str, Any]) -> None:
+        data = json.loads(json.dumps(e, default=str))
+        name = str(data.pop("event", "event"))
+        t = float(data.get("time", self.mission_time() or 0.0) or 0.0)
+        data["wall"] = round(self.clock(), 6)
+        self.bus.publish("events", NodeEvent(self.name, max(0.0, t), event=name, data=data))
+
+    # -- the loop -------------------------------------------------------------------------------
+
+    def run(self) -> int:
+        """Set up, run until the mission ends (or :meth:`stop`), leave; the exit status."""
+        self.setup()
+        try:
+            while self.exit_status is None:
+                self.tick()
+            return self.exit_status
+        finally:
+            self.shutdown()
+
+    def tick(self) -> None:
+        """One cycle: deliver, start or step the robot, lead, repeat, wait."""
+        self.transport.deliver()
+        now = self.clock()
+        if self._stopping:
+            self._finish(EXIT_INCOMPLETE, now, linger=False)
+            return
+        t = self.mission_time()
+        if t is None:
+            self._startup(now)
+            self.transport.wait(0.05)
+            return
+        if not self._started_robot:
+            self._start_robot()
+        self._elect(t)
+        self._step(t)
+        self.transport.deliver()
+        self._lead_cycles(self.mission_time() or t)
+        self._repeat(now)
+        st = self.state
+        if st is not None and st.status in ("complete", "incomplete"):
+            self._finish(EXIT_COMPLETE if st.status == "complete" else EXIT_INCOMPLETE, now)
+            return
+        if t > self.ctx.params.max_time + 30.0 * max(1.0, st.scale if st else 1.0):
+            self._finish(EXIT_INCOMPLETE, now)  # no leader ever ended it
+            return
+        scale = st.scale if st is not None else 1.0
+        wait = max(0.0, (self.sim_time + self.ctx.params.dt - (self.mission_time() or t)) / scale)
+        if wait > 0:
+            time.sleep(min(wait, 0.05))  # messages queue meanwhile; handled next cycle
+
+    def _startup(self, now: float) -> None:
+        alive = self.transport.alive()
+        everyone = all(r in alive for r in self.ctx.order)
+        waited = now - self._t_wall0 >= self.params.startup_timeout
+        if not (everyone or waited):
+            return
+        if leader_of(self.ctx.order, alive, ()) != self.name:
+            if now - self._t_wall0 >= 2 * self.params.startup_timeout + 5:
+                self._finish(EXIT_INCOMPLETE, now, linger=False)
+            return
+        self._lead(0.0, now, self.params.time_scale)
+
+    def _start_robot(self) -> None:
+        self._started_robot = True
+        self.robot.setup()
+        self._next_arcs = self.clock() + 2.0
+
+    def _elect(self, t: float) -> None:
+        st = self.state
+        if st is None or st.status != "running":
+            return
+        failed = set(st.failed) | self.lost
+        elected = leader_of(self.ctx.order, self.transport.alive() | {self.name}, failed)
+        if elected == self.name and self.leader is None and self.name not in st.failed:
+            self._lead(t, st.start, st.scale)
+        elif elected != self.name and self.leader is not None:
+            self._resign(f"{elected} comes first")
+
+    def _step(self, t: float) -> None:
+        """Advance the robot by ``dt`` steps up to mission time ``t``."""
+        p = self.ctx.params
+        dt = p.dt
+        if t - self.sim_time > self.params.max_lag:
+            if not self._lag_logged:
+                self._lag_logged = True
+                self._note(
+                    {"event": "lag", "robot": self.name, "behind": round(t - self.sim_time, 3)}
+                )
+            self.sim_time = round(t - dt, 9)
+        steps = 0
+        while self.sim_time + dt <= t + 1e-9 and steps < 8:
+            steps += 1
+            self.sim_time = ts = round(self.sim_time + dt, 9)
+            self._world_events(ts)
+            bodies = np.array(
+                [(o.x, o.y, o.heading, o.length / 2, o.width / 2) for o in self.others.values()],
+                dtype=np.float64,
+            ).reshape(-1, 5)
+            self.robot.perceive(self.truth, ts, bodies)
+            self.transport.deliver()
+            self.robot.tick(ts, dt)
+            self._check_safety(ts)
+        for e in self.robot.notes:
+            self._publish_event(e)
+        self.robot.notes.clear()
+        if self.clock() >= self._next_arcs and self.name in self.arcs:
+            self._next_arcs = self.clock() + 2.0
+            self.robot_link.publish("arcs", self.arcs[self.name])
+
+    def _world_events(self, t: float) -> None:
+        while self._obstacle_events and self._obstacle_events[0].at <= t:
+            ev = self._obstacle_events.pop(0)
+            added = self.world.add(ev.shape)
+            self.truth[added] = 1
+            if self.name == self.ctx.order[0]:
+                self._note({"event": "obstacle_appeared", "time": t, "cells": int(added.sum())})
+            if self.robot.state is not RobotState.FAILED and self._in_obstacle():
+                self.robot.fail(t)
+                self._note({"event": "robot_trapped", "time": t, "robot": self.name})
+
+    def _in_obstacle(self) -> bool:
+        w, v = self.world, self.robot.vehicle
+        return bool(
+            K.footprint_blocked(
+                self.truth,
+                1,
+                w.origin[0],
+                w.origin[1],
+                0.0 + w.resolution,
+                v.x,
+                v.y,
+                v.heading,
+                v.params.half_length - 0.5 * w.resolution,
+                v.params.half_width - 0.5 * w.resolution,
+            )
+        )
+
+    def _check_safety(self, t: float) -> None:
+        s, v = self.safety, self.robot.vehicle
+        if self.robot.state is not RobotState.FAILED and self._in_obstacle():
+            s.collisions += 1
+            if s.collisions <= 20:
+                self._note(
+                    {"event": "collision", "time": t, "robot": self.name, "x": v.x, "y": v.y}
+                )
+        for o, b in self.others.items():
+            if o < self.name:  # each pair is counted by one of its two nodes
+                continue
+            if math.hypot(v.x - b.x, v.y - b.y) > v.params.radius + b.radius + 5:
+                continue
+            gap = rects_gap(
+                (v.x, v.y, v.heading, v.params.half_length, v.params.half_width),
+                (b.x, b.y, b.heading, b.length / 2, b.width / 2),
+            )
+            s.min_gap = min(s.min_gap, gap)
+            if gap < self.ctx.params.safety_gap:
+                s.too_close += 1
+                if s.too_close <= 20:
+                    self._note(
+                        {"event": "too_close", "time": t, "robots": [self.name, o], "gap": gap}
+                    )
+
+    def _lead_cycles(self, t: float) -> None:
+        leader = self.leader
+        if leader is None:
+            return
+        p = self.ctx.params
+        if t + 1e-9 >= self._next_path:
+            self._next_path = max(self._next_path + p.path_period, t)
+            leader.path_tick(t)
+        if t + 1e-9 >= self._next_mission:
+            self._next_mission = max(self._next_mission + p.mission_period, t)
+            leader.mission_tick(t)
+        leader.check_end(t)
+        force = self.clock() >= self._next_state
+        self._publish_state(t, force=force)
+
+    def _repeat(self, now: float) -> None:
+        if now < self._next_repeat or not self.pending_arrivals:
+            return
+        self._next_repeat = now + self.params.repeat_period
+        for a in list(self.pending_arrivals):
+            self.bus.publish("status", a)
+
+    # -- the end --------------------------------------------------------------------------------
+
+    def _finish(self, status: int, now: float, *, linger: bool = True) -> None:
+        if self._ended_at is None:
+            self._ended_at = now
+            self._publish_report(status)
+        if linger and now - self._ended_at < self.params.linger:
+            self.transport.wait(0.05)
+            return
+        self.exit_status = status
+
+    def report(self, status: int) -> NodeReport:
+        """This node's report: odometer, safety counts, final state, statistics."""
+        v = self.robot.vehicle
+        s = self.safety
+        stats = self.transport.stats()
+        stats["refused"] = dict(self.bus.refused)
+        stats["wall_time"] = round(self.clock() - self._t_wall0, 3)
+        stats["lost_at"] = {r: round(w, 6) for r, w in self._lost_at.items()}
+        plain = json.loads(json.dumps(stats, default=str).replace("NaN", "null"))
+        return NodeReport(
+            self.name,
+            max(0.0, self.mission_time() or 0.0),
+            robot=self.name,
+            exit=status,
+            state=self.robot.state.value,
+            pose=[float(x) for x in v.display_pose],
+            distance=float(v.odometer),
+            collisions=s.collisions,
+            too_close=s.too_close,
+            min_gap=s.min_gap if math.isfinite(s.min_gap) else None,
+            stats=plain,
+        )
+
+    def _publish_report(self, status: int) -> None:
+        self.bus.publish("report", self.report(status))
+
+
+def install_signal_handlers(node: Node) -> None:
+    """SIGTERM and SIGINT end the node cleanly (it leaves the network)."""
+
+    def handler(signum: int, frame: object) -> None:
+        node.stop()
+
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)

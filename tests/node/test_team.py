@@ -1,0 +1,68 @@
+"""Teams of real `grammps node` processes on loopback reach the goals an in-process run does."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from _team import goals, in_process, team
+
+from grammps.sim.scenario import shipped_scenarios
+
+
+def _check_same_goals(name: str, topology: str) -> None:
+    result, codes, t = team(name, topology=topology)
+    want = in_process(name)
+    logs = {r: t.log(r)[-2000:] for r in codes}
+    assert result.summary.completed is want.summary.completed, logs
+    assert goals(result) == goals(want), logs
+    expected = 0 if want.summary.completed else 1
+    assert set(codes.values()) == {expected}, (codes, logs)
+    # no visit counted twice
+    vs = [(g.goal, g.robot, g.time) for g in result.summary.goals_reached]
+    assert len(vs) == len(set(vs))
+    s = result.summary.to_dict()
+    assert s["distributed"]["missing_reports"] == []
+    # the lead passes only from a robot that failed (takeover: R1 breaks down on purpose)
+    assert all(c["from"] in s["failed_robots"] for c in s["leader_changes"])
+    for node in s["distributed"]["nodes"].values():
+        assert node["sent_messages"] > 0 and node["received_bytes"] > 0
+        assert "pose" in node["latency_ms"]
+
+
+def test_two_cars_full_topology_reaches_the_in_process_goals() -> None:
+    _check_same_goals("two-cars", "full")
+
+
+def test_takeover_ring_topology_reaches_the_in_process_goals() -> None:
+    _check_same_goals("takeover", "ring")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("topology", ["full", "ring"])
+@pytest.mark.parametrize("name", sorted(shipped_scenarios()))
+def test_every_shipped_scenario(name: str, topology: str) -> None:
+    _check_same_goals(name, topology)
+
+
+def test_run_distributed_writes_the_in_process_files(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "grammps", "run", "one-car", "--distributed", "--fast"]
+        + ["--time-scale", "10", "--out", str(out), "--json", "--no-gif"],
+        capture_output=True,
+        text=True,
+        timeout=150,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads(proc.stdout)
+    assert summary["completed"] is True
+    assert sorted(g["goal"] for g in summary["goals_reached"]) == goals(in_process("one-car"))
+    assert {p.name for p in out.iterdir()} == {"summary.json", "events.jsonl", "final.png"}
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    kinds = {e["event"] for e in events}
+    assert {"leader", "plan", "goal_reached", "mission_complete"} <= kinds
+    assert json.loads((out / "summary.json").read_text()) == summary
