@@ -51,8 +51,10 @@ def test_every_shipped_scenario(name: str, topology: str) -> None:
 def test_run_distributed_writes_the_in_process_files(tmp_path: Path) -> None:
     out = tmp_path / "out"
     proc = subprocess.run(
-        [sys.executable, "-m", "grammps", "run", "one-car", "--distributed", "--fast"]
-        + ["--time-scale", "10", "--out", str(out), "--json", "--no-gif"],
+        [
+            *(sys.executable, "-m", "grammps", "run", "one-car", "--distributed", "--fast"),
+            *("--time-scale", "10", "--out", str(out), "--json", "--no-gif"),
+        ],
         capture_output=True,
         text=True,
         timeout=150,
