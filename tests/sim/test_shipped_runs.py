@@ -8,7 +8,7 @@ from functools import cache
 
 import pytest
 
-from grammps.sim.loop import Simulation
+from grammps.sim.loop import TIMED_PARTS, Simulation
 from grammps.sim.result import RunResult
 from grammps.sim.scenario import SimScenario, shipped_scenarios
 
@@ -137,3 +137,27 @@ def test_same_scenario_and_seed_give_the_same_run() -> None:
     assert first[0] == again[0]
     assert first[1] == again[1]
     assert sc.sim.plan_time_limit >= 1.0  # a safety cap only
+
+
+def test_plans_in_the_loop_stop_by_patience_not_by_the_clock() -> None:
+    """The simulation's plans cost what their search needs, not a share of the time cap: the
+    first five-omni plan (5 robots, 18 goals) takes a small part of sim.plan_time_limit, and
+    no plan waits for a wall-clock stopping rule."""
+    res = _run("five-omni")
+    sc = SimScenario.load(shipped_scenarios()["five-omni"])
+    plans = [e for e in res.events if e["event"] == "plan"]
+    assert plans[0]["plan_seconds"] < 0.25 * sc.sim.plan_time_limit, plans[0]
+    sim = Simulation(sc, record_frames=False)
+    assert sim.planner_params().stopping is None
+    assert sim.planner_params().time_limit == sc.sim.plan_time_limit
+
+
+def test_the_wall_time_is_split_into_its_parts() -> None:
+    res = _run("five-omni")
+    t = res.timing
+    assert set(TIMED_PARTS) <= set(t)
+    assert all(t[p] >= 0.0 for p in TIMED_PARTS)
+    assert sum(t[p] for p in TIMED_PARTS) == pytest.approx(res.wall_time, rel=0.02, abs=0.01)
+    for p in ("perception", "map sharing", "path planning", "votes", "mission planner"):
+        assert t[p] > 0.0, p
+    assert t["navigator"] > 0.0 and t["vehicle"] > 0.0

@@ -170,7 +170,13 @@ class BaseStation:
         self.events: list[dict[str, object]] = []
         self.replans = 0
         self.last_plan: Plan | None = None
-        self.timing = {"mission planner": 0.0, "path planners": 0.0}
+        #: wall seconds per part (see :data:`grammps.sim.loop.TIMED_PARTS`)
+        self.timing = {
+            "mission planner": 0.0,
+            "path planning": 0.0,
+            "votes": 0.0,
+            "map sharing": 0.0,
+        }
         self._pending: list[Changes] = []
         self.map_cells_changed = 0
         self.costs: CostProvider | None = None
@@ -194,7 +200,7 @@ class BaseStation:
         self.planner = MissionPlanner(
             self.mission, self.robots, costs, self.metric, self.planner_params
         )
-        self.timing["path planners"] += _time.perf_counter() - t0
+        self.timing["path planning"] += _time.perf_counter() - t0
 
     def shutdown(self) -> None:
         """Nothing to close."""
@@ -214,6 +220,7 @@ class BaseStation:
     # -- messages ----------------------------------------------------------------------------
 
     def _on_map(self, m: Message) -> None:
+        t0 = _time.perf_counter()
         if isinstance(m, MapUpdate):
             ch = self.shared.apply(m)
         elif isinstance(m, ClearFootprint):
@@ -222,6 +229,7 @@ class BaseStation:
             return
         if len(ch):
             self._pending.append(ch)
+        self.timing["map sharing"] += _time.perf_counter() - t0
 
     def _on_pose(self, m: Message) -> None:
         assert isinstance(m, Pose)
@@ -345,7 +353,7 @@ class BaseStation:
         t0 = _time.perf_counter()
         # the path planners' searches happen here, not against the mission planner's clock
         self.costs.settle()
-        self.timing["path planners"] += _time.perf_counter() - t0
+        self.timing["path planning"] += _time.perf_counter() - t0
         t0 = _time.perf_counter()
         self.planner.update_costs()
         plan = self.planner.plan()
@@ -400,7 +408,7 @@ class BaseStation:
         self.costs.apply(ch)
         self._grid = self.costs.grid
         self.map_cells_changed += len(ch)
-        self.timing["path planners"] += _time.perf_counter() - t0
+        self.timing["path planning"] += _time.perf_counter() - t0
 
     def path_tick(self, t: float) -> None:
         """The path planners' cycle: repair after map changes, and advise the robots."""
@@ -425,13 +433,13 @@ class BaseStation:
                 f"votes/{r}",
                 Votes("base", t, robot=r, goal=g, pose=[pose.x, pose.y, pose.heading], votes=votes),
             )
-        self.timing["path planners"] += _time.perf_counter() - t0
+        self.timing["votes"] += _time.perf_counter() - t0
         for r in list(self.waiting):
             if self._credit(r, t):
                 self._assign(r, t)
         t0 = _time.perf_counter()
         self._give_way(t)
-        self.timing["path planners"] += _time.perf_counter() - t0
+        self.timing["path planning"] += _time.perf_counter() - t0
 
     # -- idle robots keep out of the way -------------------------------------------------------
 

@@ -59,6 +59,7 @@ from grammps.sim.scenario import FailEvent, ObstacleEvent, SimRobotSpec, SimScen
 from grammps.sim.world import World, build_prior, build_world
 
 __all__ = [
+    "TIMED_PARTS",
     "NullObserver",
     "SimObserver",
     "SimStatus",
@@ -74,6 +75,24 @@ __all__ = [
 ]
 
 FArr = npt.NDArray[np.float64]
+
+#: the parts a run's wall time is split into (:attr:`RunResult.timing`, setup included; each
+#: part's own work, wherever it happens): perception (ray casting), map sharing (map updates
+#: made, heard and merged into the shared map), path planning (applying map changes to the
+#: path planners, settling every cost before a plan, paths for giving way), votes (the vote
+#: vectors, with the path planners' repairs they trigger), mission planner, navigator (stop-and-
+#: wait, the navigators' cycles), vehicle (motion), other (the rest: transport, safety checks,
+#: recording). ``timing["setup"]`` is the setup's wall time (its work is in the parts too).
+TIMED_PARTS = (
+    "perception",
+    "map sharing",
+    "path planning",
+    "votes",
+    "mission planner",
+    "navigator",
+    "vehicle",
+    "other",
+)
 
 
 class SimStatus(StrEnum):
@@ -321,7 +340,6 @@ class Simulation:
         self.timing: dict[str, float] = {}
         self._tracks: dict[str, list[tuple[float, float, float, float]]] = {}
         self._t_wall0 = 0.0
-        self._tick_wall = 0.0
 
     # -- setup -------------------------------------------------------------------------------
 
@@ -407,8 +425,15 @@ class Simulation:
         self._obstacle_events.sort(key=lambda e: e.at)
 
     def planner_params(self) -> PlannerParams:
-        """The mission planner's parameters for this run (see ``docs/simulation.md``)."""
-        return PlannerParams(time_limit=self.params.plan_time_limit, seed=self.scenario.seed)
+        """The mission planner's parameters for this run (see ``docs/simulation.md``).
+
+        Its searches stop by their own iteration patience (``stopping=None``), not by a rule on
+        the wall clock: a plan is reproducible for a seed and costs what the search needs, not
+        a share of ``sim.plan_time_limit``, which stays a safety cap.
+        """
+        return PlannerParams(
+            time_limit=self.params.plan_time_limit, seed=self.scenario.seed, stopping=None
+        )
 
     def _build_base(self, specs: list[SimRobotSpec], shared: SharedMap) -> BaseStation:
         """The base station: the mission, the shared map's replica, the path planners (from
@@ -452,13 +477,7 @@ class Simulation:
         self._next_mission = self.params.mission_period
         self._idle_since: float | None = None
         self.status = SimStatus.RUNNING
-        self.timing = {
-            "setup": setup_seconds,
-            "perception": 0.0,
-            "navigator": 0.0,
-            "path planners": 0.0,
-            "mission planner": 0.0,
-        }
+        self.timing = {"setup": setup_seconds, **dict.fromkeys(TIMED_PARTS, 0.0)}
 
     def shutdown(self) -> None:
         """Close the transport and the navigators."""
@@ -502,7 +521,6 @@ class Simulation:
         dt = p.dt
         self.time = t = round(self.time + dt, 9)
         self.steps += 1
-        t_start = _time.perf_counter()
         while self._obstacle_events and self._obstacle_events[0].at <= t:
             ev = self._obstacle_events.pop(0)
             added = self.world.add(ev.shape)
@@ -548,7 +566,6 @@ class Simulation:
             self._frame()
         for o in self.observers:
             o.on_step(self)
-        self._tick_wall += _time.perf_counter() - t_start
         self._check_end(t)
         return self.status
 
@@ -667,16 +684,15 @@ class Simulation:
         for k, v in base.timing.items():
             self.timing[k] = self.timing.get(k, 0.0) + v
             base.timing[k] = 0.0
-        parts = ("perception", "navigator", "path planners", "mission planner")
+        wall = _time.perf_counter() - self._t_wall0
         self.timing["other"] = max(
-            0.0, self._tick_wall - sum(self.timing.get(k, 0.0) for k in parts)
+            0.0, wall - sum(self.timing.get(k, 0.0) for k in TIMED_PARTS if k != "other")
         )
         completed = self.status is SimStatus.SUCCESS
         unreachable: list[str] = []
         if not completed and base.last_plan is not None:
             unreachable = list(dict.fromkeys(u.goal for u in base.last_plan.unreachable))
         mission_time = base.complete_time if base.complete_time is not None else self.time
-        wall = _time.perf_counter() - self._t_wall0
         counts: dict[str, int] = {}
         for e in self.events:
             counts[str(e["event"])] = counts.get(str(e["event"]), 0) + 1

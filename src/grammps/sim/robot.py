@@ -147,7 +147,8 @@ class Robot:
         self.still_since: float | None = 0.0
         self.command: Command = STOP
         self.seen_blocks = 0
-        self.timing = {"perception": 0.0, "navigator": 0.0}
+        #: wall seconds per part (see :data:`grammps.sim.loop.TIMED_PARTS`)
+        self.timing = {"perception": 0.0, "map sharing": 0.0, "navigator": 0.0, "vehicle": 0.0}
         self.notes: list[dict[str, object]] = []  # events for the observers
         self._stamp = np.zeros(self._coarse_shape[0] * self._coarse_shape[1], dtype=np.int64)
         self._dirty = np.zeros_like(self._stamp)
@@ -227,10 +228,12 @@ class Robot:
             self.failed_others.add(m.robot)
 
     def _on_map(self, m: Message) -> None:
+        t0 = _time.perf_counter()
         if isinstance(m, ClearFootprint):
             self.clear_footprint(m)
         elif isinstance(m, MapUpdate) and m.sender != self.name:
             self._hear(m)
+        self.timing["map sharing"] += _time.perf_counter() - t0
 
     def _hear(self, m: MapUpdate) -> None:
         """Another robot's claims: its obstacles are obstacles here too where this robot has
@@ -312,12 +315,14 @@ class Robot:
             sub = self.local[rs, cs]
             back = inside & (sub == K.OBSTACLE) & (before != K.OBSTACLE)
             sub[back] = before[back]
+        t1 = _time.perf_counter()
+        self.timing["perception"] += t1 - t0
         if n:
             upd = self.publisher.update(self.local == K.OBSTACLE, self._dirty[:n].copy(), t)
             if upd is not None:
                 self.transport.publish("map", upd)
                 self.seen_blocks += len(upd.cells)
-        self.timing["perception"] += _time.perf_counter() - t0
+            self.timing["map sharing"] += _time.perf_counter() - t1
 
     def _shields(self, t: float) -> list[tuple[slice, slice, BArr, I8Arr]]:
         """The cells under the working robots in sensor range (from their shared poses,
@@ -410,11 +415,13 @@ class Robot:
             if t - self.still_since >= 1.0:
                 self._clear_self(t)
             self.still_since = None
+        t1 = _time.perf_counter()
+        self.timing["navigator"] += t1 - t0
         self.vehicle.step(self.command, dt)
         self._mark_body_free()
         if abs(self.vehicle.speed) < 0.05 and self.still_since is None:
             self.still_since = t
-        self.timing["navigator"] += _time.perf_counter() - t0
+        self.timing["vehicle"] += _time.perf_counter() - t1
         self._check_arrival(t)
         if self.goal is None and self.aside is not None and self._near(self.aside):
             self.aside = None  # out of the way: stand here
