@@ -3,9 +3,9 @@
 :class:`DijkstraReplanner` implements :class:`~grammps.paths.planner.PathPlanner` the simplest
 way that is exact: it keeps the grid's costs, and the first query after a change (or a moved
 goal) recomputes the goal's whole cost field from nothing; queries until the next change are
-look-ups. It is the baseline D* Lite's incremental repairs are measured against
-(``benchmarks/bench_paths.py``), and a second, independent implementation of the protocol for
-the contract tests. Pick it in a scenario with ``parts: {path_planner: dijkstra}``.
+look-ups. It is a baseline for D* Lite's incremental repairs (the same answers, a whole search
+per change), and a second, independent implementation of the protocol for the contract tests.
+Pick it in a scenario with ``parts: {path_planner: dijkstra}``.
 
 Examples
 --------
