@@ -230,6 +230,13 @@ class Node:
         self.bus.subscribe("map", self._on_map)
         self.bus.subscribe("status", self._on_status)
         self.bus.subscribe("state", self._on_state)
+        # load (or compile) the planners' kernels before joining: any node may come to lead,
+        # and a node busy loading would hold messages back
+        from grammps.paths import warmup as warm_paths
+        from grammps.planner.whole import warmup as warm_planner
+
+        warm_paths()
+        warm_planner()
         self.transport.watch_alive(self._on_appear, self._on_disappear)
         self.transport.declare_alive(self.name)
         self.transport.setup()

@@ -1,0 +1,81 @@
+"""The external robot client of examples/ (Zenoh and msgpack only) completes a mission with a
+grammps node."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from grammps.node.launch import Recorder, Team, TeamParams
+from grammps.intercom.zenoh_transport import ZenohParams
+from grammps.sim.scenario import SimScenario
+
+CLIENT = Path(__file__).parents[2] / "examples" / "robot_client.py"
+
+SCENARIO = """\
+name: external
+world: {size: [30, 20]}
+robots:
+  - {name: R1, position: [3, 3], kind: omni, speed: 1.5}
+  - {name: R2, position: [3, 17], kind: omni, speed: 1.5}
+goals:
+  - {name: G1, position: [12, 4]}
+  - {name: G2, position: [25, 4]}
+  - {name: G3, position: [12, 16]}
+  - {name: G4, position: [25, 16]}
+mission: "R1(G1 & G2) & R2(G3 & G4)"
+"""
+
+
+def test_the_client_imports_only_zenoh_and_msgpack() -> None:
+    tree = ast.parse(CLIENT.read_text())
+    names = {
+        a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names
+    }
+    names |= {
+        n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module
+    }
+    assert "grammps" not in names
+    assert {"zenoh", "msgpack"} <= names
+
+
+def test_the_external_robot_completes_a_mission(tmp_path: Path) -> None:
+    path = tmp_path / "external.yaml"
+    path.write_text(SCENARIO)
+    sc = SimScenario.load(path)
+    team = Team(["R1", "R2"], TeamParams(str(path), time_scale=4.0, skip=frozenset({"R2"})))
+    goals = [f"--goal={g.name}={g.position[0]},{g.position[1]}" for g in sc.goals]
+    client_cmd = [
+        sys.executable,
+        str(CLIENT),
+        *("--mission", team.mission, "--robot", "R2", "--start", "3,17", "--speed", "1.5"),
+        *("--listen", team.endpoints["R2"], "--connect", team.endpoints["R1"]),
+        *goals,
+    ]
+    rec = Recorder(sc, ZenohParams(team.mission, connect=tuple(team.endpoints.values())))
+    client = None
+    try:
+        rec.setup()
+        team.start()
+        client = subprocess.Popen(client_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and (team.running() or client.poll() is None):
+            rec.tick(0.05)
+        for _ in range(5):
+            rec.tick(0.02)
+        result = rec.result()
+    finally:
+        team.stop()
+        rec.shutdown()
+        if client is not None and client.poll() is None:
+            client.kill()
+    out = client.stdout.read().decode() if client.stdout else ""
+    s = result.summary.to_dict()
+    assert client.returncode == 0, out
+    assert team.exit_codes() == {"R1": 0}, team.log("R1")[-2000:]
+    assert s["completed"] is True
+    by = {g["goal"]: g["robot"] for g in s["goals_reached"]}
+    assert by == {"G1": "R1", "G2": "R1", "G3": "R2", "G4": "R2"}
