@@ -9,8 +9,8 @@ import sys
 import time
 from pathlib import Path
 
-from grammps.node.launch import Recorder, Team, TeamParams
 from grammps.intercom.zenoh_transport import ZenohParams
+from grammps.node.launch import Recorder, Team, TeamParams
 from grammps.sim.scenario import SimScenario
 
 CLIENT = Path(__file__).parents[2] / "examples" / "robot_client.py"
