@@ -13,6 +13,12 @@ from grammps.planner.result import Event as Event
 from grammps.planner.result import EventKind as EventKind
 from grammps.planner.result import Plan as Plan
 from grammps.planner.result import Unreachable as Unreachable
+from grammps.planner.stop import MaxIterations as MaxIterations
+from grammps.planner.stop import MaxRuntime as MaxRuntime
+from grammps.planner.stop import MultipleCriteria as MultipleCriteria
+from grammps.planner.stop import NoImprovement as NoImprovement
+from grammps.planner.stop import StoppingRule as StoppingRule
+from grammps.planner.stop import UseBudget as UseBudget
 
 __all__ = [
     "Calibration",
@@ -20,12 +26,18 @@ __all__ = [
     "EuclideanCosts",
     "Event",
     "EventKind",
+    "MaxIterations",
+    "MaxRuntime",
     "MissionPlanner",
+    "MultipleCriteria",
+    "NoImprovement",
     "Plan",
     "PlannerParams",
+    "StoppingRule",
     "TableCosts",
     "TravelCosts",
     "Unreachable",
+    "UseBudget",
 ]
 
 

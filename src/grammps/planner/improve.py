@@ -308,6 +308,7 @@ class _Whole:
         start = time.perf_counter()
         budget = max(deadline - start, 1e-9)
         improved_at = start
+        improved_round = 0  # the round whose result was last an improvement
         resolvable = [
             k for k, c in enumerate(self.leaves) if not c.one_of and len(c.refs) >= 2
         ]  # fmt: skip
@@ -327,7 +328,13 @@ class _Whole:
             now = time.perf_counter()
             if now >= deadline:
                 break
-            if rule is not None and rule.should_stop(now - start, now - improved_at, budget):
+            if rule is not None and rule.should_stop(
+                now - start,
+                now - improved_at,
+                budget,
+                iterations=rnd,
+                stalled_iterations=rnd - improved_round,
+            ):
                 break
             gained = False
             # 1. each component again, against its neighbours' current choices
@@ -376,8 +383,11 @@ class _Whole:
                 if better():
                     best, best_e, best_c = s.routes(), s.energy, s.cost
                     improved_at = time.perf_counter()
+                    gained = True
                 s.set_routes(best)
             rnd += 1
+            if gained:
+                improved_round = rnd
         s.set_routes(best)
         return self.routes_of(best), proved
 

@@ -306,6 +306,42 @@ def _time_limit(t: float | None) -> float | None:
     return float(t)
 
 
+def _stopping(
+    time_limit: float | None,
+    max_iterations: int | None,
+    params: SearchParams | None,
+    stop: StoppingRule | None,
+) -> tuple[float | None, SearchParams]:
+    """The heuristic's time limit and parameters under one stopping criterion.
+
+    ``time_limit`` and ``max_iterations`` are shorthands for ``MaxRuntime`` and
+    ``MaxIterations`` in ``stop``; the criterion's hard limits (:func:`~grammps.planner.stop.
+    limits`) are applied exactly (the time limit, the iteration cap, the patience), and the
+    criterion is also asked between chunks of work.
+    """
+    from grammps.planner.stop import check_rule, limits
+
+    if stop is not None:
+        try:
+            check_rule(stop)
+        except ValueError as e:
+            raise InputError(str(e)) from None
+    lim = limits(stop)
+    tl = _time_limit(time_limit)
+    if lim.seconds is not None:
+        tl = lim.seconds if tl is None else min(tl, lim.seconds)
+    prm = params if params is not None else SearchParams()
+    cap = max_iterations if max_iterations is not None else prm.max_iterations
+    if lim.iterations is not None:
+        cap = lim.iterations if cap is None else min(cap, lim.iterations)
+    pat = prm.patience
+    if lim.stall_iterations is not None:
+        pat = lim.stall_iterations if not pat else min(pat, lim.stall_iterations)
+    if cap != prm.max_iterations or pat != prm.patience:
+        prm = replace(prm, max_iterations=cap, patience=pat)
+    return tl, prm
+
+
 @dataclass
 class _Problem:
     """A validated open-path MTSP (internal)."""
@@ -853,10 +889,12 @@ def _heuristic(
             break
         if vals[K.V_BEST] <= goal:
             break
-        if (
-            stop is not None
-            and time_limit is not None
-            and stop.should_stop(el, el - improved_at, time_limit)
+        if stop is not None and stop.should_stop(
+            el,
+            el - improved_at,
+            math.inf if time_limit is None else time_limit,
+            iterations=it,
+            stalled_iterations=int(vals[K.V_STALL]),
         ):
             break
         if time_limit is None:
@@ -1000,8 +1038,10 @@ def solve_mtsp(
         ``"default"``, ``"machine"`` or a calibration file (default: ``$GRAMMPS_CALIBRATION``,
         else the built-in table; see :func:`~grammps.planner.calibrate.get_calibration`).
     stop
-        A :class:`~grammps.planner.stop.StoppingRule` asked between chunks of the heuristic
-        (with ``time_limit`` as its budget); ``None``: only the patience and the limits stop it.
+        The stopping criterion (:mod:`grammps.planner.stop`: ``MaxRuntime``, ``MaxIterations``,
+        ``NoImprovement``, combined with ``|``): its limits are applied exactly (``time_limit``
+        and ``max_iterations`` are shorthands for ``MaxRuntime`` and ``MaxIterations``) and it
+        is asked between chunks of the heuristic. ``None``: only the patience and the limits.
 
     Returns
     -------
@@ -1015,10 +1055,7 @@ def solve_mtsp(
         except ValueError as e:
             raise InputError(str(e)) from None
     pb = _problem(S, D, speeds, t0, eligible, tail, tail_idle, met)
-    tl = _time_limit(time_limit)
-    prm = params if params is not None else SearchParams()
-    if max_iterations is not None:
-        prm = SearchParams(**{**prm.__dict__, "max_iterations": max_iterations})
+    tl, prm = _stopping(time_limit, max_iterations, params, stop)
     _check_warm(pb, warm_start)
     how = _choose(pb, method, tl, calibration)
     return _solve(pb, how, prm, seed, tl, warm_start, t_begin, stop)
@@ -1112,6 +1149,7 @@ def solve_mtsp_closed(
     params: SearchParams | None = None,
     max_iterations: int | None = None,
     calibration: CalibrationSpec = None,
+    stop: StoppingRule | None = None,
 ) -> Solution:
     """MTSP with closed tours: ``m`` robots leave node ``depot`` of ``D`` and return to it.
 
@@ -1148,6 +1186,7 @@ def solve_mtsp_closed(
         params=params,
         max_iterations=max_iterations,
         calibration=calibration,
+        stop=stop,
     )
     return _relabel(sol, goals)
 

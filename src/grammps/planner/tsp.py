@@ -50,7 +50,7 @@ from grammps.planner.mtsp import (
     _heuristic,
     _problem,
     _relabel,
-    _time_limit,
+    _stopping,
     lower_bound,
 )
 
@@ -177,7 +177,7 @@ def solve_tsp(
         ``"default"``, ``"machine"`` or a calibration file (default: ``$GRAMMPS_CALIBRATION``,
         else the built-in table).
     stop
-        A :class:`~grammps.planner.stop.StoppingRule` for the heuristic (budget: ``time_limit``).
+        The stopping criterion, as for :func:`~grammps.planner.mtsp.solve_mtsp`.
 
     Returns
     -------
@@ -196,10 +196,7 @@ def solve_tsp(
     tl_ = None if tail is None else np.array(tail, dtype=np.float64).reshape(1, -1)
     preds = _predecessors(precedence, n)
     pb = _problem(st, D, [speed], [t0], None, tl_, None, _as_metric(metric), preds)
-    tl = _time_limit(time_limit)
-    prm = params if params is not None else SearchParams()
-    if max_iterations is not None:
-        prm = SearchParams(**{**prm.__dict__, "max_iterations": max_iterations})
+    tl, prm = _stopping(time_limit, max_iterations, params, stop)
     ws = None if warm_start is None else [list(warm_start)]
     _check_warm(pb, ws)
     if method == "exact" and n > MAX_EXACT_TSP:
@@ -249,6 +246,7 @@ def solve_tsp_closed(
     params: SearchParams | None = None,
     max_iterations: int | None = None,
     calibration: CalibrationSpec = None,
+    stop: StoppingRule | None = None,
 ) -> Solution:
     """A closed tour through every node of ``D``, from and back to ``depot`` (TSPLIB form).
 
@@ -279,5 +277,6 @@ def solve_tsp_closed(
         params=params,
         max_iterations=max_iterations,
         calibration=calibration,
+        stop=stop,
     )
     return _relabel(sol, goals)
