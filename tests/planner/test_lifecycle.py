@@ -117,11 +117,11 @@ def test_replan_reuses_unchanged_components() -> None:
     m = parse_mission("R1(G1 & G2) & R2(G3 & G4)")
     p = MissionPlanner(m, ["R1", "R2"], costs)
     p.plan()
-    cached = dict(p._cache)
+    cached = dict(p._cache.entries)
     costs.set_robot_position("R2", (9.5, 0.0))
     p.update_costs()
     p.plan()
     r1_key = next(k for k in cached if k[0] == "comp" and k[1] == 0)
-    assert p._cache[r1_key][1] is cached[r1_key][1]  # R1's component was not re-solved
+    assert p._cache.entries[r1_key][1] is cached[r1_key][1]  # R1's component was not re-solved
     r2_key = next(k for k in cached if k[0] == "comp" and k[1] == 1)
-    assert p._cache[r2_key][1] is not cached[r2_key][1]
+    assert p._cache.entries[r2_key][1] is not cached[r2_key][1]

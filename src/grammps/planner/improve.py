@@ -43,7 +43,7 @@ from grammps.planner.stop import StoppingRule
 from grammps.planner.whole import WholeModel, WholeSearch
 
 if TYPE_CHECKING:
-    from grammps.planner.planner import MissionPlanner
+    from grammps.planner.search import Search
 
 __all__ = ["LEG_BUDGET", "MAX_GOALS", "improve"]
 
@@ -60,7 +60,7 @@ SWITCHES = 200
 Routes = dict[str, list[SlotRef]]
 
 
-def improve(host: MissionPlanner, n: LGroup, routes: Routes) -> tuple[Routes, bool]:
+def improve(host: Search, n: LGroup, routes: Routes) -> tuple[Routes, bool]:
     """Improve the plan ``routes`` of the coupled part ``n`` until ``host``'s deadline.
 
     Returns the best routes found (``routes`` itself when nothing beat it, or when the part is
@@ -72,10 +72,10 @@ def improve(host: MissionPlanner, n: LGroup, routes: Routes) -> tuple[Routes, bo
     if whole.skip:
         return routes, False
     now = time.perf_counter()
-    deadline = host._deadline
+    deadline = host.deadline
     start = whole.load(routes)
     warm_mode = False
-    prev = host._whole.get(id(n.node))
+    prev = host.cache.parts.get(id(n.node))
     if prev is not None:
         e_prev = whole.load_previous(prev)
         if e_prev is not None:
@@ -88,14 +88,14 @@ def improve(host: MissionPlanner, n: LGroup, routes: Routes) -> tuple[Routes, bo
     if not math.isfinite(start):
         return routes, False
     best, proved = whole.run(deadline, warm_mode)
-    host._whole[id(n.node)] = best
+    host.cache.parts[id(n.node)] = best
     return best, proved
 
 
 class _Whole:
     """The flat execution of one coupled part and the rounds that improve it."""
 
-    def __init__(self, host: MissionPlanner, n: LGroup) -> None:
+    def __init__(self, host: Search, n: LGroup) -> None:
         self.host = host
         self.n = n
         self.leaves = list(live.leaves(n))
@@ -104,14 +104,14 @@ class _Whole:
         self.leaf_of = [k for k, c in enumerate(self.leaves) for _ in c.refs]
         self.robots = host.robots
         self.rix = {r: i for i, r in enumerate(self.robots)}
-        goals = list(dict.fromkeys(host._goal(ref) for ref in self.refs))
+        goals = list(dict.fromkeys(host.progress.goal(ref) for ref in self.refs))
         self.goals = goals
         self.gi = {g: k for k, g in enumerate(goals)}
         self.skip = max(len(goals), len(self.refs)) > MAX_GOALS
         if self.skip:
             return
         V, m = len(self.refs), len(self.robots)
-        self.vgoal = np.array([self.gi[host._goal(ref)] for ref in self.refs], np.int64)
+        self.vgoal = np.array([self.gi[host.progress.goal(ref)] for ref in self.refs], np.int64)
         el = np.zeros((V, m), bool)
         for c in self.leaves:
             for ref, rs in zip(c.refs, c.robots, strict=True):
@@ -136,7 +136,7 @@ class _Whole:
             visit_goal=self.vgoal,
             eligible=el,
             preds=self.preds,
-            speed=np.array([float(host.costs.speed(r)) for r in self.robots]),
+            speed=np.array([float(host.memo.costs.speed(r)) for r in self.robots]),
             entry_clock=np.zeros(m),
         )
         self.search = WholeSearch(model, host.metric, host.params.whole, seed=host.params.seed)
@@ -193,16 +193,16 @@ class _Whole:
         host = self.host
         gi = self.gi
         for c in self.leaves:
-            gs = list(dict.fromkeys(host._goal(ref) for ref in c.refs))
+            gs = list(dict.fromkeys(host.progress.goal(ref) for ref in c.refs))
             for a in gs:
                 for b in gs:
                     if a != b:
-                        self.G[gi[a], gi[b]] = host._gg(a, b)
+                        self.G[gi[a], gi[b]] = host.memo.gg(a, b)
         for x in range(len(self.refs)):
             g = int(self.vgoal[x])
             for ri in np.flatnonzero(self.eligible[x]).tolist():
                 if math.isnan(self.SC[ri, g]):
-                    self.SC[ri, g] = host._rg(self.robots[ri], self.goals[g])
+                    self.SC[ri, g] = host.memo.rg(self.robots[ri], self.goals[g])
         under_or = [any(op == "or" for _, op, _ in p) for p in self.paths]
         per_robot: dict[int, list[int]] = {}
         for k, c in enumerate(self.leaves):
@@ -231,10 +231,10 @@ class _Whole:
         fetched = 0
         self.complete = True
         # at most a quarter of the time left on fetching (the provider may be slow)
-        stop_at = time.perf_counter() + 0.25 * max(0.0, host._deadline - time.perf_counter())
+        stop_at = time.perf_counter() + 0.25 * max(0.0, host.deadline - time.perf_counter())
         for i, j in sorted(pairs, key=lambda p: (abs(p[1] - p[0]), p)):
-            ga = list(dict.fromkeys(host._goal(ref) for ref in self.leaves[i].refs))
-            gb = list(dict.fromkeys(host._goal(ref) for ref in self.leaves[j].refs))
+            ga = list(dict.fromkeys(host.progress.goal(ref) for ref in self.leaves[i].refs))
+            gb = list(dict.fromkeys(host.progress.goal(ref) for ref in self.leaves[j].refs))
             if fetched + len(ga) * len(gb) > LEG_BUDGET or time.perf_counter() > stop_at:
                 self.complete = False  # some legs a route may drive stay unknown
                 continue
@@ -242,7 +242,7 @@ class _Whole:
             for a in ga:
                 for b in gb:
                     if a != b and math.isnan(self.G[gi[a], gi[b]]):
-                        self.G[gi[a], gi[b]] = host._gg(a, b)
+                        self.G[gi[a], gi[b]] = host.memo.gg(a, b)
 
     def _legs_of(self, routes: Sequence[Sequence[int]]) -> None:
         """Make sure the legs the routes drive are known."""
@@ -252,11 +252,11 @@ class _Whole:
                 g = int(self.vgoal[x])
                 if prev < 0:
                     if math.isnan(self.SC[r, g]):
-                        self.SC[r, g] = self.host._rg(self.robots[r], self.goals[g])
+                        self.SC[r, g] = self.host.memo.rg(self.robots[r], self.goals[g])
                 else:
                     h = int(self.vgoal[prev])
                     if math.isnan(self.G[h, g]):
-                        self.G[h, g] = self.host._gg(self.goals[h], self.goals[g])
+                        self.G[h, g] = self.host.memo.gg(self.goals[h], self.goals[g])
                 prev = x
 
     # -- states ------------------------------------------------------------------------------
@@ -280,7 +280,7 @@ class _Whole:
         keep = {
             r: [ref for ref in rt if ref in self.index]
             for r, rt in prev.items()
-            if r in self.rix and r not in self.host.failed
+            if r in self.rix and r not in self.host.progress.failed
         }
         chosen = {ref for rt in keep.values() for ref in rt}
         if not _complete(self.n, chosen):
@@ -508,19 +508,19 @@ class _Whole:
         refs = c.refs
         robots_of = dict(zip(refs, c.robots, strict=True))
         prec = [(refs[a], refs[b]) for a, b in c.before]
-        p, _ = host._problem(refs, prec, robots_of, entry, isolate=True)
+        p, _ = host.memo.problem(refs, prec, robots_of, entry, isolate=True)
         tails = None
         if nxt:
-            goals = [host._goal(ref) for ref in refs]
+            goals = [host.progress.goal(ref) for ref in refs]
             tail = np.zeros((len(self.robots), len(refs)))
             idle = np.zeros(len(self.robots))
             for name, g in nxt.items():
                 ri = self.rix[name]
-                tail[ri] = [host._gg(h, g) for h in goals]
+                tail[ri] = [host.memo.gg(h, g) for h in goals]
                 at_ = entry.get(name, (None, 0.0))[0]
-                idle[ri] = host._rg(name, g) if at_ is None else host._gg(at_, g)
+                idle[ri] = host.memo.rg(name, g) if at_ is None else host.memo.gg(at_, g)
             tails = (tail, idle)
-        sol = host._run_component(c, p, max(budget, 1e-4), warm, tails, stop, seed)
+        sol = host.run_component(c, p, max(budget, 1e-4), warm, tails, stop, seed)
         if sol is None:
             return None
         out = [list(rt) for rt in routes]

@@ -23,6 +23,7 @@ __all__ = [
     "LComp",
     "LGroup",
     "LNode",
+    "PartSolution",
     "choices",
     "count_choices",
     "firsts",
@@ -31,6 +32,7 @@ __all__ = [
     "needs_kernels",
     "refs",
     "robots",
+    "robots_of",
     "weight",
 ]
 
@@ -65,6 +67,24 @@ def refs(n: LNode) -> list[SlotRef]:
     if isinstance(n, LComp):
         return n.refs
     return [r for p in n.parts for r in refs(p)]
+
+
+def robots_of(n: LNode) -> dict[SlotRef, list[str]]:
+    """Each slot of ``n`` and the robots that may still make it."""
+    if isinstance(n, LComp):
+        return dict(zip(n.refs, n.robots, strict=True))
+    out: dict[SlotRef, list[str]] = {}
+    for p in n.parts:
+        out.update(robots_of(p))
+    return out
+
+
+@dataclass
+class PartSolution:
+    """Routes (slots per robot) of a live part, and whether they are proved optimal."""
+
+    routes: dict[str, list[SlotRef]]
+    optimal: bool
 
 
 def robots(n: LNode) -> set[str]:
