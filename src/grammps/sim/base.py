@@ -11,6 +11,11 @@ over the transport and answers with assignments (mission planner) and votes (pat
   votes (:func:`grammps.paths.votes.arc_votes`).
 * Mission planner cycle (:meth:`BaseStation.mission_tick`): replan with the current costs from
   where the robots are. Reached goals were pruned when reached; a failure replans at once.
+* Plan adoption hysteresis (:meth:`BaseStation.replan`): a new plan that only trades or
+  reorders the visits of the routes being driven is adopted only when it beats keeping them
+  (:func:`routes_cost`, under the new costs) by a margin, so that goals are not traded back
+  and forth as the costs shift a little; a failure, a change in what is reachable, or routes
+  that became infeasible adopt the new plan at once.
 """
 
 from __future__ import annotations
@@ -38,15 +43,18 @@ from grammps.intercom.messages import (
 )
 from grammps.intercom.transport import Transport
 from grammps.mission.ast import Mission
-from grammps.mission.metric import Metric
+from grammps.mission.metric import Metric, TravelCosts
+from grammps.mission.plannable import Component, Plannable, PNode, PThen, SlotRef
 from grammps.paths.grid import Cell, Changes, GridMap, Point
 from grammps.paths.planner import PathPlanner
 from grammps.paths.provider import CostProvider, CostProviderFactory, GridCostProvider
 from grammps.paths.votes import arc_votes
 from grammps.planner import EventKind, MissionPlanner, Plan, PlannerParams
+from grammps.planner.flat import timeline
 from grammps.sim.navigator import body_cells
+from grammps.sim.scenario import SimParams
 
-__all__ = ["BaseStation", "route_changes"]
+__all__ = ["BaseStation", "route_changes", "routes_cost"]
 
 FArr = npt.NDArray[np.float64]
 BArr = npt.NDArray[np.bool_]
@@ -83,6 +91,76 @@ def route_changes(
     return events
 
 
+def _precedences(
+    n: PNode, index: Mapping[SlotRef, int], preds: dict[int, list[int]], next_id: list[int]
+) -> list[int]:
+    """Add the precedences of ``n`` among the visits in ``index`` to ``preds`` (the
+    timeline's nodes; "all of A before all of B" is one barrier node, numbered from
+    ``next_id``); return the nodes of the visits of ``n``."""
+    if isinstance(n, Component):
+        for a, b in n.before:
+            ra, rb = (n.id, a), (n.id, b)
+            if ra in index and rb in index:
+                preds.setdefault(index[rb], []).append(index[ra])
+        return [index[(n.id, i)] for i in range(len(n.slots)) if (n.id, i) in index]
+    out: list[int] = []
+    barrier = -1
+    for p in n.parts:
+        mine = _precedences(p, index, preds, next_id)
+        if isinstance(n, PThen) and mine:
+            if barrier >= 0:
+                for v in mine:
+                    preds.setdefault(v, []).append(barrier)
+            barrier = next_id[0]
+            next_id[0] += 1
+            preds[barrier] = list(mine)
+        out.extend(mine)
+    for e in getattr(n, "edges", ()):
+        if e.before in index and e.after in index:
+            preds.setdefault(index[e.after], []).append(index[e.before])
+    return out
+
+
+def routes_cost(
+    plannable: Plannable,
+    slots: Mapping[str, Sequence[SlotRef]],
+    costs: TravelCosts,
+    metric: Metric,
+) -> float | None:
+    """The cost of driving the visits ``slots`` (robot -> slots in order) from where the
+    robots are now, by the timeline of docs/mission-language.md ("Cost of an execution").
+
+    Every robot starts now (t = 0) at its current position (``costs.robot_to_goal``), drives
+    its visits in order, and waits at a goal until the visits that must precede it (the
+    mission's order rules among the visits given: visits not given are done or not taken)
+    have completed. This is how the mission planner prices its plans, so the result equals
+    a plan's ``cost`` for the plan's own slots. None: infeasible (an unreachable leg, or
+    robots that would wait on each other in a circle).
+    """
+    index: dict[SlotRef, int] = {}
+    legs: list[list[tuple[int, float]]] = []
+    for r, rt in slots.items():
+        at: str | None = None
+        speed = float(costs.speed(r))
+        out: list[tuple[int, float]] = []
+        for ref in rt:
+            g = plannable.components[ref[0]].slots[ref[1]].goal
+            if at is None:
+                c = float(costs.robot_to_goal(r, g))
+            else:
+                c = 0.0 if at == g else float(costs.goal_to_goal(at, g))
+            if not math.isfinite(c / speed):
+                return None
+            index[ref] = len(index)
+            out.append((index[ref], c / speed))
+            at = g
+        legs.append(out)
+    preds: dict[int, list[int]] = {}
+    _precedences(plannable.root, index, preds, [len(index)])
+    ev = timeline(legs, preds, [0.0] * len(legs), 0.0, metric)
+    return None if ev is None else ev.cost
+
+
 class BaseStation:
     """Mission planner and path planners (a Behaviour: ``setup``, ticks, ``shutdown``).
 
@@ -115,6 +193,12 @@ class BaseStation:
         Makes the path planners on the shared map, ``cost_factory(grid, goals, robots,
         speeds)`` (a :data:`~grammps.paths.provider.CostProviderFactory`; default:
         :class:`~grammps.paths.provider.GridCostProvider`, one D* Lite per goal).
+    hysteresis
+        ``(rel, abs)``: a new plan that trades or reorders the visits of the routes being
+        driven is adopted only when its cost is lower than keeping them by more than
+        ``max(rel * kept cost, abs)`` (see :meth:`replan`); ``(0, 0)``: every plan is
+        adopted. Default: :class:`~grammps.sim.scenario.SimParams`' ``hysteresis_rel`` and
+        ``hysteresis_abs``.
     """
 
     #: clearance (metres) an idle robot keeps from another robot's goal or path, beyond bodies
@@ -139,7 +223,15 @@ class BaseStation:
         goal_tolerance: dict[str, float] | None = None,
         *,
         cost_factory: CostProviderFactory | None = None,
+        hysteresis: tuple[float, float] | None = None,
     ) -> None:
+        if hysteresis is None:
+            d = SimParams.model_validate({})
+            hysteresis = (d.hysteresis_rel, d.hysteresis_abs)
+        rel, abs_ = hysteresis
+        if not (min(rel, abs_) >= 0.0 and math.isfinite(rel + abs_)):
+            raise ValueError(f"hysteresis must be two finite numbers >= 0, not {hysteresis}")
+        self.hysteresis = (float(rel), float(abs_))
         self.mission = mission
         self.mission_text = mission_text
         self.robots = list(robots)
@@ -170,6 +262,15 @@ class BaseStation:
         self.events: list[dict[str, object]] = []
         self.replans = 0
         self.last_plan: Plan | None = None
+        #: the adopted plan's visits (robot -> slots, in step with :attr:`routes` while they
+        #: are driven), and what it was planned with (unreachable goals, failed robots, the
+        #: visits done); None: no plan adopted by :meth:`replan` (e.g. routes set from outside)
+        self._kept: dict[str, list[SlotRef]] | None = None
+        self._kept_basis: tuple[frozenset[object], frozenset[str], frozenset[SlotRef]] = (
+            frozenset(),
+            frozenset(),
+            frozenset(),
+        )
         #: wall seconds per part (see :data:`grammps.sim.loop.TIMED_PARTS`)
         self.timing = {
             "mission planner": 0.0,
@@ -346,7 +447,13 @@ class BaseStation:
         )
 
     def replan(self, t: float, reason: str = "cycle") -> Plan:
-        """Plan the rest of the mission with the current costs; send the assignments."""
+        """Plan the rest of the mission with the current costs; send the assignments.
+
+        The new plan is adopted unless it only trades or reorders the visits of the routes
+        being driven and does not beat them by the margin of :attr:`hysteresis`
+        (:meth:`_keeping`): then the robots keep their routes (event ``keep``), and the
+        ``plan`` event says ``adopted: false``.
+        """
         assert self.planner is not None
         self._apply_pending()
         assert self.costs is not None
@@ -362,6 +469,8 @@ class BaseStation:
         routes = {
             r: ([] if r in self.failed else list(plan.routes.get(r, []))) for r in self.robots
         }
+        slots = {r: ([] if r in self.failed else list(plan.slots.get(r, []))) for r in self.robots}
+        kept = self._keeping(routes, slots, plan) if self.replans > 1 else None
         self._emit(
             {
                 "event": "plan",
@@ -372,23 +481,78 @@ class BaseStation:
                 "optimal": plan.optimal,
                 "plan_seconds": plan.plan_seconds,
                 "unreachable": [u.goal for u in plan.unreachable],
+                "adopted": kept is None,
             }
         )
         for e in self.planner.unreachable_events(plan):
             self._emit({**e.to_dict(), "time": t})
-        if self.replans > 1:
-            for change in route_changes(self.routes, routes, self.failed, t):
-                self._emit(change)
-        self.routes = routes
+        if kept is not None:
+            cost, new, margin = kept
+            self._emit(
+                {"event": "keep", "time": t, "cost": cost, "new_cost": new, "margin": margin}
+            )
+        else:
+            if self.replans > 1:
+                for change in route_changes(self.routes, routes, self.failed, t):
+                    self._emit(change)
+            self.routes = routes
+            self._kept = slots
+            self._kept_basis = (
+                frozenset(plan.unreachable),
+                frozenset(self.failed),
+                frozenset(self.planner.done),
+            )
         if self.planner.finished and self.complete_time is None:
             self.complete_time = t
         self.timing["mission planner"] += _time.perf_counter() - t0
         for r in self.robots:
             held = self.holding.get(r)
-            if held is not None and r not in self.waiting and routes[r][:1] == [held]:
+            if held is not None and r not in self.waiting and self.routes[r][:1] == [held]:
                 self._credit(r, t)  # the plan sends a robot to the goal it stands on
             self._assign(r, t)
         return plan
+
+    def _keeping(
+        self, routes: dict[str, list[str]], slots: dict[str, list[SlotRef]], plan: Plan
+    ) -> tuple[float, float, float] | None:
+        """Whether to keep the routes being driven instead of the new plan's ``routes``
+        (``slots``, the same by visit): (their cost, the new plan's, the margin), or None to
+        adopt the new plan.
+
+        The new plan is adopted when hysteresis is off (``(0, 0)``), when it does not change
+        the routes, and whenever the routes being driven are no longer a valid execution of
+        the rest of the mission: a robot failed, the unreachable visits changed (one cut off,
+        or reachable again), a visit done that they did not hold, routes changed from outside,
+        or a leg of them unreachable under the new costs. Otherwise both are priced by
+        :func:`routes_cost` on the current costs, and the new plan is adopted only when it is
+        cheaper by more than ``max(rel * kept cost, abs)``.
+        """
+        rel, abs_ = self.hysteresis
+        if (rel == 0.0 and abs_ == 0.0) or self._kept is None:
+            return None
+        assert self.planner is not None and self.costs is not None
+        unreachable, failed, done_then = self._kept_basis
+        if frozenset(plan.unreachable) != unreachable or frozenset(self.failed) != failed:
+            return None
+        done = self.planner.done
+        held = {s for rt in self._kept.values() for s in rt}
+        if any(s not in done_then and s not in held for s in done):
+            return None  # a visit done that the routes did not hold: they no longer fit
+        plannable = self.planner.plannable
+        rest = {r: [s for s in self._kept.get(r, []) if s not in done] for r in self.robots}
+        names = {
+            r: [plannable.components[c].slots[i].goal for c, i in rt] for r, rt in rest.items()
+        }
+        if names != {r: list(self.routes.get(r, [])) for r in self.robots} or names == routes:
+            return None
+        cost = routes_cost(plannable, rest, self.costs, self.metric)
+        new = routes_cost(plannable, slots, self.costs, self.metric)
+        if cost is None or new is None:
+            return None
+        margin = max(rel * cost, abs_)
+        if cost - new > margin:
+            return None
+        return cost, new, margin
 
     def mission_tick(self, t: float) -> None:
         """The mission planner's cycle."""

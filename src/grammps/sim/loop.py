@@ -456,6 +456,7 @@ class Simulation:
             self.planner_params(),
             goal_tolerance=self.goal_tolerance,
             cost_factory=self.cost_factory,
+            hysteresis=(self.params.hysteresis_rel, self.params.hysteresis_abs),
         )
 
     def _connect(self) -> None:

@@ -501,6 +501,13 @@ class SimParams(StrictModel):
         one (default: the larger sensor range plus a vehicle length).
     frame_period
         Simulated seconds between recorded animation frames.
+    hysteresis_rel, hysteresis_abs
+        Plan adoption hysteresis (:class:`~grammps.sim.base.BaseStation`): a new plan that
+        trades or reorders the goals of the routes being driven, while those routes are still
+        valid, is adopted only when its cost (the mission's metric) is lower than the cost of
+        keeping them by more than ``max(hysteresis_rel * kept cost, hysteresis_abs)``;
+        ``hysteresis_abs`` is in cost units (seconds for ``minmax``). Both 0: every plan is
+        adopted (no hysteresis).
     """
 
     dt: Annotated[float, bounded(0.0, 5.0, lo_open=True, unit="s")] = 0.2
@@ -515,6 +522,8 @@ class SimParams(StrictModel):
     safety_gap: Gap = 0.2
     stop_distance: Length | None = None
     frame_period: Period = 2.0
+    hysteresis_rel: Annotated[float, bounded(0.0, 1.0)] = 0.1
+    hysteresis_abs: Annotated[float, bounded(0.0, 1e6)] = 2.0
 
     @model_validator(mode="after")
     def _check(self) -> SimParams:
