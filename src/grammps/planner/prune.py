@@ -25,11 +25,21 @@ def dead_slots(
     gg: Callable[[str, str], float],
 ) -> set[SlotRef]:
     """Slots of ``n`` that no eligible robot can reach, directly or by way of other goals
-    (``rg``, ``gg``: robot-to-goal and goal-to-goal costs; each goal pair is asked once)."""
+    (``rg``, ``gg``: robot-to-goal and goal-to-goal costs; each goal pair is asked once).
+
+    A robot passes only through the goals it visits, so its way to a goal may lead only
+    through the goals of slots it may make: with path costs that obey the triangle inequality
+    this changes nothing, but explicit cost tables need not obey it (``R2`` may have no path
+    to ``G3`` although ``G1``, which only ``R1`` visits, has one).
+    """
     slot_robots = robots_of(n)
-    goals = list(dict.fromkeys(goal(s) for s in slot_robots))
+    goals_of: dict[str, list[str]] = {}
+    for s, rs in slot_robots.items():
+        for r in rs:
+            goals_of.setdefault(r, []).append(goal(s))
     reach: dict[str, set[str]] = {}
-    for r in {r for rs in slot_robots.values() for r in rs}:
+    for r, mine in goals_of.items():
+        goals = list(dict.fromkeys(mine))
         seen = {g for g in goals if math.isfinite(rg(r, g))}
         unseen = [g for g in goals if g not in seen]
         frontier = list(seen)

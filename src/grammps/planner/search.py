@@ -69,6 +69,9 @@ __all__ = ["FOLLOW_GOALS", "Search"]
 #: Most goals a component's tails look ahead to, per robot (the nearest of them counts).
 FOLLOW_GOALS = 16
 
+#: Most searches an infeasible plan spends looking for the fewest goals to set aside.
+MAX_DETOUR_TRIES = 24
+
 
 class Search:
     """Plans the live mission: owns the deadline, the exactness of the plan and the solvers.
@@ -141,6 +144,14 @@ class Search:
         if sol is not None and pruned is not None:
             ev = self.evaluate(pruned, sol.routes)
         if sol is None or (pruned is not None and ev is None):
+            # Reachable one by one, but not in any order the mission allows (a goal reached
+            # only by way of a goal that must come after it): set aside the fewest goals that
+            # needed such a detour, so that the rest is still planned.
+            found = self._without_detours(live, dead)
+            if found is not None:
+                pruned, sol, ev, dropped = found
+                unreachable = tuple(self.reporter.unreachable(ref) for ref in dropped)
+        if sol is None or (pruned is not None and ev is None):
             # nothing feasible even among reachable slots (e.g. goals cut off from each other)
             left = refs(live)
             unreachable = tuple(self.reporter.unreachable(r, "no feasible execution") for r in left)
@@ -171,6 +182,36 @@ class Search:
             plan_seconds=time.perf_counter() - t0,
             slots=slots,
         )
+
+    def _without_detours(
+        self, live: LNode, dead: set[SlotRef]
+    ) -> tuple[LNode | None, PartSolution, FlatSolution | None, list[SlotRef]] | None:
+        """The plan without the fewest *detour* slots that make it feasible, or None.
+
+        A detour slot is one that no robot allowed to make it reaches directly (only by way
+        of other goals). Each one alone is tried first, in the mission's order, then the
+        first ones together, up to :data:`MAX_DETOUR_TRIES` searches and the plan's deadline.
+        """
+        rs = robots_of(live)
+        detours = [
+            ref
+            for ref in refs(live)
+            if ref not in dead
+            and not any(math.isfinite(self.memo.rg(r, self.progress.goal(ref))) for r in rs[ref])
+        ]
+        trials = [{d} for d in detours] + [set(detours[: k + 1]) for k in range(1, len(detours))]
+        for extra in trials[:MAX_DETOUR_TRIES]:
+            if time.perf_counter() >= self.deadline:
+                break
+            dropped: list[SlotRef] = []
+            pruned = prune(live, dead | extra, dropped)
+            sol = self.solve(pruned) if pruned is not None else PartSolution({}, True)
+            if sol is None:
+                continue
+            ev = self.evaluate(pruned, sol.routes) if pruned is not None else None
+            if pruned is None or ev is not None:
+                return pruned, sol, ev, dropped
+        return None
 
     def evaluate(
         self,
