@@ -539,7 +539,10 @@ def test_stats_count_messages_bytes_and_latency(net: Net) -> None:
     assert s1["messages"] - s0["messages"] == r1["messages"] - r0["messages"] == 10
     assert s1["bytes"] - s0["bytes"] == r1["bytes"] - r0["bytes"] > 10 * 40
     lat = net.peer.stats()["latency"]["counted"]
-    assert lat["count"] == r1["messages"] and 0 <= lat["p50"] <= lat["p99"] <= lat["max"] < 2.0
+    # bodies recovered by a re-request (a probe lost under load) are received, not sampled
+    assert (
+        10 <= lat["count"] <= r1["messages"] and 0 <= lat["p50"] <= lat["p99"] <= lat["max"] < 2.0
+    )
 
 
 def test_a_taken_port_is_a_transport_error(net: Net) -> None:
@@ -584,3 +587,20 @@ def test_zenoh_config_turns_scouting_off() -> None:
     assert get("listen/endpoints") == ["tcp/127.0.0.1:1"]
     assert get("connect/endpoints") == ["tcp/h:2"]
     assert get("mode") == "peer"
+
+
+def test_recovered_bodies_are_not_latency_samples(net: Net) -> None:
+    """A body recovered by a re-request carries the stamp of its first sending: counted as
+    received and recovered, but not as a latency sample (it would read as seconds)."""
+    got: list[Message] = []
+    early = _arrivals("R_lat", 4)
+    for m in early[:3]:
+        net.hub.publish("stale_stamps", m)  # nobody hears these: the peer is not subscribed
+    time.sleep(0.3)
+    net.peer.subscribe("stale_stamps", got.append)
+    link(net.hub, net.peer, "stale_stamps")
+    net.hub.publish("stale_stamps", early[3])
+    assert pump(net.peer, until=lambda: len(mine(got, "R_lat")) >= 4)
+    assert net.peer.stats()["recovery"]["recovered"] >= 3
+    lat = net.peer.stats()["latency"]["stale_stamps"]
+    assert lat["max"] < 0.25, lat  # the three recovered ones were sent 0.3 s before

@@ -523,7 +523,7 @@ class ZenohTransport:
             r = self._received[topic]
             r[0] += 1
             r[1] += len(body)
-            if env.stamp is not None:
+            if env.stamp is not None and not recovered:  # a reply: stamped at its first send
                 lat = self._latency.get(topic)
                 if lat is None:
                     lat = self._latency[topic] = deque(maxlen=self.params.latency_window)

@@ -509,6 +509,8 @@ def _node_summary(stats: dict[str, Any], exit_status: int) -> dict[str, Any]:
         "dropped": dict(stats.get("dropped", {})),
         "refused": dict(stats.get("refused", {})),
         "recovery": dict(stats.get("recovery", {})),
+        "map_bytes": int(sent.get("map", {}).get("bytes", 0)),
+        "raw_bytes": int(stats.get("looks", 0)) * int(stats.get("raw_window_bytes", 0)),
     }
 
 

@@ -51,6 +51,7 @@ from grammps.intercom.messages import (
     Pose,
     RobotStatus,
 )
+from grammps.intercom.transport import InProcessTransport
 from grammps.intercom.zenoh_transport import ZenohParams, ZenohTransport
 from grammps.node.bus import Link, NodeBus
 from grammps.node.mission import Leader, MissionContext, leader_of, newer
@@ -179,6 +180,9 @@ class Node:
         self._failed_self = False
         self._lag_logged = False
         self._lost_at: dict[str, float] = {}
+        #: sensor looks taken (each would be one raw perception window sent, without the
+        #: shared map's change lists)
+        self.looks = 0
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -237,9 +241,35 @@ class Node:
 
         warm_paths()
         warm_planner()
+        self._warm_robot(spec, known.prior_fine, known.factor, stop_distance)
         self.transport.watch_alive(self._on_appear, self._on_disappear)
         self.transport.declare_alive(self.name)
         self.transport.setup()
+
+    def _warm_robot(self, spec: Any, prior: Any, factor: int, stop_distance: float) -> None:
+        """One cycle of a throw-away twin of the robot, off the network: the sensor and
+        navigator kernels load now, not while messages wait."""
+        twin = Robot(
+            self.name,
+            0,
+            default_vehicle(spec),
+            Sensor(spec.sensor_range, math.radians(spec.sensor_fov)),
+            navigator_factory(self.ctx.scenario.parts)(spec),
+            InProcessTransport(),
+            prior,
+            self.world.origin,
+            self.world.resolution,
+            factor,
+            stop_distance,
+            self.ctx.goals,
+            self.ctx.tolerance,
+        )
+        twin.setup()
+        twin.perceive(self.truth, 0.0, np.zeros((0, 5)))
+        twin.goal = next(iter(self.ctx.goals), None)
+        twin.state = RobotState.DRIVING if twin.goal is not None else RobotState.IDLE
+        twin.tick(self.ctx.params.dt, self.ctx.params.dt)
+        twin.shutdown()
 
     def shutdown(self) -> None:
         """Leave the network (the token goes with the session)."""
@@ -502,7 +532,9 @@ class Node:
                 [(o.x, o.y, o.heading, o.length / 2, o.width / 2) for o in self.others.values()],
                 dtype=np.float64,
             ).reshape(-1, 5)
+            before = self.robot._last_look
             self.robot.perceive(self.truth, ts, bodies)
+            self.looks += self.robot._last_look is not before
             self.transport.deliver()
             self.robot.tick(ts, dt)
             self._check_safety(ts)
@@ -607,6 +639,9 @@ class Node:
         stats["refused"] = dict(self.bus.refused)
         stats["wall_time"] = round(self.clock() - self._t_wall0, 3)
         stats["lost_at"] = {r: round(w, 6) for r, w in self._lost_at.items()}
+        side = 2 * math.ceil(self.robot.sensor.range / self.world.resolution) + 1
+        stats["looks"] = self.looks
+        stats["raw_window_bytes"] = side * side  # one byte a cell of the sensor's window
         plain = json.loads(json.dumps(stats, default=str).replace("NaN", "null"))
         return NodeReport(
             self.name,
