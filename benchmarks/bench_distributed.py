@@ -12,7 +12,8 @@ Runs ``five-omni`` (``--fast``) as a team (``grammps.node.launch.run_team``) and
 * ``leader``: the leader SIGKILLed: seconds from the kill to the new leader's first plan (its
   assignments go out with it).
 
-Run: ``python benchmarks/bench_distributed.py [--scale 4] [--lease-ms 1000] [--runs clean,kill,hang,leader]``.
+Run: ``python benchmarks/bench_distributed.py [--scale 4] [--lease-ms 1000]
+[--runs clean,kill,hang,leader]``.
 The peer for latency is ``bench_wire.py``'s in-process JSON ping-pong.
 """
 
@@ -51,7 +52,7 @@ def _run(scale: float, lease_ms: int, act: _Signal) -> tuple[dict[str, Any], lis
     params = TeamParams(
         str(resolve_scenario(SCENARIO)), time_scale=scale, fast=True, lease_ms=lease_ms
     )
-    result, codes, _ = run_team(sc, params, timeout=400, on_tick=act)
+    result, _codes, _team = run_team(sc, params, timeout=400, on_tick=act)
     s = result.summary.to_dict()
     return s, result.events
 
@@ -115,7 +116,9 @@ def main() -> None:
             )
             what = "leader death -> next plan"
         else:
-            e = _first(events, lambda e: e["event"] == "robot_lost" and e.get("robot") == robot)
+            e = _first(
+                events, lambda e, r=robot: e["event"] == "robot_lost" and e.get("robot") == r
+            )
             what = f"{kind} of {robot} -> robot_lost"
         took = None if e is None else e["wall"] - act.at
         print(
