@@ -186,32 +186,65 @@ class Search:
     def _without_detours(
         self, live: LNode, dead: set[SlotRef]
     ) -> tuple[LNode | None, PartSolution, FlatSolution | None, list[SlotRef]] | None:
-        """The plan without the fewest *detour* slots that make it feasible, or None.
+        """The plan without the fewest slots that make it feasible, or None.
 
-        A detour slot is one that no robot allowed to make it reaches directly (only by way
-        of other goals). Each one alone is tried first, in the mission's order, then the
-        first ones together, up to :data:`MAX_DETOUR_TRIES` searches and the plan's deadline.
+        Reached when every slot is reachable on its own but the plan is not feasible: a goal
+        reached only by way of one that must come after it, or goals that cannot all be
+        driven to in one route. The parts of an ``&`` share no robot, so each infeasible part
+        is mended on its own and a feasible part is never touched. In a part, the slots no
+        robot reaches directly (detours) are tried first, in the mission's order, then the
+        others from the last; each alone, then the first ones together — at most
+        :data:`MAX_DETOUR_TRIES` searches a part, within the plan's deadline. A part that
+        cannot be mended is set aside whole.
         """
-        rs = robots_of(live)
-        detours = [
-            ref
-            for ref in refs(live)
-            if ref not in dead
-            and not any(math.isfinite(self.memo.rg(r, self.progress.goal(ref))) for r in rs[ref])
-        ]
-        trials = [{d} for d in detours] + [set(detours[: k + 1]) for k in range(1, len(detours))]
+        pruned = prune(live, dead, []) if dead else live
+        if pruned is None:
+            return None
+        parts = (
+            pruned.parts
+            if isinstance(pruned, LGroup) and pruned.op == "and" and not pruned.edges
+            else [pruned]
+        )
+        extra: set[SlotRef] = set()
+        for part in parts:
+            if self._works(part):
+                continue
+            if time.perf_counter() >= self.deadline:
+                return None  # out of time: no guess at what to set aside
+            extra |= self._mend(part)
+        dropped: list[SlotRef] = []
+        pruned = prune(live, dead | extra, dropped)
+        sol = self.solve(pruned) if pruned is not None else PartSolution({}, True)
+        if sol is None:
+            return None
+        ev = self.evaluate(pruned, sol.routes) if pruned is not None else None
+        if pruned is not None and ev is None:
+            return None
+        return pruned, sol, ev, dropped
+
+    def _works(self, n: LNode) -> bool:
+        """Whether a plan of ``n`` alone, from the robots' present states, is feasible."""
+        sol = self.solve(n)
+        return sol is not None and self.evaluate(n, sol.routes) is not None
+
+    def _mend(self, part: LNode) -> set[SlotRef]:
+        """The fewest slots of an infeasible ``part`` whose removal makes it feasible."""
+        rs = robots_of(part)
+        order = refs(part)
+
+        def direct(ref: SlotRef) -> bool:
+            g = self.progress.goal(ref)
+            return any(math.isfinite(self.memo.rg(r, g)) for r in rs[ref])
+
+        cands = [r for r in order if not direct(r)] + [r for r in reversed(order) if direct(r)]
+        trials = [{c} for c in cands] + [set(cands[: k + 1]) for k in range(1, len(cands))]
         for extra in trials[:MAX_DETOUR_TRIES]:
             if time.perf_counter() >= self.deadline:
                 break
-            dropped: list[SlotRef] = []
-            pruned = prune(live, dead | extra, dropped)
-            sol = self.solve(pruned) if pruned is not None else PartSolution({}, True)
-            if sol is None:
-                continue
-            ev = self.evaluate(pruned, sol.routes) if pruned is not None else None
-            if pruned is None or ev is not None:
-                return pruned, sol, ev, dropped
-        return None
+            rest = prune(part, extra, [])
+            if rest is None or self._works(rest):
+                return extra
+        return set(order)
 
     def evaluate(
         self,
