@@ -522,8 +522,8 @@ class SimParams(StrictModel):
     safety_gap: Gap = 0.2
     stop_distance: Length | None = None
     frame_period: Period = 2.0
-    hysteresis_rel: Annotated[float, bounded(0.0, 1.0)] = 0.1
-    hysteresis_abs: Annotated[float, bounded(0.0, 1e6)] = 2.0
+    hysteresis_rel: Annotated[float, bounded(0.0, 1.0)] = 0.02
+    hysteresis_abs: Annotated[float, bounded(0.0, 1e6)] = 0.5
 
     @model_validator(mode="after")
     def _check(self) -> SimParams:
