@@ -45,6 +45,7 @@ import numpy as np
 import numpy.typing as npt
 
 from grammps.errors import InputError
+from grammps.mission.metric import TravelCosts
 from grammps.paths.dstar import DStarLite
 from grammps.paths.grid import Cell, Changes, GridMap, Point
 from grammps.paths.planner import PathPlanner, PathPlannerFactory
@@ -56,8 +57,11 @@ FArr = npt.NDArray[np.float64]
 
 
 @runtime_checkable
-class CostProvider(Protocol):
+class CostProvider(TravelCosts, Protocol):
     """Travel costs between robots and goals on a changing map, and the planners behind them.
+
+    A :class:`~grammps.mission.metric.TravelCosts` (what the mission planner asks), plus what
+    the base station needs to keep those costs true as the map and the robots move.
 
     Semantics every implementation keeps (``tests/contracts/test_cost_provider_contract.py``):
 
