@@ -211,9 +211,9 @@ class Leader:
         except ValueError as exc:
             raise InputError(f"{self.ctx.scenario.name}: {exc}") from None
         for a in arcs.values():
-            base._on_arcs(a)
+            base.take_arcs(a)
         for p in poses.values():
-            base._on_pose(p)
+            base.take_pose(p)
         if state is not None:
             self._resume(state)
         self.leaders.append([self.name, round(t, 3)])
@@ -232,30 +232,18 @@ class Leader:
 
     def _resume(self, state: MissionState) -> None:
         """Replay ``state`` into the new mission planner."""
-        base = self.base
-        planner = base.planner
-        assert planner is not None
-        timeline: list[tuple[float, int, int, Any]] = []
-        for i, v in enumerate(state.visits):
-            timeline.append((float(v[2]), 0, i, _visit(v)))
-        for i, (r, ft) in enumerate(zip(state.failed, state.failed_times, strict=True)):
-            timeline.append((float(ft), 1, i, (r, float(ft))))
-        for _, kind, _, item in sorted(timeline, key=lambda e: (e[0], e[1], e[2])):
-            if kind == 0:
-                robot, goal, t = item
-                planner.goal_reached(robot, goal, t)
-                base.reached.append({"goal": goal, "robot": robot, "time": t})
-            else:
-                robot, t = item
-                planner.robot_failed(robot, t)
-                base.failed.add(robot)
-                self.failed_times[robot] = t
-        base.routes = {r: list(state.plan.get(r, [])) for r in self.ctx.order}
-        base.assigned = {r: state.assigned.get(r) for r in self.ctx.order}
-        base.holding = {r: g for r, g in state.holding.items() if r not in base.failed}
-        base.replans = state.replans
-        if planner.finished and base.reached:
-            base.complete_time = float(base.reached[-1]["time"])  # type: ignore[arg-type]
+        failures = [
+            (str(r), float(ft)) for r, ft in zip(state.failed, state.failed_times, strict=True)
+        ]
+        self.base.restore(
+            [_visit(v) for v in state.visits],
+            failures,
+            state.plan,
+            state.assigned,
+            state.holding,
+            state.replans,
+        )
+        self.failed_times.update(failures)
         self.acked = [_visit(a) for a in state.acked]
         self._acked_set = set(self.acked)
         self.leaders = [list(x) for x in state.leaders]
@@ -270,7 +258,7 @@ class Leader:
             return False
         self._acked_set.add(key)
         self.acked.append(key)
-        self.base._arrival(robot, goal, t)
+        self.base.arrival(robot, goal, t)
         return True
 
     def lost(self, robot: str, t: float, *, replan: bool = True) -> None:
@@ -280,15 +268,7 @@ class Leader:
             return  # after the end, nodes leave: that is no failure
         self.events.append({"event": "robot_lost", "time": round(t, 3), "robot": robot})
         self.failed_times[robot] = t
-        if replan:
-            base._failure(robot, t)
-        else:
-            assert base.planner is not None
-            for e in base.planner.robot_failed(robot, t):
-                base._emit({**e.to_dict(), "time": t})
-            base.failed.add(robot)
-            base.waiting.pop(robot, None)
-            base.holding.pop(robot, None)
+        base.fail(robot, t, replan=replan)
 
     def failed_status(self, robot: str, t: float) -> None:
         """Record when a robot reported its own failure (the base station fails it)."""

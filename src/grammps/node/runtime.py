@@ -180,9 +180,6 @@ class Node:
         self._failed_self = False
         self._lag_logged = False
         self._lost_at: dict[str, float] = {}
-        #: sensor looks taken (each would be one raw perception window sent, without the
-        #: shared map's change lists)
-        self.looks = 0
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -410,7 +407,7 @@ class Node:
     def _poses(self) -> dict[str, Pose]:
         out = dict(self.others)
         if self._started_robot:
-            out[self.name] = self.robot._pose_message(self.sim_time)
+            out[self.name] = self.robot.pose_message(self.sim_time)
         return out
 
     def _publish_state(self, t: float, *, force: bool = False) -> None:
@@ -532,9 +529,7 @@ class Node:
                 [(o.x, o.y, o.heading, o.length / 2, o.width / 2) for o in self.others.values()],
                 dtype=np.float64,
             ).reshape(-1, 5)
-            before = self.robot._last_look
             self.robot.perceive(self.truth, ts, bodies)
-            self.looks += self.robot._last_look is not before
             self.transport.deliver()
             self.robot.tick(ts, dt)
             self._check_safety(ts)
@@ -640,7 +635,7 @@ class Node:
         stats["wall_time"] = round(self.clock() - self._t_wall0, 3)
         stats["lost_at"] = {r: round(w, 6) for r, w in self._lost_at.items()}
         side = 2 * math.ceil(self.robot.sensor.range / self.world.resolution) + 1
-        stats["looks"] = self.looks
+        stats["looks"] = self.robot.looks
         stats["raw_window_bytes"] = side * side  # one byte a cell of the sensor's window
         plain = json.loads(json.dumps(stats, default=str).replace("NaN", "null"))
         return NodeReport(

@@ -349,6 +349,71 @@ class BaseStation:
         elif isinstance(m, RobotStatus) and m.state == "failed":
             self._failure(m.robot, m.time)
 
+    # -- inputs from outside the transport (a distributed leader) -----------------------------
+
+    def take_pose(self, m: Pose) -> None:
+        """Take in a robot's pose as if it had arrived on ``pose``."""
+        self._on_pose(m)
+
+    def take_arcs(self, m: ArcSet) -> None:
+        """Take in a robot's arc set as if it had arrived on ``arcs``."""
+        self._on_arcs(m)
+
+    def arrival(self, robot: str, goal: str, t: float) -> None:
+        """``robot`` reports standing on ``goal`` at ``t`` (as a ``goal_arrival`` would)."""
+        self._arrival(robot, goal, t)
+
+    def fail(self, robot: str, t: float, *, replan: bool = True) -> None:
+        """``robot`` failed at ``t``: the mission planner drops it; with ``replan``, its goals
+        are re-planned at once (as a ``failed`` status would), else at the next plan."""
+        if replan:
+            self._failure(robot, t)
+            return
+        assert self.planner is not None
+        if robot in self.failed:
+            return
+        for e in self.planner.robot_failed(robot, t):
+            self._emit({**e.to_dict(), "time": t})
+        self.failed.add(robot)
+        self.waiting.pop(robot, None)
+        self.holding.pop(robot, None)
+        self.aside.pop(robot, None)
+        self.withheld.pop(robot, None)
+
+    def restore(
+        self,
+        visits: Sequence[tuple[str, str, float]],
+        failures: Sequence[tuple[str, float]],
+        routes: Mapping[str, Sequence[str]],
+        assigned: Mapping[str, str | None],
+        holding: Mapping[str, str],
+        replans: int,
+    ) -> None:
+        """Resume a mission another base station ran (after :meth:`setup`, before the first
+        :meth:`replan`): its completed ``visits`` ``(robot, goal, time)`` and ``failures``
+        ``(robot, time)`` are replayed into the mission planner in time order (a visit before a
+        failure at the same instant), and its routes, assignments, holdings and replan count
+        taken over. Nothing is published."""
+        planner = self.planner
+        assert planner is not None
+        order = [(float(v[2]), 0, i) for i, v in enumerate(visits)]
+        order += [(float(f[1]), 1, i) for i, f in enumerate(failures)]
+        for _, kind, i in sorted(order):
+            if kind == 0:
+                robot, goal, t = visits[i]
+                planner.goal_reached(robot, goal, t)
+                self.reached.append({"goal": goal, "robot": robot, "time": t})
+            else:
+                robot, t = failures[i]
+                planner.robot_failed(robot, t)
+                self.failed.add(robot)
+        self.routes = {r: list(routes.get(r, [])) for r in self.robots}
+        self.assigned = {r: assigned.get(r) for r in self.robots}
+        self.holding = {r: g for r, g in holding.items() if r not in self.failed}
+        self.replans = replans
+        if planner.finished and self.reached:
+            self.complete_time = float(self.reached[-1]["time"])  # type: ignore[arg-type]
+
     # -- mission planner ---------------------------------------------------------------------
 
     def _emit(self, ev: dict[str, object]) -> None:

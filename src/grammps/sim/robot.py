@@ -154,6 +154,8 @@ class Robot:
         self._dirty = np.zeros_like(self._stamp)
         self._tag = 0
         self._last_look = (-math.inf, math.nan, math.nan, math.nan)
+        #: how many times the sensor has looked (a standing robot looks less often)
+        self.looks = 0
         #: a robot standing still looks this often (a moving one every cycle)
         self.still_look_period = 0.6
 
@@ -289,6 +291,7 @@ class Robot:
         ):
             return  # standing still: look again a little later
         self._last_look = (t, v.x, v.y, v.heading)
+        self.looks += 1
         t0 = _time.perf_counter()
         self._tag += 1
         shields = self._shields(t)
@@ -489,6 +492,10 @@ class Robot:
                     {"event": "scheduled_failure", "robot": self.name, "goal": g, "time": t}
                 )
                 self.fail(t)
+
+    def pose_message(self, t: float) -> Pose:
+        """The robot's pose at ``t`` as it publishes it."""
+        return self._pose_message(t)
 
     def _pose_message(self, t: float) -> Pose:
         v = self.vehicle
