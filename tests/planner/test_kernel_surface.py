@@ -139,3 +139,18 @@ def test_slot_names_cover_their_tuples(module: str) -> None:
     mod = importlib.import_module(f"grammps.planner.{module}")
     slots = sorted(getattr(mod, n) for n in mod.__all__ if n.startswith("P_") and n != "P_LEN")
     assert slots == list(range(mod.P_LEN))
+
+
+def test_code_written_once_serves_both_searches() -> None:
+    from grammps.planner import _kernels, _whole_kernels, mtsp, whole
+
+    # one queue push for both kernel families, one annealing schedule for both searches
+    assert _whole_kernels.push is _kernels.push
+    assert not hasattr(_whole_kernels, "_push")
+    assert whole.temperature is mtsp.temperature
+    assert not hasattr(whole, "_temp")
+    assert mtsp.temperature(2.0, 0.5, 0.0) == 2.0
+    assert mtsp.temperature(2.0, 0.5, 1.0) == pytest.approx(0.5)
+    assert mtsp.temperature(2.0, 0.0, 0.25) == pytest.approx(1.5)
+    assert mtsp.temperature(0.0, 1.0, 0.5) == 0.0
+    assert mtsp.temperature(2.0, 0.5, 7.0) == pytest.approx(0.5)  # progress clamped

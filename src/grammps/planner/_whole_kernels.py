@@ -58,7 +58,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from grammps.planner._kernels import hot, jit, rng_float, rng_int
+from grammps.planner._kernels import Q_COUNT, Q_HEAD, hot, jit, push, rng_float, rng_int
 
 __all__ = [
     "C_COST",
@@ -92,8 +92,6 @@ __all__ = [
     "P_SP",
     "P_T0",
     "P_VG",
-    "Q_COUNT",
-    "Q_HEAD",
     "V_BEST",
     "V_ENERGY",
     "V_LEN",
@@ -147,9 +145,7 @@ C_COST = 1
 C_MAKESPAN = 2
 C_TRAVEL = 3
 
-# a visit queue's state qs (int64[2])
-Q_HEAD: Final = 0
-Q_COUNT: Final = 1
+# a visit queue's state qs (int64[2]): Q_HEAD, Q_COUNT, as the TSP / MTSP kernels' (push)
 # ils_run's search values vals (float64[V_LEN])
 V_ENERGY: Final = 0  # current energy
 V_BEST: Final = 1  # best energy
@@ -644,17 +640,6 @@ def _improve(P: Any, S: Any, u: int) -> int:
 
 
 @hot
-def _push(u: int, qa: Any, qin: Any, qs: Any) -> None:
-    # qs = [head, count]; a circular queue of visits
-    if qin[u]:
-        return
-    n = qa.shape[0]
-    qa[(qs[Q_HEAD] + qs[Q_COUNT]) % n] = u
-    qs[Q_COUNT] += 1
-    qin[u] = 1
-
-
-@hot
 def _push_near(S: Any, x: int, qa: Any, qin: Any, qs: Any) -> None:
     # x and its route neighbours
     r = S[_ROF][x]
@@ -663,7 +648,7 @@ def _push_near(S: Any, x: int, qa: Any, qin: Any, qs: Any) -> None:
     t = S[_POF][x]
     for q in range(t - 1, t + 2):
         if 0 <= q < S[_LN][r]:
-            _push(S[_RT][r, q], qa, qin, qs)
+            push(S[_RT][r, q], qa, qin, qs)
 
 
 @hot
@@ -706,7 +691,7 @@ def local_search(P: Any, S: Any, qa: Any, qin: Any, qs: Any, max_moves: int, swe
         swept_at = moves
         for u in range(V):
             if act[u] != 0 and rof[u] >= 0:
-                _push(u, qa, qin, qs)
+                push(u, qa, qin, qs)
 
 
 # ---------------------------------------------------------------------------------------------

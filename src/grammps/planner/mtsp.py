@@ -63,6 +63,7 @@ __all__ = [
     "lower_bound",
     "solve_mtsp",
     "solve_mtsp_closed",
+    "temperature",
     "warmup",
 ]
 
@@ -789,6 +790,17 @@ def _place(pb: _Problem, S: Any, warm: Sequence[Sequence[int]]) -> list[int]:
     return [g for g in range(n) if g not in placed]
 
 
+def temperature(T0: float, T1: float, p: float) -> float:
+    """The annealing temperature at progress ``p`` in ``[0, 1]``: geometric from ``T0`` to
+    ``T1`` (linear to 0 when ``T1 <= 0``; always 0 when ``T0 <= 0``)."""
+    p = min(max(p, 0.0), 1.0)
+    if T0 <= 0.0:
+        return 0.0
+    if T1 <= 0.0:
+        return float(T0 * (1.0 - p))
+    return float(T0 * (T1 / T0) ** p)
+
+
 def _heuristic(
     pb: _Problem,
     params: SearchParams,
@@ -856,12 +868,7 @@ def _heuristic(
     T1 = params.t_end * unit if params.t_end > 0 else 0.0
 
     def temp(p: float) -> float:
-        p = min(max(p, 0.0), 1.0)
-        if T0 <= 0.0:
-            return 0.0
-        if T1 <= 0.0:
-            return float(T0 * (1.0 - p))
-        return float(T0 * (T1 / T0) ** p)
+        return temperature(T0, T1, p)
 
     def progress(it: int, el: float) -> float:
         p = 0.0
@@ -1229,6 +1236,7 @@ def warmup() -> None:
     once and the others load them from numba's cache instead of compiling them again.
     """
     from grammps.planner.calibrate import cache_dir  # local: calibrate imports this module
+    from grammps.planner.tsp import solve_tsp  # local: tsp imports this module
 
     def run() -> None:
         rng = np.random.default_rng(0)
@@ -1244,6 +1252,15 @@ def warmup() -> None:
                     beta=beta,
                     max_iterations=3,
                 )
+        # a warm start under precedences is checked by prec_ok (one robot)
+        solve_tsp(
+            D[0, 2:],
+            D[2:, 2:],
+            precedence=[(0, 1)],
+            method="ils",
+            max_iterations=3,
+            warm_start=[0, 1, 2, 3, 4],
+        )
 
     try:
         import fcntl

@@ -30,7 +30,7 @@ import numpy.typing as npt
 
 from grammps.mission.metric import Metric
 from grammps.planner import _whole_kernels as K
-from grammps.planner.mtsp import ILS_SUM_WEIGHT, _seed_state
+from grammps.planner.mtsp import ILS_SUM_WEIGHT, _seed_state, temperature
 from grammps.planner.mtsp import warmup as mtsp_warmup
 
 __all__ = ["WholeModel", "WholeParams", "WholeSearch"]
@@ -385,8 +385,9 @@ class WholeSearch:
                 chunk = max(1, min(want, 2 * chunk))
             p1 = min(p0 + chunk * per_it / seconds, 1.0)
             tic = time.perf_counter()
+            Ta, Tb = temperature(T0, T1, p0), temperature(T0, T1, p1)
             K.ils_run(
-                self._P, self._S, self._rng, chunk, _temp(T0, T1, p0), _temp(T0, T1, p1),
+                self._P, self._S, self._rng, chunk, Ta, Tb,
                 qmax, prm.blink, moves, rtc, lnc, rtb, lnb, vals,
             )  # fmt: skip
             dt = time.perf_counter() - tic
@@ -396,14 +397,6 @@ class WholeSearch:
                 best_at = time.perf_counter() - t_begin
         K.load_routes(self._P, self._S, rtb, lnb)
         return bool(self.energy < e0 - 1e-12 * (1 + abs(e0)))
-
-
-def _temp(T0: float, T1: float, p: float) -> float:
-    if T0 <= 0:
-        return 0.0
-    if T1 <= 0:
-        return T0 * (1.0 - p)
-    return float(T0 * (T1 / T0) ** p)
 
 
 def warmup() -> None:
@@ -423,4 +416,4 @@ def warmup() -> None:
     s.set_routes([[0, 1], [2, 3]])
     s.local_search()
     s.switch([3], [3])
-    s.iterate(1e-3)
+    s.iterate(0.05)  # long enough for one call of the ILS kernel
