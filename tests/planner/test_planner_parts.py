@@ -41,7 +41,7 @@ def test_mission_planner_is_a_thin_facade() -> None:
     assert len(src.splitlines()) < 320
     for name in ("search", "progress", "prune", "memo", "events"):
         mod = Path(planner_module.__file__).with_name(f"{name}.py")
-        assert len(mod.read_text(encoding="utf-8").splitlines()) < 700, name
+        assert len(mod.read_text(encoding="utf-8").splitlines()) < 600, name
 
 
 class CountingCosts(EuclideanCosts):

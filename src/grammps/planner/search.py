@@ -28,7 +28,7 @@ import numpy as np
 from grammps.mission.metric import INF, Metric
 from grammps.mission.plannable import SlotRef
 from grammps.planner import components as comp_solvers
-from grammps.planner import improve, mtsp, whole
+from grammps.planner import improve, mend, mtsp, whole
 from grammps.planner.calibrate import Calibration, get_calibration
 from grammps.planner.events import Reporter
 from grammps.planner.flat import (
@@ -68,9 +68,6 @@ __all__ = ["FOLLOW_GOALS", "Search"]
 
 #: Most goals a component's tails look ahead to, per robot (the nearest of them counts).
 FOLLOW_GOALS = 16
-
-#: Most searches an infeasible plan spends looking for the fewest goals to set aside.
-MAX_DETOUR_TRIES = 24
 
 
 class Search:
@@ -186,32 +183,20 @@ class Search:
     def _without_detours(
         self, live: LNode, dead: set[SlotRef]
     ) -> tuple[LNode | None, PartSolution, FlatSolution | None, list[SlotRef]] | None:
-        """The plan without the fewest slots that make it feasible, or None.
+        """The plan without the fewest slots that make it feasible (:func:`mend.set_aside`),
+        or None when none is found within the deadline."""
 
-        Reached when every slot is reachable on its own but the plan is not feasible: a goal
-        reached only by way of one that must come after it, or goals that cannot all be
-        driven to in one route. The parts of an ``&`` share no robot, so each infeasible part
-        is mended on its own and a feasible part is never touched. In a part, the slots no
-        robot reaches directly (detours) are tried first, in the mission's order, then the
-        others from the last; each alone, then the first ones together — at most
-        :data:`MAX_DETOUR_TRIES` searches a part, within the plan's deadline. A part that
-        cannot be mended is set aside whole.
-        """
-        pruned = prune(live, dead, []) if dead else live
-        if pruned is None:
+        def works(n: LNode) -> bool:
+            sol = self.solve(n)
+            return sol is not None and self.evaluate(n, sol.routes) is not None
+
+        def direct(ref: SlotRef, robots: list[str]) -> bool:
+            g = self.progress.goal(ref)
+            return any(math.isfinite(self.memo.rg(r, g)) for r in robots)
+
+        extra = mend.set_aside(live, dead, works, direct, self.deadline)
+        if extra is None:
             return None
-        parts = (
-            pruned.parts
-            if isinstance(pruned, LGroup) and pruned.op == "and" and not pruned.edges
-            else [pruned]
-        )
-        extra: set[SlotRef] = set()
-        for part in parts:
-            if self._works(part):
-                continue
-            if time.perf_counter() >= self.deadline:
-                return None  # out of time: no guess at what to set aside
-            extra |= self._mend(part)
         dropped: list[SlotRef] = []
         pruned = prune(live, dead | extra, dropped)
         sol = self.solve(pruned) if pruned is not None else PartSolution({}, True)
@@ -221,30 +206,6 @@ class Search:
         if pruned is not None and ev is None:
             return None
         return pruned, sol, ev, dropped
-
-    def _works(self, n: LNode) -> bool:
-        """Whether a plan of ``n`` alone, from the robots' present states, is feasible."""
-        sol = self.solve(n)
-        return sol is not None and self.evaluate(n, sol.routes) is not None
-
-    def _mend(self, part: LNode) -> set[SlotRef]:
-        """The fewest slots of an infeasible ``part`` whose removal makes it feasible."""
-        rs = robots_of(part)
-        order = refs(part)
-
-        def direct(ref: SlotRef) -> bool:
-            g = self.progress.goal(ref)
-            return any(math.isfinite(self.memo.rg(r, g)) for r in rs[ref])
-
-        cands = [r for r in order if not direct(r)] + [r for r in reversed(order) if direct(r)]
-        trials = [{c} for c in cands] + [set(cands[: k + 1]) for k in range(1, len(cands))]
-        for extra in trials[:MAX_DETOUR_TRIES]:
-            if time.perf_counter() >= self.deadline:
-                break
-            rest = prune(part, extra, [])
-            if rest is None or self._works(rest):
-                return extra
-        return set(order)
 
     def evaluate(
         self,
