@@ -29,7 +29,9 @@ A third part replans a few return-home missions after a reached goal (the warm s
 the whole-mission search) and compares with a fresh plan of the same state.
 
 Run: ``python benchmarks/bench_mission.py [--budgets 1,10] [--quick] [--part 1,2,3]
-[--json FILE]`` (``--quick``: four instances at 1 s). The full run takes about 80 minutes.
+[--instances eil51-3,mtsp100 …] [--metrics minmax,sum] [--peers parts,or|none] [--json FILE]``
+(``--quick``: four instances, at 1 s unless ``--budgets`` is given). The full run takes about
+80 minutes; ``--instances`` and ``--peers`` run a chunk of it.
 """
 
 from __future__ import annotations
@@ -68,6 +70,9 @@ HE_HAO = (
 SINGLE_TOUR = {"eil51": 426, "berlin52": 7542, "eil76": 538, "rat99": 1211,
                "mtsp100": 21294, "kroa200": 29368}  # fmt: skip
 QUICK = (("eil51", 3), ("berlin52", 5), ("rat99", 3), ("mtsp100_3", 3))
+NAN = float("nan")
+#: The peers each mission is also planned by (``--peers``): the part-by-part plan, OR-Tools.
+PEERS: set[str] = {"parts", "or"}
 
 
 @dataclass
@@ -98,16 +103,33 @@ class Mission:
     metric: Metric
 
 
-def instances(quick: bool) -> list[tuple[str, str, FloatArray, int]]:
-    """``(label, base name, coordinates, m)``; node 0 is the depot."""
+def instances(
+    quick: bool, only: Sequence[str] | None = None
+) -> list[tuple[str, str, FloatArray, int]]:
+    """``(label, base name, coordinates, m)``; node 0 is the depot.
+
+    ``only``: the labels to keep (``eil51-3``, ``mtsp100_3``, …; a base name such as ``eil51``
+    keeps all of its team sizes); it overrides ``quick``.
+    """
+
+    def keep(label: str, base: str, pair: tuple[str, int]) -> bool:
+        if only is not None:
+            return label in only or base in only
+        return not quick or pair in QUICK
+
     out = []
     for name, m in _data.MTSPLIB_BEST:
-        if not quick or (name, m) in QUICK:
+        if keep(f"{name}-{m}", name, (name, m)):
             out.append((f"{name}-{m}", name, _data.mtsplib(name, m).coords, m))
     for name in HE_HAO:
         ins = _data.he_hao(name)
-        if not quick or (name, ins.m) in QUICK:
+        if keep(name, name.split("_")[0], (name, ins.m)):
             out.append((name, name.split("_")[0], ins.coords, ins.m))
+    if only is not None:
+        known = {lb for lb, *_ in out} | {b for _, b, *_ in out}
+        unknown = [x for x in only if x not in known]
+        if unknown:
+            raise SystemExit(f"bench_mission: unknown instances {unknown}")
     return out
 
 
@@ -289,8 +311,8 @@ def run(
         row: dict[str, Any] = {"instance": ms.name, "m": ms.m, "ref": ref}
         for b in budgets:
             w, wt = plan_grammps(ms, b, "whole")
-            p, pt = plan_grammps(ms, b, "parts")
-            o = plan_ortools(ms, b)
+            p, pt = plan_grammps(ms, b, "parts") if "parts" in PEERS else (NAN, NAN)
+            o = plan_ortools(ms, b) if "or" in PEERS else None
             row |= {f"whole@{b:g}": w, f"whole_s@{b:g}": wt, f"parts@{b:g}": p,
                     f"parts_s@{b:g}": pt, f"or@{b:g}": o}  # fmt: skip
             print(
@@ -322,10 +344,12 @@ def table(rows: list[dict[str, Any]], budgets: list[float], title: str, ref_name
     for b in budgets:
         gw = [gap(r[f"whole@{b:g}"], r["ref"]) for r in rows]
         gp = [gap(r[f"parts@{b:g}"], r["ref"]) for r in rows]
+        gp = [g for g in gp if g == g] or [NAN]
         go = [gap(r[f"or@{b:g}"], r["ref"]) for r in rows if r[f"or@{b:g}"] is not None]
         vs_or = [r[f"whole@{b:g}"] <= r[f"or@{b:g}"] + 1e-6 for r in rows
                  if r[f"or@{b:g}"] is not None]  # fmt: skip
         vs_parts = [r[f"whole@{b:g}"] / r[f"parts@{b:g}"] - 1 for r in rows]
+        vs_parts = [v for v in vs_parts if v == v] or [NAN]
         print(
             f"@{b:g}s: grammps median {statistics.median(gw):.2f} % worst {max(gw):.2f} % | "
             f"part by part median {statistics.median(gp):.2f} % worst {max(gp):.2f} % | "
@@ -374,15 +398,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="four instances at 1 s")
     ap.add_argument("--part", default="1,2,3", help="1 return home, 2 multi-phase, 3 replans")
     ap.add_argument("--json", type=Path, help="also write the rows here")
+    ap.add_argument(
+        "--instances",
+        help="comma-separated labels (eil51-3, mtsp100_5, …) or base names (eil51: every m); "
+        "overrides --quick's instance choice",
+    )
+    ap.add_argument("--metrics", default="minmax,sum", help="minmax, sum or both (parts 1, 2)")
+    ap.add_argument("--peers", default="parts,or", help="also plan by: parts, or (OR-Tools), none")
     args = ap.parse_args(argv)
-    budgets = [1.0] if args.quick else [float(x) for x in args.budgets.split(",")]
+    quick_budget = args.quick and args.budgets == "1,10"
+    budgets = [1.0] if quick_budget else [float(x) for x in args.budgets.split(",")]
     parts = {int(x) for x in args.part.split(",")}
+    metrics = set(args.metrics.split(","))
+    PEERS.clear()
+    PEERS.update(p for p in args.peers.split(",") if p in ("parts", "or"))
+    only = None if args.instances is None else args.instances.split(",")
     whole.warmup()
-    ins = instances(args.quick)
+    ins = instances(args.quick, only)
     out: dict[str, Any] = {"budgets": budgets}
-    if 1 in parts:
+    if 1 in parts and "minmax" in metrics:
         mm = [(return_home(lb, c, m, Metric()), best_known(lb, m)) for lb, _, c, m in ins]
         out["home_minmax"] = run(mm, budgets, "Return home, min-max (real Euclidean)", "best")
+    if 1 in parts and "sum" in metrics:
         ss = []
         for lb, base, c, m in ins:
             ref = SINGLE_TOUR.get(base)
@@ -395,6 +432,8 @@ def main(argv: list[str] | None = None) -> int:
         out["home_sum"] = run(ss, budgets, "Return home, sum (TSPLIB nint)", "one tour")
     if 2 in parts:
         for metric, tag in ((Metric(), "min-max"), (Metric.parse("sum"), "sum")):
+            if tag.replace("-", "") not in metrics:
+                continue
             ms = [multi_phase(lb, c, m, metric) for lb, _, c, m in ins]
             title = f"Multi-phase A -> K -> B, {tag} (real Euclidean)"
             out[f"multi_{tag}"] = run_multi(ms, budgets, title)
@@ -414,8 +453,8 @@ def run_multi(
         row: dict[str, Any] = {"instance": ms.name, "m": ms.m}
         for b in budgets:
             w, wt = plan_grammps(ms, b, "whole")
-            p, _ = plan_grammps(ms, b, "parts")
-            o = plan_ortools(ms, b)
+            p = plan_grammps(ms, b, "parts")[0] if "parts" in PEERS else NAN
+            o = plan_ortools(ms, b) if "or" in PEERS else None
             row |= {f"whole@{b:g}": w, f"whole_s@{b:g}": wt, f"parts@{b:g}": p,
                     f"or@{b:g}": o}  # fmt: skip
             print(
@@ -447,6 +486,7 @@ def run_multi(
         with_or = [r for r in rows if r[f"or@{b:g}"] is not None]
         vo = [gap(r[f"whole@{b:g}"], r[f"or@{b:g}"]) for r in with_or]
         vp = [gap(r[f"whole@{b:g}"], r[f"parts@{b:g}"]) for r in rows]
+        vp = [v for v in vp if v == v] or [NAN]
         below = sum(v <= 1e-6 for v in vo)
         print(
             f"@{b:g}s: grammps vs OR-Tools median {statistics.median(vo) if vo else 0:.2f} % "
