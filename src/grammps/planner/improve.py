@@ -283,7 +283,7 @@ class _Whole:
             if r in self.rix and r not in self.host.progress.failed
         }
         chosen = {ref for rt in keep.values() for ref in rt}
-        if not _complete(self.n, chosen):
+        if not live.complete(self.n, chosen):
             return None
         before = self.search.routes()
         e = self.load(keep)
@@ -582,24 +582,3 @@ def _default_visits(w: _Whole, x: LNode) -> list[int]:
     if x.op == "or":
         return _default_visits(w, x.parts[0])
     return [v for p in x.parts for v in _default_visits(w, p)]
-
-
-def _complete(x: LNode, chosen: set[SlotRef]) -> bool:
-    """Whether ``chosen`` is exactly one complete choice of ``x``."""
-    if isinstance(x, LComp):
-        on = [ref in chosen for ref in x.refs]
-        if x.one_of:
-            return sum(on) == 1
-        grouped = {q for grp in x.groups for opt in grp for q in opt}
-        if not all(on[q] for q in range(len(on)) if q not in grouped):
-            return False
-        for grp in x.groups:
-            full = [all(on[q] for q in opt) for opt in grp]
-            some = [any(on[q] for q in opt) for opt in grp]
-            if sum(full) != 1 or sum(some) != 1:
-                return False
-        return True
-    if x.op == "or":
-        used = [p for p in x.parts if any(ref in chosen for ref in live.refs(p))]
-        return len(used) == 1 and _complete(used[0], chosen)
-    return all(_complete(p, chosen) for p in x.parts)

@@ -25,6 +25,7 @@ __all__ = [
     "LNode",
     "PartSolution",
     "choices",
+    "complete",
     "count_choices",
     "firsts",
     "leaves",
@@ -177,3 +178,26 @@ def firsts(n: LNode, robot: str) -> list[SlotRef]:
                 break
         return out
     return [r for p in n.parts for r in firsts(p, robot)]
+
+
+def complete(x: LNode, chosen: set[SlotRef]) -> bool:
+    """Whether ``chosen`` is exactly one complete choice of ``x``: every visit outside the
+    choices, one branch of each ``|`` taken whole, one goal of each choice of goal, one option
+    of each choice group."""
+    if isinstance(x, LComp):
+        on = [ref in chosen for ref in x.refs]
+        if x.one_of:
+            return sum(on) == 1
+        grouped = {q for grp in x.groups for opt in grp for q in opt}
+        if not all(on[q] for q in range(len(on)) if q not in grouped):
+            return False
+        for grp in x.groups:
+            full = [all(on[q] for q in opt) for opt in grp]
+            some = [any(on[q] for q in opt) for opt in grp]
+            if sum(full) != 1 or sum(some) != 1:
+                return False
+        return True
+    if x.op == "or":
+        used = [p for p in x.parts if any(ref in chosen for ref in refs(p))]
+        return len(used) == 1 and complete(used[0], chosen)
+    return all(complete(p, chosen) for p in x.parts)

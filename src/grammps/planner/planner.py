@@ -36,8 +36,9 @@ part of the search was exact or met a lower bound.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from grammps.mission.ast import Mission
@@ -177,6 +178,7 @@ class MissionPlanner:
             self._progress, self._memo, self._cache, self._reporter, self.metric, self.params
         )
         self._last: Plan | None = None
+        self._adopted: Plan | None = None
 
     @property
     def costs(self) -> TravelCosts:
@@ -209,6 +211,7 @@ class MissionPlanner:
         or load the kernels and, with ``calibration="machine"``, to measure this machine.
         """
         self._last = self._search.plan()
+        self._adopted = self._last
         return self._last
 
     def replan(self) -> Plan:
@@ -222,16 +225,77 @@ class MissionPlanner:
         return self._last
 
     @property
+    def adopted_plan(self) -> Plan | None:
+        """The plan the robots drive: the newest plan, unless :meth:`adopt` chose another since."""
+        return self._adopted
+
+    def adopt(self, plan: Plan) -> None:
+        """The robots now drive ``plan`` (e.g. an earlier plan kept instead of the newest).
+
+        :meth:`goal_reached` and :meth:`robot_failed` then match visits against ``plan``'s
+        routes, and :meth:`assignments` reads them, until the next :meth:`plan` (which adopts
+        its own result) or another call. A plan built outside the planner (no ``slots``) is
+        matched to the mission's pending visits goal by goal, as :meth:`evaluate` does.
+        The next plan still warm-starts from the planner's own last solutions.
+
+        Raises
+        ------
+        ValueError
+            When ``plan`` routes a robot not in the team.
+        """
+        unknown = [r for r, rt in plan.routes.items() if rt and r not in self.robots]
+        if unknown:
+            raise ValueError(f"the plan routes robots not in the team: {unknown}")
+        if any(plan.routes.get(r) and not plan.slots.get(r) for r in plan.routes):
+            hints = [p.slots for p in (self._adopted, self._last) if p is not None]
+            slots = self._progress.match(plan.routes, hints)
+            if slots is not None:
+                plan = dataclasses.replace(plan, slots=slots)
+        self._adopted = plan
+
+    def evaluate(self, routes: Mapping[str, Sequence[str]]) -> float | None:
+        """The cost of driving goal ``routes`` (robot -> goals in order) for what is left.
+
+        Every robot starts now (t = 0) from its current position, by the current costs (call
+        :meth:`update_costs` first when they changed), and drives its goals in order; a visit
+        completes at ``max(arrival, latest completion of what must precede it)`` — the timeline
+        that prices every plan, so for a plan's own routes this equals its ``cost``. Each goal
+        is matched to a pending visit of that goal open to the robot: the adopted or newest
+        plan's visit when the route is that plan's, else the first such visit in the mission's
+        order. Visits already done are not part of the routes.
+
+        Returns
+        -------
+        float | None
+            The cost; None when the routes are not exactly one complete choice of what is left
+            (a goal missing, repeated, done already, or not open to its robot; a failed
+            robot), a leg is unreachable, or robots would wait on each other in a circle.
+        """
+        unknown = [r for r, rt in routes.items() if rt and r not in self.robots]
+        if unknown or any(routes.get(r) for r in self.failed):
+            return None
+        hints = [p.slots for p in (self._adopted, self._last) if p is not None]
+        slots = self._progress.match(routes, hints)
+        if slots is None:
+            return None
+        live = self._progress.live()
+        if live is None:
+            return 0.0
+        ev = self._search.evaluate(live, slots)
+        return None if ev is None else ev.cost
+
+    @property
     def finished(self) -> bool:
         """True when nothing of the mission is left to do."""
         return self._progress.finished
 
     def assignments(self) -> dict[str, str | None]:
         """Each robot's next goal in the current plan (None: nothing to do)."""
-        if self._last is None:
+        if self._adopted is None:
             self.plan()
-        assert self._last is not None
-        return {r: (None if r in self.failed else g) for r, g in self._last.next_goals().items()}
+        assert self._adopted is not None
+        nxt = self._adopted.next_goals()
+        return {r: (None if r in self.failed else g) for r, g in nxt.items()}
 
     def unreachable_events(self, plan: Plan) -> list[Event]:
         """Events for visits newly unreachable, or reachable again, since the last call."""
@@ -240,15 +304,16 @@ class MissionPlanner:
     def goal_reached(self, robot: str, goal: str, time_: float | None = None) -> list[Event]:
         """``robot`` stands on ``goal``: mark the visit done (if it may complete now).
 
-        The visit is the first slot of the robot's current route with that goal, else any
-        pending slot of that goal open to the robot. Returns the events (``goal_reached``, or
+        The visit is the first slot with that goal of the robot's route in the plan the robots
+        drive (:meth:`adopt`; by default the newest plan), else any pending slot of that goal
+        open to the robot. Returns the events (``goal_reached``, or
         ``waiting`` when the visit must wait for others to complete first).
         """
-        if self._last is None:
+        if self._adopted is None:
             self.plan()
-        assert self._last is not None
+        assert self._adopted is not None
         pg = self._progress
-        cands = [s for s in self._last.slots.get(robot, []) if pg.goal(s) == goal]
+        cands = [s for s in self._adopted.slots.get(robot, []) if pg.goal(s) == goal]
         live = pg.live()
         if not cands and live is not None:
             cands = [s for s, rs in robots_of(live).items() if pg.goal(s) == goal and robot in rs]
@@ -268,7 +333,13 @@ class MissionPlanner:
         """``robot`` is out: its unfinished visits go to the others (the next plan says how)."""
         if robot in self.failed:
             return []
-        taken = list(self._last.routes.get(robot, [])) if self._last else []
+        taken: list[str] = []
+        if self._adopted is not None:
+            slots = self._adopted.slots.get(robot)
+            if slots:  # the visits of its route not done yet
+                taken = [self._progress.goal(s) for s in slots if s not in self.done]
+            else:
+                taken = list(self._adopted.routes.get(robot, []))
         self.failed.add(robot)
         self._cache.clear()
         return [events.robot_failed(robot, time_, taken)]

@@ -8,9 +8,11 @@ whether a visit may complete now (:meth:`Progress.can_complete`). Nothing here l
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 from grammps.mission.plannable import Component, PAnd, Plannable, PNode, POr, PThen, SlotRef
 from grammps.planner import gtsp as choice_solvers
-from grammps.planner.live import LComp, LGroup, LNode
+from grammps.planner.live import LComp, LGroup, LNode, complete, refs, robots_of
 
 __all__ = ["Progress"]
 
@@ -123,3 +125,53 @@ class Progress:
         self.done[ref] = (robot, time_)
         for por, k in self._or_path[ref[0]]:
             self._committed.setdefault(id(por), k)
+
+    def match(
+        self,
+        routes: Mapping[str, Sequence[str]],
+        hints: Sequence[Mapping[str, Sequence[SlotRef]]] = (),
+    ) -> dict[str, list[SlotRef]] | None:
+        """The pending visits that goal routes make (robot -> slots in order), or None.
+
+        Each goal of a robot's route is matched to a pending slot of that goal open to the
+        robot. A route that is, goal for goal, a hint's slots of that robot (its visits not
+        done yet, in order) takes those slots; otherwise each goal takes the first unmatched
+        slot of that goal in the mission's order. None when a goal has no such slot, when a
+        robot is not in the mission or has failed (and has a route), or when the visits are
+        not exactly one complete choice of what is left (every visit outside the choices, one
+        branch of each ``|``, one goal of each choice of goal, one option of each group).
+        """
+        live = self.live()
+        if live is None:
+            return {} if not any(routes.values()) else None
+        open_to = robots_of(live)
+        by_goal: dict[str, list[SlotRef]] = {}
+        for ref in refs(live):
+            by_goal.setdefault(self.goal(ref), []).append(ref)
+        used: set[SlotRef] = set()
+        out: dict[str, list[SlotRef]] = {}
+        for r, rt in routes.items():
+            goals = list(rt)
+            mine: list[SlotRef] | None = None
+            for hint in hints:
+                cand = [s for s in hint.get(r, []) if s not in self.done]
+                if [self.goal(s) for s in cand] == goals and all(
+                    s in open_to and r in open_to[s] and s not in used for s in cand
+                ):
+                    mine = cand
+                    break
+            if mine is None:
+                mine = []
+                for g in goals:
+                    s = next(
+                        (s for s in by_goal.get(g, []) if s not in used and r in open_to[s]), None
+                    )
+                    if s is None:
+                        return None
+                    used.add(s)
+                    mine.append(s)
+            used.update(mine)
+            out[r] = mine
+        if len(used) != sum(len(rt) for rt in out.values()) or not complete(live, used):
+            return None
+        return out
