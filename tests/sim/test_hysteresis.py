@@ -6,66 +6,16 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from grammps.errors import InputError
-from grammps.mission.ast import Mission
-from grammps.mission.costs import EuclideanCosts
-from grammps.mission.metric import Metric
 from grammps.paths.grid import GridMap
 from grammps.paths.provider import GridCostProvider
-from grammps.planner import MissionPlanner, PlannerParams
-from grammps.sim.base import BaseStation, routes_cost
+from grammps.sim.base import BaseStation
 from grammps.sim.loop import Simulation
 from grammps.sim.scenario import SimScenario
-from mission.strategies import missions
 
 ROBOTS = ("R1", "R2")
 GOALS = ("G1", "G2", "G3")
-
-
-@settings(max_examples=60, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])  # fmt: skip
-@given(
-    missions(ROBOTS, GOALS, max_leaves=4, max_robot_leaves=2, max_goal_leaves=3),
-    st.lists(st.floats(0, 20), min_size=10, max_size=10),
-    st.sampled_from(["minmax", "sum", "weighted:1,0.5"]),
-)
-def test_routes_cost_prices_a_plan_as_the_planner_does(
-    mission: Mission, xy: list[float], metric: str
-) -> None:
-    """The cost of a plan's own visits is the plan's cost (order rules, waits and metric)."""
-    pts = list(zip(xy[::2], xy[1::2], strict=True))
-    costs = EuclideanCosts(
-        dict(zip(ROBOTS, pts[:2], strict=True)),
-        dict(zip(GOALS, pts[2:], strict=True)),
-        speeds={"R1": 1.0, "R2": 2.5},
-    )
-    m = Metric.parse(metric)
-    planner = MissionPlanner(mission, list(ROBOTS), costs, m, PlannerParams(time_limit=0.2))
-    plan = planner.plan()
-    if plan.cost is None:
-        return
-    got = routes_cost(planner.plannable, plan.slots, costs, m)
-    assert got == pytest.approx(plan.cost, rel=1e-9, abs=1e-9)
-
-
-def test_routes_cost_waits_for_the_visits_that_must_come_first() -> None:
-    from grammps.mission.parser import parse_mission
-
-    costs = EuclideanCosts({"R1": (0.0, 0.0), "R2": (0.0, 0.0)}, {"G1": (10.0, 0.0),
-                           "G2": (3.0, 0.0)}, speeds={"R1": 2.0})  # fmt: skip
-    planner = MissionPlanner(parse_mission("R1(G1) -> R2(G2)"), ["R1", "R2"], costs)
-    plan = planner.plan()
-    assert routes_cost(planner.plannable, plan.slots, costs, Metric()) == pytest.approx(5.0)
-    # without R1's visit (done) R2 no longer waits
-    rest = {"R1": [], "R2": plan.slots["R2"]}
-    assert routes_cost(planner.plannable, rest, costs, Metric()) == pytest.approx(3.0)
-    unreachable = EuclideanCosts({"R1": (0.0, 0.0)}, {"G1": (1.0, 0.0)})
-    unreachable.robot_to_goal = lambda r, g: float("inf")  # type: ignore[method-assign]
-    p1 = MissionPlanner(parse_mission("R1(G1)"), ["R1"], costs)
-    assert routes_cost(p1.plannable, {"R1": [(0, 0)]}, unreachable, Metric()) is None
 
 
 # -- the station ------------------------------------------------------------------------------
@@ -126,6 +76,10 @@ def test_a_slightly_better_trade_is_not_taken(margin: dict[str, float]) -> None:
     assert "trade" not in _kinds(base, n) and "keep" in _kinds(base, n)
     keep = next(e for e in base.events[n:] if e["event"] == "keep")
     assert keep["cost"] == pytest.approx(10.0) and keep["new_cost"] == pytest.approx(9.9)
+    # the planner follows the routes kept, not its newest plan
+    assert base.planner is not None and base.planner.adopted_plan is not None
+    adopted = base.planner.adopted_plan.routes
+    assert {r: list(adopted.get(r, [])) for r in base.routes} == base.routes
     plan = next(e for e in base.events[n:] if e["event"] == "plan")
     assert plan["adopted"] is False and plan["routes"] == {"R1": ["G2"], "R2": ["G1"]}
 

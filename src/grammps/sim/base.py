@@ -13,13 +13,14 @@ over the transport and answers with assignments (mission planner) and votes (pat
   where the robots are. Reached goals were pruned when reached; a failure replans at once.
 * Plan adoption hysteresis (:meth:`BaseStation.replan`): a new plan that only trades or
   reorders the visits of the routes being driven is adopted only when it beats keeping them
-  (:func:`routes_cost`, under the new costs) by a margin, so that goals are not traded back
+  (priced by the mission planner under the new costs) by a margin, so that goals are not traded back
   and forth as the costs shift a little; a failure, a change in what is reachable, or routes
   that became infeasible adopt the new plan at once.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import math
 import time as _time
@@ -43,18 +44,17 @@ from grammps.intercom.messages import (
 )
 from grammps.intercom.transport import Transport
 from grammps.mission.ast import Mission
-from grammps.mission.metric import Metric, TravelCosts
-from grammps.mission.plannable import Component, Plannable, PNode, PThen, SlotRef
+from grammps.mission.metric import Metric
+from grammps.mission.plannable import SlotRef
 from grammps.paths.grid import Cell, Changes, GridMap, Point
 from grammps.paths.planner import PathPlanner
 from grammps.paths.provider import CostProvider, CostProviderFactory, GridCostProvider
 from grammps.paths.votes import arc_votes
 from grammps.planner import EventKind, MissionPlanner, Plan, PlannerParams
-from grammps.planner.flat import timeline
 from grammps.sim.navigator import body_cells
 from grammps.sim.scenario import SimParams
 
-__all__ = ["BaseStation", "route_changes", "routes_cost"]
+__all__ = ["BaseStation", "route_changes"]
 
 FArr = npt.NDArray[np.float64]
 BArr = npt.NDArray[np.bool_]
@@ -89,76 +89,6 @@ def route_changes(
                 {"event": "reorder", "time": t, "robot": r, "before": old_common, "after": common}
             )
     return events
-
-
-def _precedences(
-    n: PNode, index: Mapping[SlotRef, int], preds: dict[int, list[int]], next_id: list[int]
-) -> list[int]:
-    """Add the precedences of ``n`` among the visits in ``index`` to ``preds`` (the
-    timeline's nodes; "all of A before all of B" is one barrier node, numbered from
-    ``next_id``); return the nodes of the visits of ``n``."""
-    if isinstance(n, Component):
-        for a, b in n.before:
-            ra, rb = (n.id, a), (n.id, b)
-            if ra in index and rb in index:
-                preds.setdefault(index[rb], []).append(index[ra])
-        return [index[(n.id, i)] for i in range(len(n.slots)) if (n.id, i) in index]
-    out: list[int] = []
-    barrier = -1
-    for p in n.parts:
-        mine = _precedences(p, index, preds, next_id)
-        if isinstance(n, PThen) and mine:
-            if barrier >= 0:
-                for v in mine:
-                    preds.setdefault(v, []).append(barrier)
-            barrier = next_id[0]
-            next_id[0] += 1
-            preds[barrier] = list(mine)
-        out.extend(mine)
-    for e in getattr(n, "edges", ()):
-        if e.before in index and e.after in index:
-            preds.setdefault(index[e.after], []).append(index[e.before])
-    return out
-
-
-def routes_cost(
-    plannable: Plannable,
-    slots: Mapping[str, Sequence[SlotRef]],
-    costs: TravelCosts,
-    metric: Metric,
-) -> float | None:
-    """The cost of driving the visits ``slots`` (robot -> slots in order) from where the
-    robots are now, by the timeline of docs/mission-language.md ("Cost of an execution").
-
-    Every robot starts now (t = 0) at its current position (``costs.robot_to_goal``), drives
-    its visits in order, and waits at a goal until the visits that must precede it (the
-    mission's order rules among the visits given: visits not given are done or not taken)
-    have completed. This is how the mission planner prices its plans, so the result equals
-    a plan's ``cost`` for the plan's own slots. None: infeasible (an unreachable leg, or
-    robots that would wait on each other in a circle).
-    """
-    index: dict[SlotRef, int] = {}
-    legs: list[list[tuple[int, float]]] = []
-    for r, rt in slots.items():
-        at: str | None = None
-        speed = float(costs.speed(r))
-        out: list[tuple[int, float]] = []
-        for ref in rt:
-            g = plannable.components[ref[0]].slots[ref[1]].goal
-            if at is None:
-                c = float(costs.robot_to_goal(r, g))
-            else:
-                c = 0.0 if at == g else float(costs.goal_to_goal(at, g))
-            if not math.isfinite(c / speed):
-                return None
-            index[ref] = len(index)
-            out.append((index[ref], c / speed))
-            at = g
-        legs.append(out)
-    preds: dict[int, list[int]] = {}
-    _precedences(plannable.root, index, preds, [len(index)])
-    ev = timeline(legs, preds, [0.0] * len(legs), 0.0, metric)
-    return None if ev is None else ev.cost
 
 
 class BaseStation:
@@ -266,6 +196,7 @@ class BaseStation:
         #: are driven), and what it was planned with (unreachable goals, failed robots, the
         #: visits done); None: no plan adopted by :meth:`replan` (e.g. routes set from outside)
         self._kept: dict[str, list[SlotRef]] | None = None
+        self._kept_plan: Plan | None = None
         self._kept_basis: tuple[frozenset[object], frozenset[str], frozenset[SlotRef]] = (
             frozenset(),
             frozenset(),
@@ -562,6 +493,7 @@ class BaseStation:
                     self._emit(change)
             self.routes = routes
             self._kept = slots
+            self._kept_plan = plan
             self._kept_basis = (
                 frozenset(plan.unreachable),
                 frozenset(self.failed),
@@ -588,9 +520,11 @@ class BaseStation:
         the routes, and whenever the routes being driven are no longer a valid execution of
         the rest of the mission: a robot failed, the unreachable visits changed (one cut off,
         or reachable again), a visit done that they did not hold, routes changed from outside,
-        or a leg of them unreachable under the new costs. Otherwise both are priced by
-        :func:`routes_cost` on the current costs, and the new plan is adopted only when it is
-        cheaper by more than ``max(rel * kept cost, abs)``.
+        or a leg of them unreachable under the new costs. Otherwise the routes being driven are
+        priced by the planner (:meth:`~grammps.planner.MissionPlanner.evaluate`, the timeline
+        that priced the new plan, on the current costs), and the new plan is adopted only when
+        it is cheaper by more than ``max(rel * kept cost, abs)``. Whichever plan the robots
+        drive is the planner's adopted plan (:meth:`~grammps.planner.MissionPlanner.adopt`).
         """
         rel, abs_ = self.hysteresis
         if (rel == 0.0 and abs_ == 0.0) or self._kept is None:
@@ -610,12 +544,16 @@ class BaseStation:
         }
         if names != {r: list(self.routes.get(r, [])) for r in self.robots} or names == routes:
             return None
-        cost = routes_cost(plannable, rest, self.costs, self.metric)
-        new = routes_cost(plannable, slots, self.costs, self.metric)
-        if cost is None or new is None:
+        new = plan.cost
+        if new is None or self._kept_plan is None:
             return None
-        margin = max(rel * cost, abs_)
-        if cost - new > margin:
+        # the planner prices the routes being driven by its own timeline, matched to the very
+        # visits they hold; if they stay, it follows them (goal_reached, robot_failed)
+        self.planner.adopt(dataclasses.replace(self._kept_plan, routes=names, slots=rest))
+        cost = self.planner.evaluate(names)
+        margin = 0.0 if cost is None else max(rel * cost, abs_)
+        if cost is None or cost - new > margin:
+            self.planner.adopt(plan)
             return None
         return cost, new, margin
 
