@@ -11,7 +11,10 @@ from __future__ import annotations
 import json
 import logging
 import math
+import signal
 import socket
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -29,6 +32,7 @@ from grammps.intercom.zenoh_transport import (
     TransportError,
     ZenohParams,
     ZenohTransport,
+    link_lease_ms,
     zenoh_config,
 )
 
@@ -604,3 +608,57 @@ def test_recovered_bodies_are_not_latency_samples(net: Net) -> None:
     assert net.peer.stats()["recovery"]["recovered"] >= 3
     lat = net.peer.stats()["latency"]["stale_stamps"]
     assert lat["max"] < 0.25, lat  # the three recovered ones were sent 0.3 s before
+
+
+_HOLDER = """
+import sys, time
+from grammps.intercom.zenoh_transport import ZenohParams, ZenohTransport
+t = ZenohTransport(ZenohParams(sys.argv[1], connect=(sys.argv[2],), lease_ms=int(sys.argv[3])))
+t.declare_alive("R_hung")
+t.setup()
+print("up", flush=True)
+while True:
+    time.sleep(1)
+"""
+
+
+def test_zenoh_link_lease_leaves_a_margin_within_the_lease() -> None:
+    cfg = zenoh_config(ZenohParams("m", lease_ms=1000))
+    lease = json.loads(cfg.get_json("transport/link/tx/lease"))
+    assert lease == link_lease_ms(1000) < 1000
+    assert json.loads(cfg.get_json("transport/link/tx/keep_alive")) >= 4
+
+
+def test_a_hung_process_token_drop_arrives_within_the_lease() -> None:
+    """A process stopped (SIGSTOP) is seen gone, at arrival on Zenoh's thread, within its
+    lease (several stops at different phases of the keep-alives)."""
+    lease_ms = 600
+    hub, ep = _listening("test-hang")
+    gone: list[str] = []
+    hub.watch_alive(lambda r: None, gone.append)
+    took = []
+    try:
+        for i in range(4):
+            gone.clear()
+            proc = subprocess.Popen(
+                [sys.executable, "-c", _HOLDER, "test-hang", ep, str(lease_ms)],
+                stdout=subprocess.PIPE,
+            )
+            try:
+                assert proc.stdout is not None and proc.stdout.readline().strip() == b"up"
+                assert pump(hub, until=lambda: "R_hung" in hub.alive(), timeout=10)
+                time.sleep(0.05 + 0.07 * i)  # a different phase of the keep-alives each time
+                stopped = time.time()
+                proc.send_signal(signal.SIGSTOP)
+                assert pump(hub, until=lambda: gone == ["R_hung"], timeout=5 * lease_ms / 1000)
+                at = hub.changed_at("R_hung")
+                assert at is not None
+                took.append(at - stopped)
+            finally:
+                proc.send_signal(signal.SIGCONT)
+                proc.kill()
+                proc.wait()
+    finally:
+        hub.shutdown()
+    assert max(took) <= lease_ms / 1000, took
+    assert min(took) >= 0.5 * link_lease_ms(lease_ms) / 1000, took  # not seen before the lease

@@ -71,12 +71,15 @@ from grammps.intercom.wire import (
 )
 
 __all__ = [
+    "KEEP_ALIVES_PER_LEASE",
     "LATEST_TOPICS",
+    "LINK_LEASE_FRACTION",
     "AliveCallback",
     "TransportConfigError",
     "TransportError",
     "ZenohParams",
     "ZenohTransport",
+    "link_lease_ms",
     "zenoh_config",
 ]
 
@@ -84,6 +87,10 @@ _log = logging.getLogger(__name__)
 
 #: topics (first chunk) whose messages may be dropped under load: the latest wins
 LATEST_TOPICS: Final = ("pose", "votes")
+#: Zenoh's link lease as a fraction of :attr:`ZenohParams.lease_ms` (the rest is margin)
+LINK_LEASE_FRACTION: Final = 0.85
+#: keep-alives a session sends per Zenoh link lease
+KEEP_ALIVES_PER_LEASE: Final = 4
 #: a liveliness callback: called with the robot's name
 AliveCallback = Callable[[str], None]
 
@@ -115,8 +122,11 @@ class ZenohParams:
     mode
         The Zenoh mode: ``peer`` (default), ``client`` or ``router``.
     lease_ms
-        The Zenoh lease: a peer silent this long (killed, hung, link lost) is gone, and so are
-        its liveliness tokens.
+        The lease: a peer silent this long (killed, hung, link lost) is gone, and so are its
+        liveliness tokens, at every other session. Zenoh's own link lease is set to
+        :data:`LINK_LEASE_FRACTION` of it (:func:`link_lease_ms`): Zenoh closes a link within
+        its lease of the last keep-alive, and the rest is left for the token's drop to reach
+        the other sessions, so the drop arrives within ``lease_ms`` of the hang.
     max_body_bytes
         The size limit of a body, sent or received.
     latest_topics
@@ -213,12 +223,22 @@ class ZenohParams:
                 raise bad(f"latest_topics: {exc.detail}") from None
 
 
+def link_lease_ms(lease_ms: int) -> int:
+    """Zenoh's link lease for a lease of ``lease_ms`` (:data:`LINK_LEASE_FRACTION` of it).
+
+    >>> link_lease_ms(1000)
+    850
+    """
+    return max(50, int(lease_ms * LINK_LEASE_FRACTION))
+
+
 def zenoh_config(params: ZenohParams) -> zenoh.Config:
     """The Zenoh configuration of ``params``: mode, explicit endpoints, scouting off, lease.
 
     Sets ``mode``, ``listen/endpoints``, ``connect/endpoints``,
-    ``scouting/multicast/enabled = false``, ``scouting/gossip/enabled = false`` and
-    ``transport/link/tx/lease``.
+    ``scouting/multicast/enabled = false``, ``scouting/gossip/enabled = false``,
+    ``transport/link/tx/lease`` (:func:`link_lease_ms`) and ``transport/link/tx/keep_alive``
+    (:data:`KEEP_ALIVES_PER_LEASE`).
     """
     import json
 
@@ -228,7 +248,8 @@ def zenoh_config(params: ZenohParams) -> zenoh.Config:
     cfg.insert_json5("scouting/gossip/enabled", "false")
     cfg.insert_json5("listen/endpoints", json.dumps(list(params.listen)))
     cfg.insert_json5("connect/endpoints", json.dumps(list(params.connect)))
-    cfg.insert_json5("transport/link/tx/lease", str(params.lease_ms))
+    cfg.insert_json5("transport/link/tx/lease", str(link_lease_ms(params.lease_ms)))
+    cfg.insert_json5("transport/link/tx/keep_alive", str(KEEP_ALIVES_PER_LEASE))
     return cfg
 
 
@@ -246,6 +267,7 @@ class _Item:
     recovered: bool = False
     event: str = ""  # "appear" / "disappear" for liveliness
     robot: str = ""
+    wall: float = 0.0  # when a liveliness event arrived (UNIX seconds)
 
     def __lt__(self, other: _Item) -> bool:
         return self.order < other.order
@@ -310,6 +332,7 @@ class ZenohTransport:
         self._watchers: list[tuple[AliveCallback, AliveCallback]] = []
         self._alive_sub: Any = None
         self._alive: set[str] = set()
+        self._changed_at: dict[str, float] = {}
         self._run = 0
         self._seq: dict[tuple[str, str], int] = {}
         # inbox (shared with zenoh threads, under _lock)
@@ -845,24 +868,33 @@ class ZenohTransport:
                 if len(self._events) >= self.params.reliable_capacity:
                     self._drops["events-overflow"] += 1
                     return
-                self._events.append(_Item(self._order, "", event=event, robot=parsed.robot))
+                self._events.append(
+                    _Item(self._order, "", event=event, robot=parsed.robot, wall=time.time())
+                )
             self._ready.set()
 
         self._alive_sub = self._session.liveliness().declare_subscriber(
             alive_pattern(self.params.mission), on_token, history=True
         )
 
+    def changed_at(self, robot: str) -> float | None:
+        """When (UNIX seconds, at arrival on Zenoh's thread) the last appearance or
+        disappearance of ``robot``'s token that :meth:`deliver` handled arrived."""
+        return self._changed_at.get(robot)
+
     def _on_event(self, item: _Item) -> None:
         if item.event == "appear":
             if item.robot in self._alive:
                 return
             self._alive.add(item.robot)
+            self._changed_at[item.robot] = item.wall
             for on_appear, _ in self._watchers:
                 on_appear(item.robot)
         else:
             if item.robot not in self._alive:
                 return
             self._alive.discard(item.robot)
+            self._changed_at[item.robot] = item.wall
             for _, on_disappear in self._watchers:
                 on_disappear(item.robot)
 
