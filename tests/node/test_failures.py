@@ -1,5 +1,6 @@
 """Failures of real node processes: a robot or the leader killed (SIGKILL), a robot hung
-(SIGSTOP) past the lease and then resumed. No goal is lost, no visit counted twice."""
+(SIGSTOP) past the lease and then resumed (it rejoins). No goal is lost, no visit counted
+twice."""
 
 from __future__ import annotations
 
@@ -54,7 +55,7 @@ def test_a_killed_robot_is_failed_and_its_goals_taken_over() -> None:
     assert s["failed_robots"] == ["R2"]
     _no_double_visits(result)
     lost = _lost_event(result.events, "R2")
-    assert lost["wall"] - kill.at < 0.5 + LEASE_MS / 1000  # a closed link is seen at once
+    assert lost["detected"] - kill.at < 0.5  # a closed link is seen at once
     assert codes["R2"] == -signal.SIGKILL and codes["R1"] == 0
 
 
@@ -65,9 +66,12 @@ def test_the_leader_killed_hands_over_to_the_next_robot() -> None:
     s = result.summary.to_dict()
     assert s["completed"] is True, {r: t.log(r)[-2000:] for r in codes}
     assert goals(result) == goals(in_process("two-cars"))
-    assert s["failed_robots"] == ["R1"]
     assert [(c["from"], c["to"]) for c in s["leader_changes"]] == [("R1", "R2")]
     _no_double_visits(result)
+    # back on the network it follows R2 (taken back in, or still failed if it came back late)
+    assert s["failed_robots"] in ([], ["R1"])
+    if not s["failed_robots"]:
+        assert any(e["event"] == "robot_rejoined" and e["robot"] == "R1" for e in result.events)
     # the visits credited before the kill are all kept
     assert s["distributed"]["term"] == 2
     lead = [e for e in result.events if e["event"] == "leader" and e["robot"] == "R2"]
@@ -75,20 +79,24 @@ def test_the_leader_killed_hands_over_to_the_next_robot() -> None:
     assert codes["R2"] == 0
 
 
-def test_a_hung_robot_is_failed_within_the_lease_and_stays_out_after_it_resumes() -> None:
+def test_a_hung_robot_is_failed_within_the_lease_and_rejoins_after_it_resumes() -> None:
     hang = _Once("R2", signal.SIGSTOP, resume=2.5 * LEASE_MS / 1000)
     result, codes, t = team("two-cars", on_tick=hang, lease_ms=LEASE_MS)
     assert hang.at is not None and hang.resumed
     s = result.summary.to_dict()
-    assert s["completed"] is True, {r: t.log(r)[-2000:] for r in codes}
+    logs = {r: t.log(r)[-2000:] for r in codes}
+    assert s["completed"] is True, logs
     assert goals(result) == goals(in_process("two-cars"))
-    assert s["failed_robots"] == ["R2"]
-    assert s["leader_changes"] == []
     _no_double_visits(result)
     lost = _lost_event(result.events, "R2")
-    assert lost["wall"] - hang.at <= 2.0 * LEASE_MS / 1000
-    told = [e for e in result.events if e["event"] == "failed_by_leader"]
-    assert [e["robot"] for e in told] == ["R2"]  # it heard it was failed, and stopped
+    assert lost["detected"] - hang.at <= LEASE_MS / 1000  # the drop reached the leader
+    # its goals went to R1 meanwhile; back on the network, the leader takes it back in
+    kinds = [(e["event"], e.get("robot")) for e in sorted(result.events, key=lambda e: e["wall"])]
+    assert ("robot_rejoined", "R2") in kinds, kinds
+    assert kinds.index(("robot_lost", "R2")) < kinds.index(("robot_rejoined", "R2"))
+    assert s["failed_robots"] == [], logs
+    assert s["leader_changes"] == []
+    assert s["distributed"]["term"] >= 2  # the leader rebuilt its planners to take R2 back
     assert codes == {"R1": 0, "R2": 0}
 
 
@@ -99,6 +107,9 @@ def test_a_hung_leader_resumes_as_a_failed_follower() -> None:
     s = result.summary.to_dict()
     assert s["completed"] is True, {r: t.log(r)[-2000:] for r in codes}
     assert goals(result) == goals(in_process("two-cars"))
-    assert s["failed_robots"] == ["R1"]
     assert [(c["from"], c["to"]) for c in s["leader_changes"]] == [("R1", "R2")]
     _no_double_visits(result)
+    # back on the network it follows R2 (taken back in, or still failed if it came back late)
+    assert s["failed_robots"] in ([], ["R1"])
+    if not s["failed_robots"]:
+        assert any(e["event"] == "robot_rejoined" and e["robot"] == "R1" for e in result.events)

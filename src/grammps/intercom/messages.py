@@ -197,17 +197,18 @@ class MissionState(Message):
     """The leader's replicated mission state, published after every change (topic ``state``).
 
     Every node keeps the latest one: the one of the highest ``(term, revision)``. ``term``
-    counts leaders (each new leader takes the term after the latest it holds), ``revision``
-    the leader's changes. ``start`` is the wall-clock instant (UNIX seconds) mission time
-    counts from and ``scale`` the mission seconds per wall second. ``visits`` are the completed
-    visits ``[robot, goal, time]`` in the order they were credited; ``failed`` the failed
-    robots and ``failed_times`` when each failed; ``plan`` each robot's route; ``assigned``
-    each robot's current goal (None: standing by); ``holding`` the goal a robot reported
-    standing on; ``acked`` every goal arrival ``[robot, goal, time]`` the mission planner has
-    taken in (a robot repeats an arrival until it is here); ``leaders`` each leader
-    ``[robot, time]`` since the start; ``status`` ``"starting"``, ``"running"``,
-    ``"complete"`` or ``"incomplete"``; ``end_time`` when it ended (None: not yet);
-    ``unreachable`` goals the last plan could not reach; ``replans`` plans made so far.
+    counts leaders (each new leader takes the term after the latest it holds), ``revision`` the
+    leader's changes. ``start`` is the wall-clock instant (UNIX seconds) mission time counts
+    from and ``scale`` the mission seconds per wall second. ``visits`` are the completed visits
+    ``[robot, goal, time]`` in the order they were credited; ``failed`` the failed robots and
+    ``failed_times`` when each failed; ``lost`` those of them failed because their liveliness
+    token went (they rejoin when it comes back); ``plan`` each robot's route; ``assigned`` each
+    robot's current goal (None: standing by); ``holding`` the goal a robot reported standing on;
+    ``acked`` every goal arrival ``[robot, goal, time]`` the mission planner has taken in (a
+    robot repeats an arrival until it is here); ``leaders`` each leader ``[robot, time]`` since
+    the start; ``status`` ``"starting"``, ``"running"``, ``"complete"`` or ``"incomplete"``;
+    ``end_time`` when it ended (None: not yet); ``unreachable`` goals the last plan could not
+    reach; ``replans`` plans made so far.
     """
 
     type_name: ClassVar[str] = "mission_state"
@@ -220,6 +221,7 @@ class MissionState(Message):
     visits: list[list[Any]] = field(default_factory=list)
     failed: list[str] = field(default_factory=list)
     failed_times: list[float] = field(default_factory=list)
+    lost: list[str] = field(default_factory=list)
     plan: dict[str, list[str]] = field(default_factory=dict)
     assigned: dict[str, str | None] = field(default_factory=dict)
     holding: dict[str, str] = field(default_factory=dict)

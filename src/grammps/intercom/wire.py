@@ -437,6 +437,7 @@ _SCHEMAS: Final[dict[str, tuple[type[Message], _Schema]]] = {
             ("visits", _list(_tuple(_name, _name, _TIME), 0, 65536)),
             ("failed", _list(_name, 0, 4096)),
             ("failed_times", _list(_TIME, 0, 4096)),
+            ("lost", _list(_name, 0, 4096)),
             ("plan", _name_map(_list(_name, 0, 65536))),
             ("assigned", _name_map(_optional(_name))),
             ("holding", _name_map(_name)),

@@ -63,7 +63,7 @@ def admissible(message: Message, robots: frozenset[str], goals: frozenset[str]) 
     ):
         return f"an assignment naming an unknown robot or goal ({message.robot!r})"
     if isinstance(message, MissionState):
-        names = [*message.failed, *message.plan, *message.assigned, *message.holding]
+        names = [*message.failed, *message.lost, *message.plan, *message.assigned, *message.holding]
         names += [str(v[0]) for v in message.visits] + [str(v[0]) for v in message.acked]
         named_goals = [str(v[1]) for v in message.visits] + [str(v[1]) for v in message.acked]
         named_goals += [g for rt in message.plan.values() for g in rt]
@@ -71,6 +71,8 @@ def admissible(message: Message, robots: frozenset[str], goals: frozenset[str]) 
         named_goals += list(message.holding.values())
         if message.leader != message.sender:
             return f"{message.sender} publishes a state led by {message.leader!r}"
+        if not set(message.lost) <= set(message.failed):
+            return "a mission state naming lost robots that are not failed"
         if any(n not in robots for n in names) or any(g not in goals for g in named_goals):
             return "a mission state naming unknown robots or goals"
     if isinstance(message, MapUpdate | ClearFootprint):

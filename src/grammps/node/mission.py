@@ -11,6 +11,7 @@ happened, arrivals already taken in stay taken in, and the next plan goes out at
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -28,7 +29,7 @@ from grammps.sim.base import BaseStation
 from grammps.sim.loop import goal_positions, robot_speeds, start_positions
 from grammps.sim.scenario import SimParams, SimRobotSpec, SimScenario
 
-__all__ = ["Leader", "MissionContext", "leader_of", "newer"]
+__all__ = ["Leader", "MissionContext", "leader_of", "newer", "quorum"]
 
 
 def leader_of(order: Sequence[str], alive: Iterable[str], failed: Iterable[str]) -> str | None:
@@ -41,6 +42,26 @@ def leader_of(order: Sequence[str], alive: Iterable[str], failed: Iterable[str])
     """
     up, down = set(alive), set(failed)
     return next((r for r in order if r in up and r not in down), None)
+
+
+def quorum(order: Sequence[str], alive: Iterable[str], failed: Iterable[str]) -> bool:
+    """Whether the robots ``alive`` (as one node sees them, itself included) may hold the lead:
+    more than half of the robots not ``failed``, or any of them when at most two are left (one
+    of two cannot tell the other's death from its own link's loss; the mission goes on).
+
+    A node that sees no quorum is *cut off*: it does not lead, finishes its current visit,
+    then stops and waits.
+
+    >>> quorum(["R1", "R2", "R3"], {"R2", "R3"}, set())
+    True
+    >>> quorum(["R1", "R2", "R3"], {"R3"}, set())
+    False
+    >>> quorum(["R1", "R2", "R3"], {"R3"}, {"R1"})
+    True
+    """
+    members = [r for r in order if r not in set(failed)]
+    seen = len(set(alive) & set(members))
+    return seen >= 1 and (len(members) <= 2 or 2 * seen > len(members))
 
 
 def newer(state: MissionState, than: MissionState | None) -> bool:
@@ -185,6 +206,8 @@ class Leader:
         self._last_content: tuple[Any, ...] | None = None
         self._idle_since: float | None = None
         self.events: list[dict[str, Any]] = []
+        #: failed robots whose liveliness token went (they rejoin when it comes back)
+        self.lost_robots: set[str] = set()
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -216,19 +239,34 @@ class Leader:
             base.take_pose(p)
         if state is not None:
             self._resume(state)
-        self.leaders.append([self.name, round(t, 3)])
-        self.events.append(
-            {
-                "event": "leader",
-                "time": round(t, 3),
-                "robot": self.name,
-                "term": self.term,
-                "from": state.leader if state is not None else None,
-            }
-        )
+        again = state is not None and state.leader == self.name  # the same leader, rebuilt
+        if not again:
+            self.leaders.append([self.name, round(t, 3)])
+            self.events.append(
+                {
+                    "event": "leader",
+                    "time": round(t, 3),
+                    "robot": self.name,
+                    "term": self.term,
+                    "from": state.leader if state is not None else None,
+                }
+            )
         for r in lost:
             self.lost(r, t, replan=False)
-        base.replan(t, "start" if state is None else "leader_change")
+        reason = "start" if state is None else "rejoin" if again else "leader_change"
+        base.replan(t, reason)
+
+    def rejoined(self, state: MissionState, robot: str) -> MissionState:
+        """``state`` (this leader's current one) with ``robot``, failed because its token
+        went, back in the mission: what a rebuilt leader resumes from (:meth:`setup`)."""
+        keep = [i for i, r in enumerate(state.failed) if r != robot]
+        self.events.append({"event": "robot_rejoined", "time": state.time, "robot": robot})
+        return dataclasses.replace(
+            state,
+            failed=[state.failed[i] for i in keep],
+            failed_times=[state.failed_times[i] for i in keep],
+            lost=[r for r in state.lost if r != robot],
+        )
 
     def _resume(self, state: MissionState) -> None:
         """Replay ``state`` into the new mission planner."""
@@ -244,6 +282,7 @@ class Leader:
             state.replans,
         )
         self.failed_times.update(failures)
+        self.lost_robots = set(state.lost) & self.base.failed
         self.acked = [_visit(a) for a in state.acked]
         self._acked_set = set(self.acked)
         self.leaders = [list(x) for x in state.leaders]
@@ -254,25 +293,36 @@ class Leader:
     def arrival(self, robot: str, goal: str, t: float) -> bool:
         """A robot's (possibly repeated) goal arrival; whether it was new."""
         key = (robot, goal, round(float(t), 6))
-        if key in self._acked_set or self.status != "running":
-            return False
+        if key in self._acked_set or self.status != "running" or robot in self.base.failed:
+            return False  # a failed robot's arrival waits (unacknowledged) until it rejoins
         self._acked_set.add(key)
         self.acked.append(key)
         self.base.arrival(robot, goal, t)
         return True
 
-    def lost(self, robot: str, t: float, *, replan: bool = True) -> None:
-        """``robot``'s liveliness token is gone: it is failed and its goals re-planned."""
+    def lost(
+        self, robot: str, t: float, *, replan: bool = True, detected: float | None = None
+    ) -> None:
+        """``robot``'s liveliness token is gone: it is failed and its goals re-planned.
+
+        ``detected``: when the token's drop reached this process (UNIX seconds; the event's
+        ``detected``)."""
         base = self.base
         if robot in base.failed or robot not in self.ctx.order or self.status != "running":
             return  # after the end, nodes leave: that is no failure
-        self.events.append({"event": "robot_lost", "time": round(t, 3), "robot": robot})
+        e: dict[str, Any] = {"event": "robot_lost", "time": round(t, 3), "robot": robot}
+        if detected is not None:
+            e["detected"] = round(detected, 6)
+        self.events.append(e)
         self.failed_times[robot] = t
+        self.lost_robots.add(robot)
         base.fail(robot, t, replan=replan)
 
     def failed_status(self, robot: str, t: float) -> None:
-        """Record when a robot reported its own failure (the base station fails it)."""
+        """Record when a robot reported its own failure (the base station fails it; it does
+        not rejoin)."""
         self.failed_times.setdefault(robot, t)
+        self.lost_robots.discard(robot)
 
     # -- cycles -----------------------------------------------------------------------------
 
@@ -332,6 +382,7 @@ class Leader:
         content = (
             tuple((str(v["robot"]), str(v["goal"]), float(v["time"])) for v in base.reached),  # type: ignore[arg-type]
             tuple(failed),
+            tuple(sorted(self.lost_robots)),
             tuple((r, tuple(rt)) for r, rt in sorted(base.routes.items())),
             tuple(sorted((r, g or "") for r, g in base.assigned.items())),
             tuple(sorted(base.holding.items())),
@@ -367,6 +418,7 @@ class Leader:
             ],
             failed=failed,
             failed_times=[float(self.failed_times.get(r, t)) for r in failed],
+            lost=[r for r in failed if r in self.lost_robots],
             plan={r: list(base.routes.get(r, [])) for r in self.ctx.order},
             assigned={r: base.assigned.get(r) for r in self.ctx.order},
             holding={r: g for r, g in base.holding.items() if r in self.ctx.order},

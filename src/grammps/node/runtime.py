@@ -19,9 +19,10 @@ scale. Before the start, nobody leads until every robot's token is alive (or
 
 A robot repeats each goal arrival every :attr:`NodeParams.repeat_period` seconds until the
 mission state acknowledges it. A robot the mission state names failed (it hung past the lease,
-then came back) stops where it is and stays out of the mission. A robot cut off from the
-leader finishes its current visit and then waits where it is; it goes on when the link (and
-a mission state) comes back.
+or its link was lost, and came back) stops where it is until the leader takes it back in (its
+token seen again). A node that sees no quorum (:func:`~grammps.node.mission.quorum`) is cut
+off: it does not lead, finishes its current visit and then stops and waits; it follows the
+leader again when the quorum comes back.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ from grammps.intercom.messages import (
 from grammps.intercom.transport import InProcessTransport
 from grammps.intercom.zenoh_transport import ZenohParams, ZenohTransport
 from grammps.node.bus import Link, NodeBus
-from grammps.node.mission import Leader, MissionContext, leader_of, newer
+from grammps.node.mission import Leader, MissionContext, leader_of, newer, quorum
 from grammps.sim import _kernels as K
 from grammps.sim.loop import rects_gap, start_map
 from grammps.sim.parts import default_vehicle, navigator_factory
@@ -180,6 +181,9 @@ class Node:
         self._failed_self = False
         self._lag_logged = False
         self._lost_at: dict[str, float] = {}
+        self._rejoining: set[str] = set()
+        #: whether this node sees no quorum (:func:`~grammps.node.mission.quorum`)
+        self.cut_off = False
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -350,23 +354,40 @@ class Node:
         ]
         if self.name in m.failed and not self._failed_self:
             self._failed_self = True
-            self.robot.fail(self.sim_time)
+            if self.robot.state is not RobotState.FAILED:
+                self._stand_by()  # out of the plan until the leader takes it back
             self._note({"event": "failed_by_leader", "robot": self.name, "leader": m.sender})
+        elif self.name not in m.failed and self._failed_self:
+            self._failed_self = False
+            self._note({"event": "rejoined", "robot": self.name, "leader": m.sender})
+
+    def _stand_by(self) -> None:
+        """Stop where the robot is (no goal, no point aside) and wait for an assignment."""
+        r = self.robot
+        r.goal, r.aside, r.route, r.votes = None, None, [], None
+        if r.state is not RobotState.FAILED:
+            r.state = RobotState.IDLE
 
     def _on_appear(self, robot: str) -> None:
         if robot in self.lost:
             self.lost.discard(robot)
             self._note({"event": "robot_back", "robot": robot})
+        leader = self.leader
+        if leader is not None and robot in leader.lost_robots and robot in leader.base.failed:
+            self._rejoining.add(robot)  # taken back by the next cycle (not inside deliver)
 
     def _on_disappear(self, robot: str) -> None:
         if robot == self.name or robot not in self.ctx.order:
             return
         self.lost.add(robot)
-        self._lost_at[robot] = self.clock()
+        # when the token's drop reached this process (Zenoh's thread), not when the loop got
+        # round to it
+        seen = self.transport.changed_at(robot) or self.clock()
+        self._lost_at[robot] = seen
         if self.leader is not None:
             t = self.mission_time()
             if t is not None:
-                self.leader.lost(robot, t)
+                self.leader.lost(robot, t, detected=seen)
 
     # -- leading ------------------------------------------------------------------------------
 
@@ -379,9 +400,12 @@ class Node:
         self.leader = None
         self._leader_link = None
 
-    def _lead(self, t: float, start: float, scale: float) -> None:
-        """Become the leader at mission time ``t``."""
-        prior = self.state
+    def _lead(
+        self, t: float, start: float, scale: float, prior: MissionState | None = None
+    ) -> None:
+        """Become the leader at mission time ``t`` (from ``prior``, default: the latest state
+        held), in the next term."""
+        prior = prior if prior is not None else self.state
         term = (prior.term if prior is not None else 0) + 1
         # arrivals reach the base station through Leader.arrival (which drops repeats)
         link = Link(
@@ -503,11 +527,31 @@ class Node:
         if st is None or st.status != "running":
             return
         failed = set(st.failed) | self.lost
-        elected = leader_of(self.ctx.order, self.transport.alive() | {self.name}, failed)
+        alive = self.transport.alive() | {self.name}
+        cut_off = not quorum(self.ctx.order, alive, st.failed)
+        if cut_off != self.cut_off:
+            self.cut_off = cut_off
+            seen = sorted(alive - set(st.failed))
+            self._note({"event": "cut_off" if cut_off else "link_back", "sees": seen})
+            if cut_off and self.robot.goal is None:
+                self._stand_by()  # no visit under way: stop now
+        elected = None if cut_off else leader_of(self.ctx.order, alive, failed)
         if elected == self.name and self.leader is None and self.name not in st.failed:
             self._lead(t, st.start, st.scale)
         elif elected != self.name and self.leader is not None:
-            self._resign(f"{elected} comes first")
+            self._resign("no quorum" if cut_off else f"{elected} comes first")
+        leader = self.leader
+        if leader is not None and self._rejoining:
+            back = sorted(r for r in self._rejoining if r in self.transport.alive())
+            self._rejoining.clear()
+            if back:
+                state = leader.current(t)
+                for r in back:
+                    state = leader.rejoined(state, r)
+                for e in leader.drain_events():
+                    self._publish_event(e)
+                self._resign(f"rebuilt to take back {', '.join(back)}")
+                self._lead(t, st.start, st.scale, prior=state)
 
     def _step(self, t: float) -> None:
         """Advance the robot by ``dt`` steps up to mission time ``t``."""
