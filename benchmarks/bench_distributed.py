@@ -6,9 +6,10 @@ Runs ``five-omni`` (``--fast``) as a team (``grammps.node.launch.run_team``) and
   stamp to arrival), messages and bytes sent per second, drops; and the map-change bytes every
   node sent against sending each raw perception window (one byte a fine cell of the sensor's
   square window, per look);
-* ``kill``: a robot SIGKILLed after three visits: wall seconds from the kill to the leader's
-  ``robot_lost``;
-* ``hang``: a robot SIGSTOPped (lease ``--lease-ms``): seconds from the stop to ``robot_lost``;
+* ``kill``: a robot SIGKILLed after three visits: wall seconds from the kill to the token's
+  drop reaching the leader's process (``robot_lost``'s ``detected``, stamped on Zenoh's
+  thread), and to the ``robot_lost`` event going out (after the re-plan);
+* ``hang``: a robot SIGSTOPped (lease ``--lease-ms``): the same from the stop;
 * ``leader``: the leader SIGKILLed: seconds from the kill to the new leader's first plan (its
   assignments go out with it).
 
@@ -119,8 +120,13 @@ def main() -> None:
             e = _first(
                 events, lambda e, r=robot: e["event"] == "robot_lost" and e.get("robot") == r
             )
-            what = f"{kind} of {robot} -> robot_lost"
-        took = None if e is None else e["wall"] - act.at
+            what = f"{kind} of {robot} -> token drop at the leader"
+            if e is not None:
+                print(
+                    f"{kind} of {robot} -> robot_lost out (after the re-plan): "
+                    f"{round(e['wall'] - act.at, 3)} s"
+                )
+        took = None if e is None else e.get("detected", e["wall"]) - act.at
         print(
             f"{what}: {took if took is None else round(took, 3)} s (lease {args.lease_ms} ms); "
             f"completed {s['completed']}, {len(s['goals_reached'])} goals, "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -12,11 +13,13 @@ from grammps.sim.result import RunResult
 from grammps.sim.scenario import resolve_scenario
 
 #: mission seconds per wall second in the tests
-SCALE = 6.0
+SCALE = 10.0
 
 
+@functools.cache
 def in_process(name: str) -> RunResult:
-    """The in-process run of a shipped scenario, as `grammps run --fast` runs it."""
+    """The in-process run of a shipped scenario, as `grammps run --fast` runs it (once per
+    test process: it is deterministic)."""
     return Simulation(load_scenario(name, fast=True), record_frames=False).run()
 
 

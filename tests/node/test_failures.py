@@ -19,7 +19,7 @@ LEASE_MS = 1000
 class _Once:
     """Signal one node once the mission state holds ``after`` visits (then more, maybe)."""
 
-    def __init__(self, robot: str, sig: int, after: int = 2, resume: float | None = None):
+    def __init__(self, robot: str, sig: int, after: int = 4, resume: float | None = None):
         self.robot, self.sig, self.after, self.resume = robot, sig, after, resume
         self.at: float | None = None
         self.resumed = False
@@ -80,7 +80,7 @@ def test_the_leader_killed_hands_over_to_the_next_robot() -> None:
 
 
 def test_a_hung_robot_is_failed_within_the_lease_and_rejoins_after_it_resumes() -> None:
-    hang = _Once("R2", signal.SIGSTOP, resume=2.5 * LEASE_MS / 1000)
+    hang = _Once("R2", signal.SIGSTOP, after=2, resume=2.5 * LEASE_MS / 1000)
     result, codes, t = team("two-cars", on_tick=hang, lease_ms=LEASE_MS)
     assert hang.at is not None and hang.resumed
     s = result.summary.to_dict()

@@ -11,6 +11,7 @@ from typing import Any
 import msgpack
 import zenoh
 from _team import SCALE, goals, in_process, team
+from test_team import check_same_goals
 
 from grammps.cli.node_cmd import load_scenario
 from grammps.intercom.messages import Assignment, GoalArrival, MapUpdate, MissionState, Pose
@@ -89,6 +90,7 @@ def test_garbage_changes_nothing_and_stops_no_node() -> None:
         if attack.session is not None:
             attack.session.close()  # type: ignore[no-untyped-call]
     assert attack.sent > 200
+    check_same_goals("two-cars", result, codes, t)  # also the regular two-cars full-topology run
     s = result.summary.to_dict()
     assert s["completed"] is True, {r: t.log(r)[-2000:] for r in codes}
     assert goals(result) == goals(in_process("two-cars"))

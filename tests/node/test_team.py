@@ -6,15 +6,24 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 from _team import goals, in_process, team
 
+from grammps.node.launch import Team
+from grammps.sim.result import RunResult
 from grammps.sim.scenario import shipped_scenarios
 
 
-def _check_same_goals(name: str, topology: str) -> None:
-    result, codes, t = team(name, topology=topology)
+def _check_same_goals(name: str, topology: str, **kw: Any) -> RunResult:
+    result, codes, t = team(name, topology=topology, **kw)
+    check_same_goals(name, result, codes, t)
+    return result
+
+
+def check_same_goals(name: str, result: RunResult, codes: dict[str, int | None], t: Team) -> None:
+    """``result`` reaches the goals of the in-process run of ``name``, each once."""
     want = in_process(name)
     logs = {r: t.log(r)[-2000:] for r in codes}
     assert result.summary.completed is want.summary.completed, logs
@@ -33,8 +42,7 @@ def _check_same_goals(name: str, topology: str) -> None:
         assert "pose" in node["latency_ms"]
 
 
-def test_two_cars_full_topology_reaches_the_in_process_goals() -> None:
-    _check_same_goals("two-cars", "full")
+# two-cars in the full topology: tests/node/test_hostile.py (the same run, under attack)
 
 
 def test_takeover_ring_topology_reaches_the_in_process_goals() -> None:
