@@ -37,15 +37,18 @@ class _Signal:
     def __init__(self, robot: str | None, sig: int, after: int) -> None:
         self.robot, self.sig, self.after = robot, sig, after
         self.at: float | None = None
+        self.resumed = False
 
     def __call__(self, team: Team, rec: Recorder) -> None:
-        if self.robot is None or self.at is not None:
+        if self.robot is None:
             return
-        if rec.state is not None and len(rec.state.visits) >= self.after:
-            self.at = time.time()
-            team.signal(self.robot, self.sig)
-            if self.sig == signal.SIGSTOP:
-                pass  # Team.stop() sends SIGCONT before ending it
+        if self.at is None:
+            if rec.state is not None and len(rec.state.visits) >= self.after:
+                self.at = time.time()
+                team.signal(self.robot, self.sig)
+        elif self.sig == signal.SIGSTOP and rec.over() and not self.resumed:
+            self.resumed = True  # the mission ended: let the stopped node end too
+            team.signal(self.robot, signal.SIGCONT)
 
 
 def _run(scale: float, lease_ms: int, act: _Signal) -> tuple[dict[str, Any], list[dict[str, Any]]]:
