@@ -19,7 +19,7 @@ from grammps.planner.planner import MissionPlanner, PlannerParams
 from grammps.planner.result import EventKind, Plan
 from mission_gen import METRICS, ROBOTS, costs_for, small_missions, visits, work
 
-FAST = PlannerParams(time_limit=0.5, seed=0)
+FAST = PlannerParams(time_limit=0.2, seed=0)
 
 
 def _world(n: int, seed: int) -> EuclideanCosts:

@@ -19,9 +19,12 @@ from grammps.planner.prune import dead_slots, feasible, prune
 from grammps.planner.result import EventKind, Plan, Unreachable
 
 PUBLIC = {
+    "adopt",
+    "adopted_plan",
     "assignments",
     "costs",
     "done",
+    "evaluate",
     "failed",
     "finished",
     "goal_reached",

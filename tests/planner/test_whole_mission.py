@@ -131,7 +131,13 @@ def test_a_rally_between_two_mtsps_beats_the_part_by_part_plan() -> None:
     for metric in (Metric(), Metric.parse("sum")):
         whole, _ = plan(text, costs, metric, phases)
         parts, _ = plan(text, costs, metric, phases, mission_search="parts", stopping=None)
-        assert whole < parts - 1e-9
+        if metric.beta == 0:
+            # min-max: the part-by-part plan models the rally's release too (robots that
+            # reach K early drive ahead into B): the whole search starts from it and is never
+            # worse (on this instance both end at 261.998; before, 265.97 against 302.56)
+            assert whole <= parts + 1e-9
+        else:
+            assert whole < parts - 1e-9
 
 
 def test_a_choice_after_a_tour_is_switched_by_the_whole_search() -> None:

@@ -6,10 +6,10 @@ changes shape as goals are reached and robots fail):
 * one slot: the best of its robots (a lookup per robot);
 * one robot, or several without precedences: the TSP / MTSP solvers (exact dynamic
   programming below their calibrated switch size, heuristics above it), warm-started from the
-  previous solution when replanning;
-* several robots with precedences between their visits, or a release time that makes a robot
-  wait (only inside a sequence): exact branch and bound
-  (:func:`grammps.planner.flat.solve_exact`) within the time limit;
+  previous solution when replanning; a release time that makes a robot wait (inside a
+  sequence) floors its first leg;
+* several robots with precedences between their visits, or a few slots without tails: exact
+  branch and bound (:func:`grammps.planner.flat.solve_exact`) within the time limit;
 * choice groups (``gtsp`` / ``gmtsp``): :func:`grammps.planner.gtsp.solve_choices`, which
   uses this dispatch for each plain problem it meets.
 """
@@ -118,10 +118,13 @@ def solve(
     on what follows it: the cost from each slot, when a robot's route ends there, into the
     robot's next visit (and for a robot without a visit here, from its entry to that visit),
     as the TSP / MTSP solvers define them; the optimality reported is then that of the
-    conditioned problem. The branch-and-bound shapes (several robots with precedences, a
-    binding release) ignore them. ``stop``: the heuristics' stopping rule (they then run
-    without an iteration patience, until the rule or ``time_limit`` stops them, warm-started
-    or not); ``None``: their automatic patience, or :data:`WARM_PATIENCE` from a warm start.
+    conditioned problem. The branch-and-bound shapes (several robots with precedences, up to
+    ``EXACT_BNB_SLOTS`` slots without tails) ignore them. A release later than a robot's clock
+    (no visit completes before it) is a floor on its first leg's time for the TSP / MTSP
+    solvers: exact for min-max and sum, a heuristic for a weighted metric. ``stop``: the
+    heuristics' stopping rule (they then run without an iteration patience, until the rule or
+    ``time_limit`` stops them, warm-started or not); ``None``: their automatic patience, or
+    :data:`WARM_PATIENCE` from a warm start.
     """
     if groups:
 
@@ -148,14 +151,24 @@ def solve(
     if n == 1:
         return _single(p, metric, tails)
     robots = sorted({r for rs in p.slot_robots for r in rs})
-    # A release later than a robot's clock makes its first visit wait: only the exact search
-    # models that; the TSP/MTSP solvers see it as a heuristic (not proved optimal).
+    # A release later than a robot's clock makes its first visit wait (the phase after a
+    # rally: robots that arrive early drive ahead and wait at their first goal).
     release_binds = any(p.release > p.entry_clock[r] for r in robots)
     deadline = time.perf_counter() + time_limit
     small = n <= EXACT_BNB_SLOTS and tails is None
-    if small or release_binds or (p.prec and len(robots) > 1):
+    if small or (p.prec and len(robots) > 1):
         return _branch_and_bound(p, metric, time_limit, warm_start)
     S, D = _matrices(p)
+    exact_release = True
+    if release_binds and metric.alpha > 0:
+        # The TSP/MTSP solvers know no release, but for the makespan waiting at the first goal
+        # is a first leg of at least ``release - clock``: with that floor on the start costs
+        # their makespan is the timeline's (exact for min-max; the sum counts no waits, so a
+        # weighted metric sees the wait as travel: a heuristic there).
+        clock = np.asarray(p.entry_clock, dtype=np.float64)
+        floor = np.maximum(p.release - clock, 0.0) * p.speed
+        S = np.maximum(S, floor[:, None])
+        exact_release = metric.beta == 0
     # A search with a stopping rule runs until the rule (or its time) says so. Without one, a
     # warm start is already a local optimum of nearly the same problem: a short search around
     # it (little patience) recovers what the change moved.
@@ -192,7 +205,7 @@ def solve(
     # not a proof): the exact search decides then, within the time left.
     # (An unreachable tail only says where a route should not end: the routes still stand.)
     if (sol.feasible or tails is not None) and evaluate(p, routes, metric) is not None:
-        return routes, sol.optimal and sol.feasible and not release_binds
+        return routes, sol.optimal and sol.feasible and exact_release
     if sol.optimal and not sol.feasible and tails is None:
         return None  # the exact search proved there is no feasible route
     left = max(1e-3, deadline - time.perf_counter())

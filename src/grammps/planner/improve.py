@@ -508,7 +508,8 @@ class _Whole:
         refs = c.refs
         robots_of = dict(zip(refs, c.robots, strict=True))
         prec = [(refs[a], refs[b]) for a, b in c.before]
-        p, _ = host.memo.problem(refs, prec, robots_of, entry, isolate=True)
+        release = self._release(mine, comp)
+        p, _ = host.memo.problem(refs, prec, robots_of, entry, release=release, isolate=True)
         tails = None
         if nxt:
             goals = [host.progress.goal(ref) for ref in refs]
@@ -528,6 +529,26 @@ class _Whole:
             seg = [self.index[ref] for ref in sol.routes.get(self.robots[r], [])]
             out[r] = routes[r][:a] + seg + routes[r][b:]
         return out
+
+    def _release(self, mine: dict[int, int], comp: np.ndarray) -> float:
+        """The earliest time every visit in ``mine`` may complete by what precedes it outside
+        (a ``->`` step before, an edge), on the current timeline ``comp``: the least over the
+        visits of their latest outside predecessor (a barrier completes with its last)."""
+        V = len(self.refs)
+        memo: dict[int, float] = {}
+
+        def done(y: int) -> float:
+            if y < V:
+                c = float(comp[y])
+                return 0.0 if math.isnan(c) else c
+            if y not in memo:
+                memo[y] = max((done(q) for q in self.preds[y]), default=0.0)
+            return memo[y]
+
+        out = math.inf
+        for x in mine:
+            out = min(out, max((done(y) for y in self.preds[x] if y not in mine), default=0.0))
+        return 0.0 if math.isinf(out) else out
 
     def _alternatives(self) -> Iterator[tuple[list[int], list[int]]]:
         """Other choices to try: ``(visits off, visits on)``, in random order."""

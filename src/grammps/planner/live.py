@@ -34,6 +34,7 @@ __all__ = [
     "refs",
     "robots",
     "robots_of",
+    "timeline_preds",
     "weight",
 ]
 
@@ -201,3 +202,32 @@ def complete(x: LNode, chosen: set[SlotRef]) -> bool:
         used = [p for p in x.parts if any(ref in chosen for ref in refs(p))]
         return len(used) == 1 and complete(used[0], chosen)
     return all(complete(p, chosen) for p in x.parts)
+
+
+def timeline_preds(
+    n: LNode, index: dict[SlotRef, int], preds: dict[int, list[int]], next_id: list[int]
+) -> list[int]:
+    """Add the precedences of ``n`` among the visits in ``index`` to ``preds`` (barrier
+    nodes numbered from ``next_id``); return the visits of ``n``."""
+    if isinstance(n, LComp):
+        rs = n.refs
+        for a, b in n.before:
+            if rs[a] in index and rs[b] in index:
+                preds.setdefault(index[rs[b]], []).append(index[rs[a]])
+        return [index[r] for r in rs if r in index]
+    out: list[int] = []
+    barrier = -1
+    for p in n.parts:
+        mine = timeline_preds(p, index, preds, next_id)
+        if n.op == "then" and mine:
+            if barrier >= 0:
+                for v in mine:
+                    preds.setdefault(v, []).append(barrier)
+            barrier = next_id[0]
+            next_id[0] += 1
+            preds[barrier] = list(mine)
+        out.extend(mine)
+    for before, after in n.edges:
+        if before in index and after in index:
+            preds.setdefault(index[after], []).append(index[before])
+    return out

@@ -1,9 +1,8 @@
 """The central mission planner: optimal plans over the plannable form, and replanning.
 
-The planner holds the compiled mission (:class:`~grammps.mission.plannable.Plannable`) for the
-whole life of a mission. Progress is recorded *on* that structure, never by recompiling: reached
-slots are marked done (and the ``|`` branches they are in are committed), failed robots are
-struck from the slots' robot sets, unreachable slots are set aside while they stay unreachable.
+The planner holds the compiled mission (:class:`~grammps.mission.plannable.Plannable`) for its
+whole life; progress is recorded *on* it (reached slots, committed ``|`` branches, failed
+robots), unreachable slots are set aside while they stay unreachable.
 Each :meth:`MissionPlanner.plan` traverses the live part of the structure:
 
 * a component is solved by its component solver (direct for go / choices / routes, exact
@@ -27,19 +26,17 @@ when the calibration predicts they fit, the branch and bound stops at its deadli
 ``|`` whose time is up keeps the best branch so far (the plan is then not optimal). Compiling
 or loading the kernels before the first plan of a process is not plan time.
 
-Component solutions are cached by the costs they were computed from, so a replan after a
-change re-optimizes only the components whose costs changed, warm-started from their last
-solution. Every plan's cost is computed by the spec's timeline from its routes
-(:func:`grammps.planner.flat.timeline`), whatever found it; ``optimal`` is true only when every
-part of the search was exact or met a lower bound.
+Component solutions are cached by their costs: a replan re-optimizes only the components whose
+costs changed, warm-started. Every plan's cost is the spec's timeline of its routes, whatever
+found it (:meth:`MissionPlanner.evaluate` prices any routes the same way); ``optimal`` is true
+only when every part of the search was exact or met a lower bound.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from grammps.mission.ast import Mission
 from grammps.mission.compile import compile_mission
@@ -226,61 +223,42 @@ class MissionPlanner:
 
     @property
     def adopted_plan(self) -> Plan | None:
-        """The plan the robots drive: the newest plan, unless :meth:`adopt` chose another since."""
+        """The plan the robots drive: the newest, unless :meth:`adopt` chose another since."""
         return self._adopted
 
     def adopt(self, plan: Plan) -> None:
         """The robots now drive ``plan`` (e.g. an earlier plan kept instead of the newest).
 
-        :meth:`goal_reached` and :meth:`robot_failed` then match visits against ``plan``'s
-        routes, and :meth:`assignments` reads them, until the next :meth:`plan` (which adopts
-        its own result) or another call. A plan built outside the planner (no ``slots``) is
-        matched to the mission's pending visits goal by goal, as :meth:`evaluate` does.
-        The next plan still warm-starts from the planner's own last solutions.
-
-        Raises
-        ------
-        ValueError
-            When ``plan`` routes a robot not in the team.
+        :meth:`goal_reached`, :meth:`robot_failed` and :meth:`assignments` follow ``plan``
+        until the next :meth:`plan` (which adopts its own result) or another call; a plan
+        built outside the planner (no ``slots``) is matched to the pending visits goal by
+        goal, as :meth:`evaluate` does. Raises ``ValueError`` when ``plan`` routes a robot
+        not in the team. The next plan still warm-starts from the planner's own solutions.
         """
         unknown = [r for r, rt in plan.routes.items() if rt and r not in self.robots]
         if unknown:
             raise ValueError(f"the plan routes robots not in the team: {unknown}")
-        if any(plan.routes.get(r) and not plan.slots.get(r) for r in plan.routes):
-            hints = [p.slots for p in (self._adopted, self._last) if p is not None]
-            slots = self._progress.match(plan.routes, hints)
-            if slots is not None:
-                plan = dataclasses.replace(plan, slots=slots)
+        if any(rt and not plan.slots.get(r) for r, rt in plan.routes.items()):
+            slots = self._progress.match(plan.routes, [p.slots for p in (self._last,) if p])
+            plan = plan if slots is None else replace(plan, slots=slots)
         self._adopted = plan
 
     def evaluate(self, routes: Mapping[str, Sequence[str]]) -> float | None:
         """The cost of driving goal ``routes`` (robot -> goals in order) for what is left.
 
         Every robot starts now (t = 0) from its current position, by the current costs (call
-        :meth:`update_costs` first when they changed), and drives its goals in order; a visit
-        completes at ``max(arrival, latest completion of what must precede it)`` — the timeline
-        that prices every plan, so for a plan's own routes this equals its ``cost``. Each goal
-        is matched to a pending visit of that goal open to the robot: the adopted or newest
-        plan's visit when the route is that plan's, else the first such visit in the mission's
-        order. Visits already done are not part of the routes.
-
-        Returns
-        -------
-        float | None
-            The cost; None when the routes are not exactly one complete choice of what is left
-            (a goal missing, repeated, done already, or not open to its robot; a failed
-            robot), a leg is unreachable, or robots would wait on each other in a circle.
+        :meth:`update_costs` first when they changed), under the timeline that prices every
+        plan: for a plan's own routes this is its ``cost``. Each goal is matched to a pending
+        visit of that goal open to the robot (the adopted or newest plan's visit when the
+        route is that plan's, else the first in the mission's order). None when the routes
+        are not exactly one complete choice of what is left (a goal missing, repeated, done,
+        not open to its robot; a failed robot), a leg is unreachable, or robots would wait on
+        each other in a circle.
         """
-        unknown = [r for r, rt in routes.items() if rt and r not in self.robots]
-        if unknown or any(routes.get(r) for r in self.failed):
-            return None
         hints = [p.slots for p in (self._adopted, self._last) if p is not None]
-        slots = self._progress.match(routes, hints)
-        if slots is None:
-            return None
-        live = self._progress.live()
-        if live is None:
-            return 0.0
+        slots, live = self._progress.match(routes, hints), self._progress.live()
+        if slots is None or live is None:
+            return None if slots is None else 0.0
         ev = self._search.evaluate(live, slots)
         return None if ev is None else ev.cost
 
@@ -305,9 +283,8 @@ class MissionPlanner:
         """``robot`` stands on ``goal``: mark the visit done (if it may complete now).
 
         The visit is the first slot with that goal of the robot's route in the plan the robots
-        drive (:meth:`adopt`; by default the newest plan), else any pending slot of that goal
-        open to the robot. Returns the events (``goal_reached``, or
-        ``waiting`` when the visit must wait for others to complete first).
+        drive (:meth:`adopt`; by default the newest), else any pending slot of that goal open
+        to the robot. Returns the events (``goal_reached``, or ``waiting`` when it must wait).
         """
         if self._adopted is None:
             self.plan()
@@ -333,13 +310,10 @@ class MissionPlanner:
         """``robot`` is out: its unfinished visits go to the others (the next plan says how)."""
         if robot in self.failed:
             return []
-        taken: list[str] = []
-        if self._adopted is not None:
-            slots = self._adopted.slots.get(robot)
-            if slots:  # the visits of its route not done yet
-                taken = [self._progress.goal(s) for s in slots if s not in self.done]
-            else:
-                taken = list(self._adopted.routes.get(robot, []))
+        a = self._adopted
+        slots = a.slots.get(robot) if a is not None else None
+        taken = list(a.routes.get(robot, [])) if a is not None and not slots else []
+        taken = [self._progress.goal(s) for s in slots if s not in self.done] if slots else taken
         self.failed.add(robot)
         self._cache.clear()
         return [events.robot_failed(robot, time_, taken)]

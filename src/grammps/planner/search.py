@@ -53,6 +53,7 @@ from grammps.planner.live import (
     refs,
     robots,
     robots_of,
+    timeline_preds,
     weight,
 )
 from grammps.planner.memo import ComponentCache, CostMemo, Entry
@@ -108,6 +109,7 @@ class Search:
         self.calibration: Calibration | None = None
         self._warm = False
         self._warm_whole = False
+        self._quick = False  # within quick_sequential
 
     def plan(self) -> Plan:
         """Plan the rest of the mission from the robots' current positions.
@@ -243,36 +245,8 @@ class Search:
             legs.append(out)
             clocks.append(clock)
         preds: dict[int, list[int]] = {}
-        self.timeline_preds(n, index, preds, [len(index)])
+        timeline_preds(n, index, preds, [len(index)])
         return timeline(legs, preds, clocks, release, self.metric)
-
-    def timeline_preds(
-        self, n: LNode, index: dict[SlotRef, int], preds: dict[int, list[int]], next_id: list[int]
-    ) -> list[int]:
-        """Add the precedences of ``n`` among the visits in ``index`` to ``preds`` (barrier
-        nodes numbered from ``next_id``); return the visits of ``n``."""
-        if isinstance(n, LComp):
-            refs = n.refs
-            for a, b in n.before:
-                if refs[a] in index and refs[b] in index:
-                    preds.setdefault(index[refs[b]], []).append(index[refs[a]])
-            return [index[r] for r in refs if r in index]
-        out: list[int] = []
-        barrier = -1
-        for p in n.parts:
-            mine = self.timeline_preds(p, index, preds, next_id)
-            if n.op == "then" and mine:
-                if barrier >= 0:
-                    for v in mine:
-                        preds.setdefault(v, []).append(barrier)
-                barrier = next_id[0]
-                next_id[0] += 1
-                preds[barrier] = list(mine)
-            out.extend(mine)
-        for before, after in n.edges:
-            if before in index and after in index:
-                preds.setdefault(index[after], []).append(index[before])
-        return out
 
     def cheapest(
         self,
@@ -376,8 +350,17 @@ class Search:
         whole = self.params.mission_search == "whole"
         exact_before = self.exact
         with self.reserve(self.params.improve_share if whole else 0.0):
+            # a second start, quick: the pieces not conditioned on what follows. Conditioning
+            # a phase on the way into a rally ignores that no rally visit completes before the
+            # whole phase has, so robots that finish it early cannot leave early for the next
+            # phase; a phase solved on its own makespan can be the better start
+            plain = self.quick_sequential(n) if whole else None
             heur = self.sequential(n, None, 0.0, {} if whole else None)
         self.exact = False
+        if plain is not None and heur is not None:
+            a, b = self.evaluate(n, plain.routes), self.evaluate(n, heur.routes)
+            if a is not None and (b is None or a.cost < b.cost):
+                heur = plain
         if whole and heur is not None:
             better, proved = improve.improve(self, n, heur.routes)
             heur = PartSolution(better, proved)
@@ -450,7 +433,7 @@ class Search:
         """
         entry = dict(entry or {})
         if isinstance(n, LComp):
-            return self.solve_component(n, entry, follow)
+            return self.solve_component(n, entry, follow, release)
         if n.op == "or":
             return self.cheapest(
                 n.parts, lambda p: self.sequential(p, entry, release, follow), entry, release
@@ -490,6 +473,15 @@ class Search:
                     entry[r] = (g, ev.exit_clock[ri])
         return PartSolution(routes, False)
 
+    def quick_sequential(self, n: LNode) -> PartSolution | None:
+        """:meth:`sequential` without conditioning, each component solved by its solver's
+        iteration patience (no stopping rule, no cache: a cheap alternative start)."""
+        self._quick = True
+        try:
+            return self.sequential(n, None, 0.0, None)
+        finally:
+            self._quick = False
+
     def follows(
         self, parts: Sequence[LNode], outer: dict[str, list[str]] | None
     ) -> list[dict[str, list[str]] | None]:
@@ -515,23 +507,33 @@ class Search:
         c: LComp,
         entry: Entry | None,
         follow: dict[str, list[str]] | None = None,
+        release: float = 0.0,
     ) -> PartSolution | None:
+        """Solve component ``c`` from ``entry`` (no visit completing before ``release``),
+        conditioned on ``follow``; cached by its costs."""
         slot_robots = dict(zip(c.refs, c.robots, strict=True))
         refs = c.refs
         prec = [(refs[a], refs[b]) for a, b in c.before]
         if c.one_of:
             singles = [LComp(c.comp, [ref[1]], [slot_robots[ref]], []) for ref in refs]
-            return self.cheapest(singles, lambda q: self.solve_component(q, entry, follow), entry)
-        p, _ = self.memo.problem(refs, prec, slot_robots, entry, isolate=follow is not None)
+            return self.cheapest(
+                singles, lambda q: self.solve_component(q, entry, follow, release), entry, release
+            )
+        p, _ = self.memo.problem(
+            refs, prec, slot_robots, entry, release=release, isolate=follow is not None
+        )
         tails = self.memo.tails(c, entry or {}, follow) if follow else None
         fingerprint = p.start_cost.tobytes() + p.goal_cost.tobytes() + p.speed.tobytes()
-        fingerprint += np.asarray(p.entry_clock).tobytes()
+        fingerprint += np.asarray([*p.entry_clock, p.release]).tobytes()
         if tails is not None:
             fingerprint += tails[0].tobytes() + tails[1].tobytes()
         # one cache entry per component: after a goal is reached or a robot fails, the old
         # solution (restricted to the slots left) warm-starts the new search
         key = ("comp", c.comp.id, c.one_of)
         fingerprint += repr((refs, c.robots, c.groups)).encode()
+        if self._quick:  # an alternative start: by the solvers' patience, not cached
+            remaining = max(1e-6, self.deadline - time.perf_counter())
+            return self.run_component(c, p, remaining, None, tails, None)
         cached = self.cache.get(key)
         if cached is not None and cached[0] == fingerprint:
             if not cached[1].optimal:
