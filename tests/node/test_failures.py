@@ -66,12 +66,16 @@ def test_the_leader_killed_hands_over_to_the_next_robot() -> None:
     s = result.summary.to_dict()
     assert s["completed"] is True, {r: t.log(r)[-2000:] for r in codes}
     assert goals(result) == goals(in_process("two-cars"))
-    assert [(c["from"], c["to"]) for c in s["leader_changes"]] == [("R1", "R2")]
+    changes = [(c["from"], c["to"]) for c in s["leader_changes"]]
     _no_double_visits(result)
-    # back on the network it follows R2 (taken back in, or still failed if it came back late)
+    # back on the network it is taken back in and, first in order, leads again (from R2's
+    # latest state); or, back too late, it stays failed
     assert s["failed_robots"] in ([], ["R1"])
-    if not s["failed_robots"]:
+    if s["failed_robots"]:
+        assert changes == [("R1", "R2")]
+    else:
         assert any(e["event"] == "robot_rejoined" and e["robot"] == "R1" for e in result.events)
+        assert changes in ([("R1", "R2")], [("R1", "R2"), ("R2", "R1")])
     # the visits credited before the kill are all kept
     assert s["distributed"]["term"] == 2
     lead = [e for e in result.events if e["event"] == "leader" and e["robot"] == "R2"]
@@ -101,15 +105,19 @@ def test_a_hung_robot_is_failed_within_the_lease_and_rejoins_after_it_resumes() 
 
 
 @pytest.mark.slow
-def test_a_hung_leader_resumes_as_a_failed_follower() -> None:
+def test_a_hung_leader_is_replaced_and_taken_back_in_after_it_resumes() -> None:
     hang = _Once("R1", signal.SIGSTOP, resume=2.5 * LEASE_MS / 1000)
     result, codes, t = team("two-cars", on_tick=hang, lease_ms=LEASE_MS)
     s = result.summary.to_dict()
     assert s["completed"] is True, {r: t.log(r)[-2000:] for r in codes}
     assert goals(result) == goals(in_process("two-cars"))
-    assert [(c["from"], c["to"]) for c in s["leader_changes"]] == [("R1", "R2")]
+    changes = [(c["from"], c["to"]) for c in s["leader_changes"]]
     _no_double_visits(result)
-    # back on the network it follows R2 (taken back in, or still failed if it came back late)
+    # back on the network it is taken back in and, first in order, leads again (from R2's
+    # latest state); or, back too late, it stays failed
     assert s["failed_robots"] in ([], ["R1"])
-    if not s["failed_robots"]:
+    if s["failed_robots"]:
+        assert changes == [("R1", "R2")]
+    else:
         assert any(e["event"] == "robot_rejoined" and e["robot"] == "R1" for e in result.events)
+        assert changes in ([("R1", "R2")], [("R1", "R2"), ("R2", "R1")])
