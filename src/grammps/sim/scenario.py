@@ -140,6 +140,8 @@ _ROBOT_FINE_BYTES = 2
 _ROBOT_COARSE_BYTES = 17
 
 Angle = Annotated[float, bounded(-1e6, 1e6, unit="degrees")]
+#: the largest declared ``compute`` capacity of a robot
+MAX_COMPUTE = 1e6
 Time = Annotated[float, bounded(0.0, MAX_EVENT_TIME, unit="s")]
 Period = Annotated[float, bounded(0.0, MAX_SIM_TIME, lo_open=True, unit="s")]
 Gap = Annotated[float, bounded(0.0, MAX_LENGTH, unit="m")]
@@ -392,6 +394,8 @@ class SimRobotSpec(RobotSpec):
     min_turn_radius: Length | None = None
     sensor: SensorSpec = Field(default_factory=lambda: SensorSpec.model_validate({}))
     priority: Annotated[int, WHOLE, Field(ge=-(10**9), le=10**9)] | None = None
+    #: path-planning capacity: goals' path planners are placed on robots in proportion to it
+    compute: Annotated[float, bounded(0.0, MAX_COMPUTE, lo_open=True)] = 1.0
 
     @property
     def body(self) -> tuple[float, float]:
