@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 import random
+from pathlib import Path
 
+import pytest
+import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from grammps.node.placement import hosted, ideal_shares, place
+from grammps.intercom.messages import MissionState
+from grammps.node.mission import MissionContext
+from grammps.node.placement import failure_order, hosted, ideal_shares, place
+from grammps.sim.scenario import SimScenario
 
 COMPUTE = st.one_of(
     st.integers(1, 8).map(float),
@@ -104,3 +110,37 @@ def test_the_failed_robots_goals_go_by_compute_among_survivors() -> None:
 def test_every_robot_failed_places_nothing() -> None:
     assert place(["G1"], {"R1": 1.0}, ["R1"]) == {}
     assert place([], {"R1": 1.0}) == {}
+
+
+def test_every_node_places_from_the_mission_state_in_failure_order(tmp_path: Path) -> None:
+    data = {
+        "name": "t",
+        "world": {"size": [60, 20]},
+        "robots": [
+            {"name": "R1", "position": [2, 2]},
+            {"name": "R2", "position": [12, 2], "compute": 2},
+            {"name": "R3", "position": [22, 2], "compute": 0.5},
+        ],
+        "goals": [{"name": f"G{i}", "position": [5 + 4 * i, 15]} for i in range(12)],
+        "mission": "(R1 | R2 | R3)(" + " & ".join(f"G{i}" for i in range(12)) + ")",
+    }
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(data), encoding="utf-8")
+    ctx = MissionContext.of(SimScenario.load(p))
+    goals = [f"G{i}" for i in range(12)]
+    assert ctx.compute == {"R1": 1.0, "R2": 2.0, "R3": 0.5}
+    assert ctx.placement(None) == place(goals, ctx.compute)
+    # the state lists the failed in robot order; R3 failed first
+    st = MissionState("R1", 9.0, leader="R1", failed=["R2", "R3"], failed_times=[8.0, 3.0])
+    assert ctx.placement(st) == place(goals, ctx.compute, ["R3", "R2"])
+    assert set(ctx.placement(st).values()) == {"R1"}
+    st1 = MissionState("R1", 4.0, leader="R1", failed=["R3"], failed_times=[3.0])
+    before, after = ctx.placement(None), ctx.placement(st1)
+    assert all(after[g] == before[g] for g in goals if before[g] != "R3")
+
+
+def test_failure_order_is_by_time_then_listed_order() -> None:
+    assert failure_order(["R1", "R2"], [5.0, 5.0]) == ["R1", "R2"]
+    assert failure_order(["R1", "R2"], [6.0, 5.0]) == ["R2", "R1"]
+    with pytest.raises(ValueError, match="failure times"):
+        failure_order(["R1"], [])

@@ -24,6 +24,7 @@ from grammps.intercom.transport import Transport
 from grammps.mission.ast import Mission
 from grammps.mission.metric import Metric
 from grammps.mission.parser import parse_mission
+from grammps.node.placement import failure_order, place
 from grammps.planner import PlannerParams
 from grammps.sim.base import BaseStation
 from grammps.sim.loop import goal_positions, robot_speeds, start_positions
@@ -135,6 +136,19 @@ class MissionContext:
         """Goal name -> how close counts as there."""
         p = self.params
         return {g.name: g.tolerance or p.goal_tolerance for g in self.scenario.goals}
+
+    @property
+    def compute(self) -> dict[str, float]:
+        """Robot -> its declared ``compute``, in the robot order."""
+        specs = self.specs
+        return {r: specs[r].compute for r in self.order}
+
+    def placement(self, state: MissionState | None) -> dict[str, str]:
+        """Goal -> the robot hosting its path planner under ``state`` (None: nobody failed), as
+        every node computes it (:func:`~grammps.node.placement.place`; the failures in the
+        order they happened, :func:`~grammps.node.placement.failure_order`)."""
+        failed = [] if state is None else failure_order(state.failed, state.failed_times)
+        return place(self.scenario.goal_names, self.compute, failed)
 
     @property
     def metric(self) -> Metric:

@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from fractions import Fraction
 
-__all__ = ["hosted", "ideal_shares", "place"]
+__all__ = ["failure_order", "hosted", "ideal_shares", "place"]
 
 
 def _deal(
@@ -91,6 +91,19 @@ def place(
             return {}
         _deal(moving, held, up, caps, n, out)
     return out
+
+
+def failure_order(failed: Sequence[str], failed_times: Sequence[float]) -> list[str]:
+    """The failed robots in the order they failed, from a mission state's ``failed`` (listed in
+    the robot order) and ``failed_times``: by time, ties in the listed order.
+
+    >>> failure_order(["R1", "R2", "R3"], [30.0, 12.5, 30.0])
+    ['R2', 'R1', 'R3']
+    """
+    if len(failed) != len(failed_times):
+        raise ValueError(f"{len(failed)} failed robots but {len(failed_times)} failure times")
+    ranked = sorted(range(len(failed)), key=lambda i: (float(failed_times[i]), i))
+    return list(dict.fromkeys(failed[i] for i in ranked))
 
 
 def hosted(placement: Mapping[str, str], robot: str) -> list[str]:
