@@ -24,6 +24,7 @@ from grammps.intercom.messages import (
     MissionState,
     NodeEvent,
     NodeReport,
+    PathCosts,
     Pose,
     RobotStatus,
     Votes,
@@ -110,6 +111,27 @@ def mission_states(draw: st.DrawFn) -> MissionState:
     )
 
 
+@st.composite
+def path_costs(draw: st.DrawFn) -> PathCosts:
+    """A path-cost table of consistent shape."""
+    robots = draw(st.lists(names, max_size=4))
+    goals = draw(st.lists(names, max_size=4))
+    hosted = draw(st.lists(names, max_size=3))
+    cost = st.one_of(st.none(), sizes)
+    return PathCosts(
+        draw(names),
+        draw(times),
+        version=draw(st.integers(0, 1000)),
+        robots=robots,
+        goals=goals,
+        hosted=hosted,
+        robot_costs=[
+            draw(st.lists(cost, min_size=len(robots), max_size=len(robots))) for _ in hosted
+        ],
+        goal_costs=[draw(st.lists(cost, min_size=len(goals), max_size=len(goals))) for _ in hosted],
+    )
+
+
 def _aside() -> dict[str, st.SearchStrategy[Any]]:
     """``aside`` when :class:`Assignment` has it (added while the wire format was written)."""
     if "aside" not in {f.name for f in dataclasses.fields(Assignment)}:
@@ -170,6 +192,7 @@ def _message_strategies() -> dict[str, st.SearchStrategy[Message]]:
             RobotStatus, names, times, robot=names, state=st.sampled_from(["ok", "failed"])
         ),
         "mission_state": mission_states(),
+        "path_costs": path_costs(),
         "node_event": st.builds(NodeEvent, names, times, event=names, data=plain_maps),
         "node_report": st.builds(
             NodeReport,

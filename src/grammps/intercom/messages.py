@@ -34,6 +34,7 @@ __all__ = [
     "MissionState",
     "NodeEvent",
     "NodeReport",
+    "PathCosts",
     "Pose",
     "RobotStatus",
     "Votes",
@@ -231,6 +232,33 @@ class MissionState(Message):
     end_time: float | None = None
     unreachable: list[str] = field(default_factory=list)
     replans: int = 0
+
+
+@dataclass(frozen=True)
+class PathCosts(Message):
+    """The costs of the path planners a node hosts (topic ``costs``), for the leader to plan on.
+
+    Row ``i`` is the goal ``hosted[i]``: ``robot_costs[i][j]`` is the cost from robot
+    ``robots[j]``'s position to it, ``goal_costs[i][j]`` from goal ``goals[j]`` to it (0 for
+    itself); ``None``: unreachable. Costs are path lengths on the sender's replica of the shared
+    map. ``version`` increases with every table the sender publishes. (Lists, not maps: a
+    mission may have more goals than a wire map may have entries.)
+    """
+
+    type_name: ClassVar[str] = "path_costs"
+    version: int = 0
+    robots: list[str] = field(default_factory=list)
+    goals: list[str] = field(default_factory=list)
+    hosted: list[str] = field(default_factory=list)
+    robot_costs: list[list[float | None]] = field(default_factory=list)
+    goal_costs: list[list[float | None]] = field(default_factory=list)
+
+    def table(self) -> dict[str, tuple[dict[str, float | None], dict[str, float | None]]]:
+        """Hosted goal -> (robot -> cost to it, goal -> cost to it)."""
+        return {
+            g: (dict(zip(self.robots, rc, strict=True)), dict(zip(self.goals, gc, strict=True)))
+            for g, rc, gc in zip(self.hosted, self.robot_costs, self.goal_costs, strict=True)
+        }
 
 
 @dataclass(frozen=True)

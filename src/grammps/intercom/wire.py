@@ -57,6 +57,7 @@ from grammps.intercom.messages import (
     MissionState,
     NodeEvent,
     NodeReport,
+    PathCosts,
     Pose,
     RobotStatus,
     Votes,
@@ -113,6 +114,8 @@ MAX_LIST: Final = 1 << 18
 MAX_COORD: Final = 1e9
 #: largest mission time and UNIX stamp (seconds)
 MAX_TIME: Final = 1e11
+#: largest path cost a table carries (world units; caution costs and long detours included)
+MAX_PATH_COST: Final = 1e18
 #: largest shared-map row or column
 MAX_CELL: Final = 2**31 - 1
 #: votes may exceed [-1, 1] by this much (rounding)
@@ -367,6 +370,8 @@ _COORD: Final = _float(-MAX_COORD, MAX_COORD)
 _SIZE: Final = _float(0.0, MAX_COORD)
 _POINT: Final = _vec(_COORD, 2)
 _TIME: Final = _float(0.0, MAX_TIME)
+#: a path's cost (a length in world units; ``None`` on the wire: unreachable)
+_PATH_COST: Final = _float(0.0, MAX_PATH_COST)
 _SEQ: Final = _int(1, MAX_SEQ)
 _RUN: Final = _int(0, MAX_SEQ)
 
@@ -449,6 +454,17 @@ _SCHEMAS: Final[dict[str, tuple[type[Message], _Schema]]] = {
             ("replans", _int(0, MAX_SEQ)),
         ),
     ),
+    PathCosts.type_name: (
+        PathCosts,
+        (
+            ("version", _int(0, MAX_SEQ)),
+            ("robots", _list(_name, 0, 65536)),
+            ("goals", _list(_name, 0, 65536)),
+            ("hosted", _list(_name, 0, 65536)),
+            ("robot_costs", _list(_list(_optional(_PATH_COST)))),
+            ("goal_costs", _list(_list(_optional(_PATH_COST)))),
+        ),
+    ),
     NodeEvent.type_name: (NodeEvent, (("event", _name), ("data", _plain_map))),
     NodeReport.type_name: (
         NodeReport,
@@ -480,10 +496,26 @@ _present(_SCHEMAS)
 #: what :func:`encode` does to a type's fields before checking them
 _PREPARE: Final[dict[str, Callable[[dict[str, Any]], None]]] = {Votes.type_name: _nan_vetoes}
 
+
+def _cost_rows(fields: dict[str, Any]) -> None:
+    """A path-cost table: one row per hosted goal, one cost per robot and per goal."""
+    for rows, cols in (("robot_costs", "robots"), ("goal_costs", "goals")):
+        if len(fields[rows]) != len(fields["hosted"]):
+            raise WireError(
+                "schema", f"{rows} has {len(fields[rows])} rows for {len(fields['hosted'])} goals"
+            )
+        for i, row in enumerate(fields[rows]):
+            if len(row) != len(fields[cols]):
+                raise WireError(
+                    "schema", f"{rows}[{i}] has {len(row)} costs for {len(fields[cols])} {cols}"
+                )
+
+
 #: checks across fields of one type
 _CROSS: Final[dict[str, Callable[[dict[str, Any]], None]]] = {
     MapUpdate.type_name: _same_length("cells", "obstacle"),
     MissionState.type_name: _same_length("failed", "failed_times"),
+    PathCosts.type_name: _cost_rows,
 }
 
 #: topic -> wire types allowed on it; ``votes`` stands for every ``votes/<robot>`` (where the
@@ -498,6 +530,7 @@ TOPIC_TYPES: Final[dict[str, frozenset[str]]] = {
     "state": frozenset({MissionState.type_name}),
     "events": frozenset({NodeEvent.type_name}),
     "report": frozenset({NodeReport.type_name}),
+    "costs": frozenset({PathCosts.type_name}),
 }
 
 

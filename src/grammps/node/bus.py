@@ -28,6 +28,7 @@ from grammps.intercom.messages import (
     Message,
     MissionState,
     NodeReport,
+    PathCosts,
     RobotStatus,
     Votes,
 )
@@ -75,6 +76,10 @@ def admissible(message: Message, robots: frozenset[str], goals: frozenset[str]) 
             return "a mission state naming lost robots that are not failed"
         if any(n not in robots for n in names) or any(g not in goals for g in named_goals):
             return "a mission state naming unknown robots or goals"
+    if isinstance(message, PathCosts):
+        named_goals = [*message.goals, *message.hosted]
+        if any(n not in robots for n in message.robots) or any(g not in goals for g in named_goals):
+            return "path costs naming unknown robots or goals"
     if isinstance(message, MapUpdate | ClearFootprint):
         return None
     return None

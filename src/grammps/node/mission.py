@@ -13,18 +13,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from grammps.errors import InputError
 from grammps.intercom.mapping import SharedMap
-from grammps.intercom.messages import ArcSet, MissionState, Pose
+from grammps.intercom.messages import ArcSet, MissionState, PathCosts, Pose
 from grammps.intercom.transport import Transport
 from grammps.mission.ast import Mission
 from grammps.mission.metric import Metric
 from grammps.mission.parser import parse_mission
+from grammps.node.hosting import HostedCosts
 from grammps.node.placement import failure_order, place
+from grammps.paths.grid import GridMap
+from grammps.paths.provider import CostProvider, GridCostProvider
 from grammps.planner import PlannerParams
 from grammps.sim.base import BaseStation
 from grammps.sim.loop import goal_positions, robot_speeds, start_positions
@@ -209,7 +212,11 @@ class Leader:
             ctx.metric,
             PlannerParams(time_limit=p.plan_time_limit, seed=sc.seed),
             goal_tolerance=ctx.tolerance,
+            cost_factory=self._costs,
         )
+        #: the travel costs the mission planner plans on: the hosts' tables (made by setup)
+        self.hosted: HostedCosts | None = None
+        self._placed: tuple[tuple[str, ...], dict[str, str]] | None = None
         self.revision = 0
         self.status = "running"
         self.end_time: float | None = None
@@ -222,6 +229,42 @@ class Leader:
         self.events: list[dict[str, Any]] = []
         #: failed robots whose liveliness token went (they rejoin when it comes back)
         self.lost_robots: set[str] = set()
+
+    # -- the path planners' costs ------------------------------------------------------------
+
+    def _costs(
+        self,
+        grid: GridMap,
+        goals: Mapping[str, tuple[float, float]],
+        robots: Mapping[str, tuple[float, float]],
+        speeds: Mapping[str, float],
+    ) -> CostProvider:
+        """The base station's costs: the hosts' tables around this node's own planners."""
+        self.hosted = HostedCosts(
+            GridCostProvider(grid, goals, robots, speeds), self.host_of, self.failure_order
+        )
+        return self.hosted
+
+    def failure_order(self) -> tuple[str, ...]:
+        """The failed robots in the order they failed (the placement's input)."""
+        failed = [r for r in self.ctx.order if r in self.base.failed]
+        times = [float(self.failed_times.get(r, math.inf)) for r in failed]
+        return tuple(failure_order(failed, times))
+
+    def placement(self) -> dict[str, str]:
+        """Goal -> its host under the current failures."""
+        key = self.failure_order()
+        if self._placed is None or self._placed[0] != key:
+            self._placed = (key, place(self.ctx.scenario.goal_names, self.ctx.compute, key))
+        return self._placed[1]
+
+    def host_of(self, goal: str) -> str | None:
+        """The robot whose table prices ``goal`` now."""
+        return self.placement().get(goal)
+
+    def take_costs(self, m: PathCosts) -> int:
+        """A host's table (those of its goals it hosts now are taken in); how many goals."""
+        return self.hosted.take(m) if self.hosted is not None else 0
 
     # -- life cycle ------------------------------------------------------------------------
 

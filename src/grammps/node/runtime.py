@@ -49,12 +49,14 @@ from grammps.intercom.messages import (
     MissionState,
     NodeEvent,
     NodeReport,
+    PathCosts,
     Pose,
     RobotStatus,
 )
 from grammps.intercom.transport import InProcessTransport
 from grammps.intercom.zenoh_transport import ZenohParams, ZenohTransport
 from grammps.node.bus import Link, NodeBus
+from grammps.node.hosting import PlannerHost
 from grammps.node.mission import Leader, MissionContext, leader_of, newer, quorum
 from grammps.sim import _kernels as K
 from grammps.sim.loop import rects_gap, start_map
@@ -176,6 +178,8 @@ class Node:
         self._next_arcs = 0.0
         self._next_path = 0.0
         self._next_mission = 0.0
+        self._next_host = 0.0
+        self.host: PlannerHost | None = None
         self._ended_at: float | None = None
         self._event_seq = 0
         self._failed_self = False
@@ -235,6 +239,8 @@ class Node:
         self.bus.subscribe("map", self._on_map)
         self.bus.subscribe("status", self._on_status)
         self.bus.subscribe("state", self._on_state)
+        self.bus.subscribe("costs", self._on_costs)
+        self.host = PlannerHost(self.ctx, self.name, self.shared)
         # load (or compile) the planners' kernels before joining: any node may come to lead,
         # and a node busy loading would hold messages back
         from grammps.paths import warmup as warm_paths
@@ -340,6 +346,11 @@ class Node:
             self.leader.arrival(m.robot, m.goal, m.time)
         elif isinstance(m, RobotStatus) and m.state == "failed":
             self.leader.failed_status(m.robot, m.time)
+
+    def _on_costs(self, m: Message) -> None:
+        assert isinstance(m, PathCosts)
+        if self.leader is not None:
+            self.leader.take_costs(m)
 
     def _on_state(self, m: Message) -> None:
         assert isinstance(m, MissionState)
@@ -491,6 +502,7 @@ class Node:
         self._elect(t)
         self._step(t)
         self.transport.deliver()
+        self._host_cycle(self.mission_time() or t)
         self._lead_cycles(self.mission_time() or t)
         self._repeat(now)
         st = self.state
@@ -651,6 +663,25 @@ class Node:
         leader.check_end(t)
         force = self.clock() >= self._next_state
         self._publish_state(t, force=force)
+
+    def _host_cycle(self, t: float) -> None:
+        """The hosted path planners' cycle (every half mission period, the mission planner's
+        pace; at once when the placement gives this node other goals): their tables go out on
+        ``costs`` (and to this node's own leader)."""
+        host, st = self.host, self.state
+        if host is None or st is None or st.status != "running":
+            return
+        if t + 1e-9 < self._next_host and not host.moved(st):
+            return
+        p = self.ctx.params
+        self._next_host = max(self._next_host + max(p.path_period, p.mission_period / 2), t)
+        if self._failed_self or self.cut_off or self.robot.state is RobotState.FAILED:
+            return  # the placement gives its goals to the others
+        positions = {r: (p.x, p.y) for r, p in self._poses().items()}
+        for m in host.tick(t, st, positions):
+            self.bus.publish("costs", m)
+            if self.leader is not None:
+                self.leader.take_costs(m)
 
     def _repeat(self, now: float) -> None:
         if now < self._next_repeat or not self.pending_arrivals:
