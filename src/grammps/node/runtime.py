@@ -188,6 +188,11 @@ class Node:
         self._rejoining: set[str] = set()
         #: whether this node sees no quorum (:func:`~grammps.node.mission.quorum`)
         self.cut_off = False
+        #: wall clock of the previous cycle, and until when a node back from a stall (its
+        #: process stopped, its host hung) claims no leadership: what it saw before the stall
+        #: is stale, the others' tokens may not have reached it again yet
+        self._last_cycle: float | None = None
+        self._hold_until = 0.0
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -489,6 +494,7 @@ class Node:
         """One cycle: deliver, start or step the robot, lead, repeat, wait."""
         self.transport.deliver()
         now = self.clock()
+        self._note_stall(now)
         if self._stopping:
             self._finish(EXIT_INCOMPLETE, now, linger=False)
             return
@@ -534,6 +540,17 @@ class Node:
         self.robot.setup()
         self._next_arcs = self.clock() + 2.0
 
+    def _note_stall(self, now: float) -> None:
+        """After a cycle gap longer than the lease (this process was stopped or starved), hold
+        off leadership for one lease: the tokens it sees are refreshed by then, so a node back
+        from a hang does not briefly take the lead from a leader that never went away."""
+        lease = self.params.transport.lease_ms / 1000.0
+        if self._last_cycle is not None and now - self._last_cycle > lease:
+            self._hold_until = now + lease
+            self._note({"event": "stalled", "robot": self.name,
+                        "seconds": round(now - self._last_cycle, 3)})  # fmt: skip
+        self._last_cycle = now
+
     def _elect(self, t: float) -> None:
         st = self.state
         if st is None or st.status != "running":
@@ -548,6 +565,8 @@ class Node:
             if cut_off and self.robot.goal is None:
                 self._stand_by()  # no visit under way: stop now
         elected = None if cut_off else leader_of(self.ctx.order, alive, failed)
+        if self.clock() < self._hold_until and elected == self.name and self.leader is None:
+            return  # back from a stall: look again once the tokens are fresh
         if elected == self.name and self.leader is None and self.name not in st.failed:
             self._lead(t, st.start, st.scale)
         elif elected != self.name and self.leader is not None:
