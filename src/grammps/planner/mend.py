@@ -2,8 +2,9 @@
 
 Every slot may be reachable on its own while the plan is not feasible: a goal reached only by
 way of one that must come after it, or goals that cannot all be driven to in one route.
-:func:`set_aside` finds the fewest slots to leave out. The parts of an ``&`` share no robot, so
-each infeasible part is mended on its own and a feasible part is never touched.
+:func:`set_aside` finds a few slots to leave out (one, where one will do). The parts of an
+``&`` share no robot, so each infeasible part is mended on its own and a feasible part is never
+touched.
 """
 
 from __future__ import annotations
@@ -72,7 +73,8 @@ def _mend(
     direct: Callable[[SlotRef, list[str]], bool],
     deadline: float,
 ) -> set[SlotRef]:
-    """The fewest slots of an infeasible ``part`` whose removal makes it feasible."""
+    """Slots of an infeasible ``part`` whose removal makes it feasible: a single slot where
+    one will do, else the first candidates together, else the whole part."""
     rs = robots_of(part)
     order = refs(part)
     far = [r for r in order if not direct(r, rs[r])]

@@ -144,8 +144,8 @@ class Search:
             ev = self.evaluate(pruned, sol.routes)
         if sol is None or (pruned is not None and ev is None):
             # Reachable one by one, but not in any order the mission allows (a goal reached
-            # only by way of a goal that must come after it): set aside the fewest goals that
-            # needed such a detour, so that the rest is still planned.
+            # only by way of a goal that must come after it, goals not drivable in one route):
+            # set aside a few slots of the infeasible parts, so that the rest is still planned.
             found = self._without_detours(live, dead)
             if found is not None:
                 pruned, sol, ev, dropped = found
@@ -185,8 +185,8 @@ class Search:
     def _without_detours(
         self, live: LNode, dead: set[SlotRef]
     ) -> tuple[LNode | None, PartSolution, FlatSolution | None, list[SlotRef]] | None:
-        """The plan without the fewest slots that make it feasible (:func:`mend.set_aside`),
-        or None when none is found within the deadline."""
+        """The plan without a few slots that make it feasible (:func:`mend.set_aside`), or
+        None when none is found within the deadline."""
 
         def works(n: LNode) -> bool:
             sol = self.solve(n)
