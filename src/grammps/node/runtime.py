@@ -58,8 +58,7 @@ from grammps.intercom.zenoh_transport import ZenohParams, ZenohTransport
 from grammps.node.bus import Link, NodeBus
 from grammps.node.hosting import PlannerHost
 from grammps.node.mission import Leader, MissionContext, leader_of, newer, quorum
-from grammps.sim import _kernels as K
-from grammps.sim.loop import rects_gap, start_map
+from grammps.sim.loop import body_in_obstacle, rects_gap, start_map
 from grammps.sim.parts import default_vehicle, navigator_factory
 from grammps.sim.robot import Robot, RobotState, Sensor
 from grammps.sim.scenario import FailEvent, ObstacleEvent, SimScenario
@@ -627,21 +626,7 @@ class Node:
                 self._note({"event": "robot_trapped", "time": t, "robot": self.name})
 
     def _in_obstacle(self) -> bool:
-        w, v = self.world, self.robot.vehicle
-        return bool(
-            K.footprint_blocked(
-                self.truth,
-                1,
-                w.origin[0],
-                w.origin[1],
-                0.0 + w.resolution,
-                v.x,
-                v.y,
-                v.heading,
-                v.params.half_length - 0.5 * w.resolution,
-                v.params.half_width - 0.5 * w.resolution,
-            )
-        )
+        return body_in_obstacle(self.world, self.truth, self.robot.vehicle)
 
     def _check_safety(self, t: float) -> None:
         s, v = self.safety, self.robot.vehicle

@@ -56,6 +56,7 @@ from grammps.sim.parts import NavigatorFactory, TransportFactory, VehicleFactory
 from grammps.sim.result import Frame, RobotRecord, RunResult, RunSummary, WorldRecord
 from grammps.sim.robot import Robot, RobotState, Sensor
 from grammps.sim.scenario import FailEvent, ObstacleEvent, SimRobotSpec, SimScenario
+from grammps.sim.vehicle import Vehicle
 from grammps.sim.world import World, build_prior, build_world
 
 __all__ = [
@@ -65,6 +66,7 @@ __all__ = [
     "SimStatus",
     "Simulation",
     "StartMap",
+    "body_in_obstacle",
     "goal_positions",
     "grid_costs",
     "rects_gap",
@@ -138,6 +140,26 @@ class NullObserver:
 
     def on_end(self, result: RunResult) -> None:
         """Nothing."""
+
+
+def body_in_obstacle(world: World, truth: npt.NDArray[np.uint8], vehicle: Vehicle) -> bool:
+    """Whether ``vehicle``'s body overlaps an obstacle of the true world (``truth``: the
+    world's occupancy as ``uint8``), by half a raster cell less than the body on each side."""
+    w, v = world, vehicle
+    return bool(
+        K.footprint_blocked(
+            truth,
+            1,
+            w.origin[0],
+            w.origin[1],
+            0.0 + w.resolution,
+            v.x,
+            v.y,
+            v.heading,
+            v.params.half_length - 0.5 * w.resolution,
+            v.params.half_width - 0.5 * w.resolution,
+        )
+    )
 
 
 def _corners(x: float, y: float, h: float, hl: float, hw: float) -> FArr:
@@ -594,21 +616,7 @@ class Simulation:
 
     def _in_obstacle(self, r: Robot) -> bool:
         """Whether the robot's body overlaps an obstacle of the true world."""
-        w, v = self.world, r.vehicle
-        return bool(
-            K.footprint_blocked(
-                self.truth,
-                1,
-                w.origin[0],
-                w.origin[1],
-                0.0 + w.resolution,
-                v.x,
-                v.y,
-                v.heading,
-                v.params.half_length - 0.5 * w.resolution,
-                v.params.half_width - 0.5 * w.resolution,
-            )
-        )
+        return body_in_obstacle(self.world, self.truth, r.vehicle)
 
     def _check_safety(self, t: float) -> None:
         for r in self.robots:
