@@ -20,6 +20,7 @@ from grammps.planner.result import EventKind, Plan, Unreachable
 
 PUBLIC = {
     "adopt",
+    "amend",
     "adopted_plan",
     "assignments",
     "costs",
@@ -30,10 +31,12 @@ PUBLIC = {
     "goal_reached",
     "last_plan",
     "plan",
+    "remaining_mission",
     "replan",
     "robot_failed",
     "unreachable_events",
     "update_costs",
+    "visits",
 }
 
 
@@ -42,7 +45,7 @@ def test_mission_planner_is_a_thin_facade() -> None:
     assert own == PUBLIC, own ^ PUBLIC
     src = Path(inspect.getfile(planner_module)).read_text(encoding="utf-8")
     assert len(src.splitlines()) < 320
-    for name in ("search", "progress", "prune", "memo", "events"):
+    for name in ("search", "progress", "prune", "memo", "events", "amend", "params"):
         mod = Path(planner_module.__file__).with_name(f"{name}.py")
         assert len(mod.read_text(encoding="utf-8").splitlines()) < 600, name
 

@@ -7,13 +7,20 @@ the planner's life cycle.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 from grammps.mission.plannable import SlotRef
 from grammps.planner.progress import Progress
 from grammps.planner.result import Event, EventKind, Plan, Unreachable
 
-__all__ = ["Reporter", "goal_reached", "mission_complete", "robot_failed", "waiting"]
+__all__ = [
+    "Reporter",
+    "amended",
+    "goal_reached",
+    "mission_complete",
+    "robot_failed",
+    "waiting",
+]
 
 
 class Reporter:
@@ -62,4 +69,25 @@ def robot_failed(robot: str, time_: float | None, unfinished: Sequence[str]) -> 
     """``robot`` is out, with the goals it had still to visit."""
     return Event(
         EventKind.ROBOT_FAILED, {"robot": robot, "time": time_, "unfinished": list(unfinished)}
+    )
+
+
+def amended(
+    mission: str,
+    before: str | None,
+    goals: Mapping[str, tuple[float, float] | None],
+    time_: float | None,
+) -> Event:
+    """The mission ``mission`` replaced what was left (``before``, as text; None: nothing),
+    bringing the new ``goals`` (name -> position)."""
+    return Event(
+        EventKind.AMENDED,
+        {
+            "time": time_,
+            "mission": mission,
+            "before": before,
+            "goals": [
+                {"name": g, "position": None if xy is None else list(xy)} for g, xy in goals.items()
+            ],
+        },
     )

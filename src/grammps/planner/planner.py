@@ -34,97 +34,22 @@ only when every part of the search was exact or met a lower bound.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 from grammps.mission.ast import Mission
 from grammps.mission.compile import compile_mission
 from grammps.mission.metric import Metric, TravelCosts
 from grammps.mission.plannable import Plannable, SlotRef
+from grammps.planner import amend as amendments
 from grammps.planner import events
-from grammps.planner.calibrate import CalibrationSpec, check_spec
-from grammps.planner.events import Reporter
+from grammps.planner.amend import Point
 from grammps.planner.live import robots_of
-from grammps.planner.memo import ComponentCache, CostMemo
-from grammps.planner.progress import Progress
+from grammps.planner.params import PlannerParams
 from grammps.planner.result import Event, Plan
-from grammps.planner.search import FOLLOW_GOALS, Search
-from grammps.planner.stop import DEFAULT_STOPPING, StoppingRule, check_rule
-from grammps.planner.whole import WholeParams
+from grammps.planner.search import FOLLOW_GOALS
 
 __all__ = ["FOLLOW_GOALS", "MissionPlanner", "PlannerParams"]
-
-
-@dataclass(frozen=True)
-class PlannerParams:
-    """Parameters of the mission planner.
-
-    Parameters
-    ----------
-    time_limit
-        Seconds for one whole plan (the search stops and returns its best plan).
-    seed
-        Seed of the annealing (plans are reproducible for a given seed).
-    exact_slots
-        Parts with more slots than this are not searched exhaustively as a whole (their
-        components still are, where their solvers can).
-    replan_share
-        Share of ``time_limit`` a warm-started replan of an annealed component may use.
-    calibration
-        What decides between exact and heuristic search for TSP and MTSP components: a
-        :class:`~grammps.planner.calibrate.Calibration`, ``"default"`` (the built-in table),
-        ``"machine"`` (this machine's cached measurement) or a calibration file's path.
-        ``None``: ``$GRAMMPS_CALIBRATION``, else the built-in table
-        (:func:`~grammps.planner.calibrate.get_calibration`).
-    stopping
-        When a heuristic search stops before its time is up
-        (:class:`~grammps.planner.stop.StoppingRule`; default: when its best has not improved
-        for half its budget). ``None``: the component solvers' own iteration patience (the
-        behaviour before the whole-mission search).
-    mission_search
-        ``"whole"``: components are conditioned on what precedes and follows them, and a
-        coupled part (a ``->``, an ``&`` with edges or under a weighted metric) is improved as
-        one flat execution afterwards; ``"parts"``: part by part, each from the state the
-        previous one leaves (the behaviour before).
-    improve_share
-        Share of a coupled part's time kept for the whole-mission search after its first
-        plan (``mission_search="whole"``).
-    whole
-        Parameters of the whole-mission search (:class:`~grammps.planner.whole.WholeParams`).
-    """
-
-    time_limit: float = 2.0
-    seed: int = 0
-    exact_slots: int = 12
-    replan_share: float = 0.1
-    calibration: CalibrationSpec = None
-    stopping: StoppingRule | None = DEFAULT_STOPPING
-    mission_search: str = "whole"
-    improve_share: float = 0.3
-    whole: WholeParams = field(default_factory=WholeParams)
-
-    def __post_init__(self) -> None:
-        if not (self.time_limit > 0 and math.isfinite(self.time_limit)):
-            raise ValueError("time_limit must be a positive number of seconds")
-        if self.exact_slots < 0:
-            raise ValueError("exact_slots must be >= 0")
-        if not 0 < self.replan_share <= 1:
-            raise ValueError("replan_share must be in (0, 1]")
-        check_spec(self.calibration)
-        if self.stopping is not None:
-            check_rule(self.stopping)
-        if self.mission_search not in ("whole", "parts"):
-            raise ValueError(
-                f"mission_search must be 'whole' or 'parts', not {self.mission_search!r}"
-            )
-        if not 0 <= self.improve_share < 1:
-            raise ValueError("improve_share must be in [0, 1)")
-        if not isinstance(self.whole, WholeParams):
-            raise ValueError("whole must be a WholeParams")
-
-
-# -- solutions -------------------------------------------------------------------------------
 
 
 class MissionPlanner:
@@ -140,6 +65,9 @@ class MissionPlanner:
         Travel costs from each robot's *current* position, between goals, and robot speeds.
     metric
         ``Metric()`` is min-max.
+    goals
+        The goals an amendment may name, with their positions (None: not known); default: the
+        cost provider's ``goals`` where it has them, and the mission's goals.
 
     Examples
     --------
@@ -159,21 +87,17 @@ class MissionPlanner:
         costs: TravelCosts,
         metric: Metric | None = None,
         params: PlannerParams | None = None,
+        goals: Mapping[str, Point | None] | None = None,
     ) -> None:
         self.plannable = mission if isinstance(mission, Plannable) else compile_mission(mission)
         self.robots = list(dict.fromkeys(robots))
-        missing = [r for r in self.plannable.robots if r not in self.robots]
-        if missing:
-            raise ValueError(f"the mission names robots not in the team: {missing}")
         self.metric = metric or Metric()
         self.params = params or PlannerParams()
-        self._progress = Progress(self.plannable)
-        self._memo = CostMemo(costs, self.robots, self._progress.goal)
-        self._cache = ComponentCache()
-        self._reporter = Reporter(self._progress)
-        self._search = Search(
-            self._progress, self._memo, self._cache, self._reporter, self.metric, self.params
-        )
+        state = amendments.build(self.plannable, self.robots, costs, self.metric, self.params)
+        self._progress, self._memo, self._cache, self._reporter, self._search = state
+        #: the goals an amendment may name (name -> position, None where not known)
+        self.goals = amendments.known_goals(costs, self.plannable, goals)
+        self._before: list[tuple[str, str, float | None]] = []  # visits before the amendments
         self._last: Plan | None = None
         self._adopted: Plan | None = None
 
@@ -186,6 +110,13 @@ class MissionPlanner:
     def done(self) -> dict[SlotRef, tuple[str, float | None]]:
         """Reached slots: who reached each, and when."""
         return self._progress.done
+
+    @property
+    def visits(self) -> list[tuple[str, str, float | None]]:
+        """Every visit completed since the mission began, amendments included: ``(robot,
+        goal, time)`` in the order they completed."""
+        pg = self._progress
+        return self._before + [(r, pg.goal(s), t) for s, (r, t) in pg.done.items()]
 
     @property
     def failed(self) -> set[str]:
@@ -317,3 +248,47 @@ class MissionPlanner:
         self.failed.add(robot)
         self._cache.clear()
         return [events.robot_failed(robot, time_, taken)]
+
+    def remaining_mission(self) -> str | None:
+        """What is left of the mission, as mission text (None: nothing is left).
+
+        The compiled form with completed visits pruned, committed ``|`` branches resolved and
+        failed robots struck (:func:`grammps.planner.amend.remaining`): the text to start an
+        amendment from; amending with it unchanged changes nothing.
+        """
+        return amendments.remaining(self._progress)
+
+    def amend(
+        self,
+        text: str,
+        goals: Mapping[str, Sequence[float]] | None = None,
+        costs: TravelCosts | None = None,
+        time_: float | None = None,
+        *,
+        source: str = "<amendment>",
+    ) -> list[Event]:
+        """Replace what is left of the mission by the mission ``text`` (an amendment).
+
+        It is planned from each robot's present position and clock (the next :meth:`plan`);
+        visits completed before it stay in :attr:`visits`, failed robots stay failed. ``goals``
+        are new goals (name -> position); ``costs`` the provider to use from now on, which must
+        price them (straight-line costs are extended on their own). Raises
+        :class:`~grammps.errors.InputError` with the command line's message when the text does
+        not parse, names an unknown or failed robot or an unknown goal, or moves a known goal:
+        the planner is then untouched. Returns the ``amended`` event.
+        """
+        before = self.remaining_mission()
+        mission, known = amendments.check(
+            text, self.robots, self.failed, self.goals, goals or {}, source
+        )
+        new = {g: known[g] for g in goals or {}}
+        costs = costs if costs is not None else amendments.costs_with(self.costs, new)
+        plannable = compile_mission(mission)
+        state = amendments.build(
+            plannable, self.robots, costs, self.metric, self.params, self.failed
+        )
+        self._before = self.visits
+        self.plannable, self.goals = plannable, known
+        self._progress, self._memo, self._cache, self._reporter, self._search = state
+        self._last = self._adopted = None
+        return [events.amended(text, before, new, time_)]

@@ -24,6 +24,7 @@ class EventKind(StrEnum):
     UNREACHABLE = "unreachable"
     REACHABLE_AGAIN = "reachable_again"
     MISSION_COMPLETE = "mission_complete"
+    AMENDED = "amended"
 
 
 @dataclass(frozen=True)
