@@ -52,8 +52,9 @@ from pydantic import (
 
 from grammps.errors import InputError
 from grammps.mission.ast import NAME_RE
+from grammps.mission.errors import MissionSyntaxError
 from grammps.mission.metric import Metric, TravelCosts
-from grammps.mission.parser import RESERVED_WORDS
+from grammps.mission.parser import RESERVED_WORDS, parse_mission
 from grammps.mission.reference import TableCosts
 from grammps.planner.costs import EuclideanCosts
 
@@ -68,6 +69,7 @@ __all__ = [
     "MAX_SPEED",
     "MIN_SPEED",
     "WHOLE",
+    "AmendmentSpec",
     "Coord",
     "CostTables",
     "GoalSpec",
@@ -258,8 +260,18 @@ class CostTables(StrictModel):
     goal_to_goal: _Table = Field(default_factory=dict)
 
 
+class AmendmentSpec(StrictModel):
+    """A scheduled amendment: at ``time`` (seconds) the mission ``mission`` replaces what is
+    left of the running one, with the new ``goals`` (names and positions) it names."""
+
+    time: Annotated[float, bounded(0.0, MAX_LENGTH, unit="s")]
+    mission: str
+    goals: list[GoalSpec] = Field(default_factory=list)
+
+
 class Scenario(StrictModel):
-    """A scenario: the team, the goals, an optional default mission and cost tables."""
+    """A scenario: the team, the goals, an optional default mission and cost tables, and the
+    amendments scheduled while the mission runs."""
 
     name: str = "scenario"
     description: str | None = None
@@ -268,6 +280,7 @@ class Scenario(StrictModel):
     mission: str | None = None
     metric: str | None = None
     costs: CostTables | None = None
+    amendments: list[AmendmentSpec] = Field(default_factory=list)
 
     @model_validator(mode="after")
     def _check(self) -> Scenario:
@@ -289,7 +302,47 @@ class Scenario(StrictModel):
                 for g in [a, *row]:
                     if g not in goals:
                         raise ValueError(f"costs.goal_to_goal names an unknown goal {g!r}")
+        problems = self._amendment_problems()
+        if problems:
+            raise ValueError("\n".join(problems))
         return self
+
+    def amendment_order(self) -> list[int]:
+        """The amendments' indices in the order they apply: by time, ties in file order."""
+        return sorted(range(len(self.amendments)), key=lambda i: (self.amendments[i].time, i))
+
+    def _amendment_problems(self) -> list[str]:
+        """Each amendment's new goals (not a known goal moved, no name twice) and mission
+        text (parsed against the robots and the goals known by then), in the order they
+        apply; a mission error is the parser's, its source the field's path."""
+        known: dict[str, tuple[float, float]] = {g.name: g.position for g in self.goals}
+        out: list[str] = []
+        for i in self.amendment_order():
+            a = self.amendments[i]
+            mine: set[str] = set()
+            for j, g in enumerate(a.goals):
+                where = f"amendments.{i}.goals.{j}"
+                if g.name in mine:
+                    out.append(f"{where}.name: two goals are named {g.name!r}")
+                elif g.name in known and known[g.name] != g.position:
+                    x, y = known[g.name]
+                    out.append(
+                        f"{where}.position: goal {g.name!r} is known at [{x:g}, {y:g}]: an "
+                        "amendment cannot move it; give the new spot another name"
+                    )
+                mine.add(g.name)
+            known.update({g.name: known.get(g.name, g.position) for g in a.goals})
+            try:
+                parse_mission(
+                    a.mission,
+                    robots=self.robot_names,
+                    goals=list(known),
+                    source=f"amendments.{i}.mission",
+                )
+            except MissionSyntaxError as exc:
+                first, *rest = str(exc).splitlines()
+                out.append("\n".join([first, *("  " + line for line in rest)]))
+        return out
 
     @field_validator("metric")
     @classmethod
@@ -500,7 +553,7 @@ def format_validation_error(exc: ValidationError, source: str, data: Any = _NO_D
     With the file's ``data``, locations are given in the file's terms (without union tags).
     Unknown fields get the nearest known name. At most 20 problems are listed.
     """
-    lines = []
+    lines: list[str] = []
     seen: set[str] = set()
     for err in exc.errors():
         loc = _path(tuple(err["loc"]), data)
@@ -510,6 +563,9 @@ def format_validation_error(exc: ValidationError, source: str, data: Any = _NO_D
         else:
             msgs = err["msg"].removeprefix("Value error, ").split("\n")
         for msg in msgs:
+            if msg.startswith(" ") and lines:  # the rest of the problem before (a caret)
+                lines[-1] += "\n  " + msg
+                continue
             if loc:
                 line = f"  {loc}: {msg}"
             elif err["type"] == "value_error":

@@ -19,7 +19,16 @@ EXPECT = {
     "five-omni": (True, [], {"goal_reached"}),
     "takeover": (True, [], {"robot_failed", "takeover", "scheduled_failure"}),
     "walled-goal": (False, ["G3"], {"unreachable"}),
+    "walled-amendment": (True, [], {"unreachable", "amended"}),
 }
+
+
+def _goals_to_reach(sc: SimScenario, res: RunResult, unreachable: list[str]) -> list[str]:
+    """The scenario's goals and those its amendments brought, less the unreachable ones and
+    those an amendment dropped (each to be reached once)."""
+    goals = set(sc.goal_names) | {g.name for a in sc.amendments for g in a.goals}
+    dropped = {g for e in res.events if e["event"] == "amended" for g in e["dropped"]}
+    return sorted(goals - set(unreachable) - dropped)
 
 
 @cache
@@ -41,7 +50,7 @@ def test_shipped_scenario(name: str) -> None:
     assert s["completed"] is completed, s
     assert s["unreachable"] == unreachable
     reached = [g["goal"] for g in s["goals_reached"]]
-    assert sorted(reached) == sorted(set(sc.goal_names) - set(unreachable)), "each goal once"
+    assert sorted(reached) == _goals_to_reach(sc, res, unreachable), "each goal once"
     assert s["collisions"] == 0
     assert s["too_close"] == 0
     kinds = {e["event"] for e in res.events}
@@ -114,9 +123,9 @@ def test_shipped_scenario_other_seeds(name: str, seed: int) -> None:
     s = res.summary
     assert s["completed"] is completed and s["unreachable"] == unreachable
     assert s["collisions"] == 0 and s["too_close"] == 0
-    assert sorted(g["goal"] for g in s["goals_reached"]) == sorted(
-        set(sc.goal_names) - set(unreachable)
-    )
+    assert sorted(g["goal"] for g in s["goals_reached"]) == _goals_to_reach(sc, res, unreachable)
+    if name == "walled-amendment":  # the walls are found before the amendment or after it
+        needed = {"amended"}
     if name != "five-omni":  # which of its events show depends on the rocks
         assert needed <= {e["event"] for e in res.events}
 

@@ -30,6 +30,7 @@ from dataclasses import replace
 import numpy as np
 import numpy.typing as npt
 
+from grammps.errors import InputError
 from grammps.intercom.mapping import SharedMap
 from grammps.intercom.messages import (
     ArcSet,
@@ -43,8 +44,9 @@ from grammps.intercom.messages import (
     Votes,
 )
 from grammps.intercom.transport import Transport
-from grammps.mission.ast import Mission
+from grammps.mission.ast import Mission, goals_of
 from grammps.mission.metric import Metric
+from grammps.mission.parser import parse_mission
 from grammps.mission.plannable import SlotRef
 from grammps.paths.grid import Cell, Changes, GridMap, Point
 from grammps.paths.planner import PathPlanner
@@ -191,6 +193,8 @@ class BaseStation:
         self.reached: list[dict[str, object]] = []
         self.events: list[dict[str, object]] = []
         self.replans = 0
+        #: the amendments taken: time, new mission, the text it replaced, new goal names
+        self.amendments: list[dict[str, object]] = []
         self.last_plan: Plan | None = None
         #: the adopted plan's visits (robot -> slots, in step with :attr:`routes` while they
         #: are driven), and what it was planned with (unreachable goals, failed robots, the
@@ -346,6 +350,61 @@ class BaseStation:
             self.complete_time = float(self.reached[-1]["time"])  # type: ignore[arg-type]
 
     # -- mission planner ---------------------------------------------------------------------
+
+    def amend(
+        self,
+        mission_text: str,
+        goals: Mapping[str, Point],
+        t: float,
+        tolerance: Mapping[str, float] | None = None,
+        *,
+        source: str = "<amendment>",
+    ) -> bool:
+        """The operator amends the mission at ``t``: ``mission_text`` replaces what is left,
+        with the new ``goals`` (name -> position; ``tolerance``: how close counts as there).
+
+        New goals get path planners on the shared map (the cost provider is rebuilt from the
+        factory on the map as it stands, robots where they are now), then the mission planner
+        takes the amendment (:meth:`~grammps.planner.MissionPlanner.amend`) and the rest is
+        planned at once. Events: ``amended`` (the new text, the remaining text ``before``, the
+        new goals and the goals ``dropped``), or ``amendment_refused`` with the message when
+        it is bad input (then nothing changes). Returns whether it was taken.
+        """
+        assert self.planner is not None and self.costs is not None
+        self._apply_pending()
+        new = {g: (float(xy[0]), float(xy[1])) for g, xy in goals.items() if g not in self.goals}
+        try:
+            costs = self.costs
+            if new:
+                costs = self.cost_provider(
+                    self.shared, {**self.goals, **new}, self.positions, self.speeds,
+                    self.cost_factory,
+                )  # fmt: skip
+            evs = self.planner.amend(mission_text, goals, costs if new else None, t, source=source)
+        except InputError as exc:
+            self._emit(
+                {"event": "amendment_refused", "time": t, "mission": mission_text,
+                 "error": str(exc)}
+            )  # fmt: skip
+            return False
+        self.goals.update(new)
+        self.goal_tolerance.update({g: (tolerance or {}).get(g, 1.5) for g in new})
+        self.costs, self._grid = costs, costs.grid
+        self._kept, self._kept_plan = None, None  # the visits they held are gone
+        self._kept_basis = (frozenset(), frozenset(), frozenset())
+        self.waiting.clear()  # a robot waits again if the new mission wants it to
+        for e in evs:
+            ev = {**e.to_dict(), "time": t}
+            before = ev.get("before")
+            left = set(goals_of(parse_mission(str(before)))) if before else set()
+            ev["dropped"] = sorted(left - set(self.planner.plannable.goals))
+            self._emit(ev)
+        self.amendments.append(
+            {"time": t, "mission": mission_text, "before": evs[0].data["before"],
+             "goals": sorted(new)}
+        )  # fmt: skip
+        self.replan(t, "amendment")
+        return True
 
     def _emit(self, ev: dict[str, object]) -> None:
         self.events.append(ev)

@@ -49,6 +49,7 @@ from grammps.paths.planner import PathPlannerFactory
 from grammps.paths.processing import reduce_resolution
 from grammps.paths.provider import CostProvider, CostProviderFactory, GridCostProvider
 from grammps.planner import PlannerParams
+from grammps.scenario import AmendmentSpec
 from grammps.sim import _kernels as K
 from grammps.sim import parts
 from grammps.sim.base import BaseStation
@@ -445,6 +446,8 @@ class Simulation:
             else:
                 self._obstacle_events.append(ev)
         self._obstacle_events.sort(key=lambda e: e.at)
+        sc = self.scenario
+        self._amendments = [(i, sc.amendments[i]) for i in sc.amendment_order()]
 
     def planner_params(self) -> PlannerParams:
         """The mission planner's parameters for this run (see ``docs/simulation.md``).
@@ -555,6 +558,8 @@ class Simulation:
                 if r.state is not RobotState.FAILED and self._in_obstacle(r):
                     r.fail(t)
                     self._log({"event": "robot_trapped", "time": t, "robot": r.name})
+        while self._amendments and self._amendments[0][1].time <= t + 1e-9:
+            self._amend(*self._amendments.pop(0), t)
         bodies = self._bodies()
         idx = np.arange(len(self.robots))
         for i, r in enumerate(self.robots):
@@ -591,6 +596,16 @@ class Simulation:
             o.on_step(self)
         self._check_end(t)
         return self.status
+
+    def _amend(self, k: int, a: AmendmentSpec, t: float) -> None:
+        """Scheduled amendment ``k`` (the robots learn its new goals' positions with it)."""
+        new = {g.name: g.position for g in a.goals}
+        tol = {g: self.params.goal_tolerance for g in new}
+        if self.base.amend(a.mission, new, t, tol, source=f"amendments.{k}.mission"):
+            for g, xy in new.items():
+                self.goals.setdefault(g, xy)
+                self.goal_tolerance.setdefault(g, tol[g])
+        self.transport.deliver()
 
     def _frame(self) -> None:
         self._next_frame = self.time + self.params.frame_period
@@ -658,7 +673,7 @@ class Simulation:
             return
         alive = [r for r in self.robots if r.state is not RobotState.FAILED]
         idle = all(base.assigned.get(r.name) is None for r in alive) and not base.waiting
-        if idle:
+        if idle and not self._amendments:  # an amendment to come may bring work
             if self._idle_since is None:
                 self._idle_since = t
             elif t - self._idle_since >= self.params.mission_period + self.params.dt:
@@ -723,6 +738,7 @@ class Simulation:
             "too_close": self.close_calls,
             "min_gap": None if not math.isfinite(self.min_gap) else round(self.min_gap, 3),
             "event_counts": counts,
+            "amendments": [dict(a) for a in base.amendments],
         }
         world = WorldRecord(
             truth=self.world.occupancy.copy(),

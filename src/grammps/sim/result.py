@@ -107,6 +107,7 @@ class RunSummary(Mapping[str, Any]):
     too_close: int = 0
     min_gap: float | None = None
     event_counts: Mapping[str, int] = field(default_factory=dict)
+    amendments: tuple[Mapping[str, Any], ...] = ()
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     @classmethod
@@ -122,6 +123,7 @@ class RunSummary(Mapping[str, Any]):
             kw[k] = tuple(str(x) for x in data.get(k, ()))
         for k in ("distance", "event_counts"):
             kw[k] = dict(data.get(k, {}))
+        kw["amendments"] = tuple(dict(a) for a in data.get("amendments", ()))
         extra = {k: v for k, v in data.items() if k not in names}
         return cls(**kw, extra=extra)
 
@@ -136,6 +138,8 @@ class RunSummary(Mapping[str, Any]):
                 v = [g.to_dict() for g in v]
             elif f.name in _LISTS:
                 v = list(v)
+            elif f.name == "amendments":
+                v = [dict(a) for a in v]
             elif isinstance(v, Mapping):
                 v = dict(v)
             out[f.name] = v

@@ -52,6 +52,8 @@ from pydantic import (
 )
 
 from grammps.errors import InputError
+from grammps.mission.ast import robots_of as ast_robots_of
+from grammps.mission.parser import parse_mission
 from grammps.scenario import (
     MAX_LENGTH,
     WHOLE,
@@ -640,6 +642,26 @@ class SimScenario(Scenario):
                     out.append(f"events.{i}.robot: unknown robot {ev.robot!r}")
                 if ev.on_goal is not None and ev.on_goal not in goals:
                     out.append(f"events.{i}.on_goal: unknown goal {ev.on_goal!r}")
+        return out + self._amended_failed_problems()
+
+    def _amended_failed_problems(self) -> list[str]:
+        """An amendment that names a robot failed by then (a ``fail`` event ``at`` a time not
+        after it) is refused, as it would be at run time."""
+        fails = [(ev.at, ev.robot) for ev in self.events if isinstance(ev, FailEvent) and ev.at]
+        out = []
+        for i, a in enumerate(self.amendments):
+            gone = {r for at, r in fails if at <= a.time}
+            if not gone:
+                continue
+            try:
+                named = set(ast_robots_of(parse_mission(a.mission)))
+            except InputError:
+                continue  # reported by the scenario's own check
+            for r in sorted(named & gone):
+                out.append(
+                    f"amendments.{i}.mission: names robot {r!r}, failed by then (a fail event "
+                    f"at or before t = {a.time:g} s)"
+                )
         return out
 
     def _world_extent(self) -> tuple[float, float, float, float]:
@@ -694,6 +716,11 @@ class SimScenario(Scenario):
             return out  # the rest would be drawn on that raster
         places = [("robots", i, r.name, r.position) for i, r in enumerate(self.robots)]
         places += [("goals", i, g.name, g.position) for i, g in enumerate(self.goals)]
+        places += [
+            (f"amendments.{i}.goals", j, g.name, g.position)
+            for i, a in enumerate(self.amendments)
+            for j, g in enumerate(a.goals)
+        ]
         for kind, i, name, (x, y) in places:
             if not (ox < x < ox + w and oy < y < oy + h):
                 out.append(
@@ -722,6 +749,10 @@ class SimScenario(Scenario):
         places: list[tuple[str, str, list[SimRobotSpec] | list[SimGoalSpec], list[Any]]] = [
             ("robots", "starts inside", self.robots, true + known),
             ("goals", "lies inside", self.goals, known),
+        ]
+        places += [
+            (f"amendments.{i}.goals", "lies inside", a.goals, known)  # type: ignore[misc]
+            for i, a in enumerate(self.amendments)
         ]
         for kind, verb, items, shapes in places:
             if not items or not shapes:

@@ -203,6 +203,7 @@ def _clutter(
     else:
         x0, x1, y0, y1 = x0 + 1, x1 - 1, y0 + 1, y1 - 1
     keep = [r.position for r in scenario.robots] + [g.position for g in scenario.goals]
+    keep += [g.position for a in scenario.amendments for g in a.goals]  # goals to come
     rocks: list[PolygonSpec] = []
     tries = 0
     while len(rocks) < spec.count and tries < 50 * max(1, spec.count):

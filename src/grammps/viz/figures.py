@@ -64,6 +64,8 @@ _UNSEEN = "#e2e2e2"  # a true obstacle no robot has seen
 _KNOWN = "#262626"  # an obstacle cell the robots know
 _GOLD = "#ffd700"  # a reached goal
 _UNREACHABLE = "#a50026"
+_AMENDED = "#7b1fa2"  # what an amendment brought: new goals, the robots' places at the time
+_DROPPED = "#9e9e9e"  # a goal an amendment took out of the mission
 _SENSOR_ALPHA = 0.07
 #: end-of-run markers: kind -> (marker, colour, legend text)
 _END_STYLE: dict[str, tuple[str, str, str]] = {
@@ -119,6 +121,77 @@ def _unreachable_at(result: RunResult, time: float) -> set[str]:
         elif e.get("event") == "reachable_again":
             out.discard(str(e["goal"]))
     return out
+
+
+def _amendments(result: RunResult) -> list[dict[str, Any]]:
+    """The ``amended`` events of the run, in time order."""
+    return [e for e in result.events if e.get("event") == "amended"]
+
+
+def _added(result: RunResult) -> dict[str, float]:
+    """Goals an amendment brought -> when."""
+    out: dict[str, float] = {}
+    for e in _amendments(result):
+        for g in e.get("goals", []):
+            out.setdefault(str(g["name"]), float(e.get("time", 0.0)))
+    return out
+
+
+def _dropped_at(result: RunResult, time: float) -> set[str]:
+    """Goals taken out of the mission by the amendments up to ``time`` (and not named again
+    by a later one)."""
+    out: set[str] = set()
+    for e in _amendments(result):
+        if float(e.get("time", 0.0)) > time + 1e-9:
+            break
+        out -= {str(g["name"]) for g in e.get("goals", [])}
+        out |= {str(g) for g in e.get("dropped", [])}
+    return out
+
+
+def _draw_amendments(ax: Axes, result: RunResult, fontsize: float = 8.5) -> None:
+    """Each amendment: where every robot was at its time (a diamond on its track), and its
+    time, text and what it dropped and added, in a box at the top left of the map."""
+    notes = []
+    for k, e in enumerate(_amendments(result)):
+        t = float(e.get("time", 0.0))
+        for name, tr in result.tracks.items():
+            if tr.ndim != 2 or not len(tr):
+                continue
+            i = min(int(np.searchsorted(tr[:, 0], t + 1e-9, side="right")), len(tr)) - 1
+            (mark,) = ax.plot(
+                tr[max(i, 0), 1],
+                tr[max(i, 0), 2],
+                marker="D",
+                markersize=7,
+                markerfacecolor="white",
+                markeredgecolor=_AMENDED,
+                markeredgewidth=2.0,
+                linestyle="none",
+                zorder=6,
+            )
+            mark.set_gid(f"amendment:{k}:{name}")
+        what = []
+        if e.get("dropped"):
+            what.append("dropped " + ", ".join(map(str, e["dropped"])))
+        if e.get("goals"):
+            what.append("added " + ", ".join(str(g["name"]) for g in e["goals"]))
+        tail = f" ({'; '.join(what)})" if what else ""
+        notes.append(f"amended at t = {t:.0f} s: {e.get('mission', '')}{tail}")
+    if notes:
+        box = ax.annotate(
+            "\n".join(notes),
+            (0.01, 0.99),
+            xycoords="axes fraction",
+            va="top",
+            ha="left",
+            fontsize=fontsize,
+            color=_AMENDED,
+            zorder=11,
+            bbox={"boxstyle": "round,pad=0.3", "facecolor": "white", "alpha": 0.85,
+                  "edgecolor": _AMENDED},
+        )  # fmt: skip
+        box.set_gid("amendments")
 
 
 def _unreachable_final(result: RunResult) -> set[str]:
@@ -374,12 +447,23 @@ class _FrameDrawing:
                 [], [], linestyle=(0, (1, 2)), color=col, linewidth=1.2, zorder=4
             )
         self.goal_marks: dict[str, Line2D] = {}
+        self.goal_labels: dict[str, Annotation] = {}
+        self.added = added = _added(result)
         for name, (x, y) in result.goals.items():
-            (mark,) = ax.plot(x, y, marker="*", markeredgecolor="black", linestyle="none", zorder=7)
+            new = name in added
+            (mark,) = ax.plot(
+                x,
+                y,
+                marker="*",
+                markeredgecolor=_AMENDED if new else "black",
+                markeredgewidth=2.0 if new else 1.0,
+                linestyle="none",
+                zorder=7,
+            )
             mark.set_gid(f"goal:{name}")
             self.goal_marks[name] = mark
             label = ax.annotate(
-                name,
+                f"{name} (new at {added[name]:.0f} s)" if new else name,
                 (x, y),
                 xytext=(7, 4),
                 textcoords="offset points",
@@ -389,6 +473,9 @@ class _FrameDrawing:
                 path_effects=_OUTLINE,
             )
             label.set_gid(f"goal-label:{name}")
+            if new:
+                label.set_color(_AMENDED)
+            self.goal_labels[name] = label
         x0, x1 = ext[0], ext[1]
         self.robots = {
             rec.name: _RobotArtists(ax, rec, colors[rec.name], x1 - x0) for rec in result.robots
@@ -400,7 +487,13 @@ class _FrameDrawing:
                 str(e["goal"]) for e in result.events if e.get("event") == "unreachable"
             }
             handles = _legend_handles(
-                result, colors, set(), plans=True, unreachable=bool(ever), final=False
+                result,
+                colors,
+                set(),
+                plans=True,
+                unreachable=bool(ever),
+                final=False,
+                amended=bool(_amendments(result)),
             )
             leg = ax.legend(
                 handles=handles,
@@ -450,8 +543,16 @@ class _FrameDrawing:
                 rest = []
             self.rest[name].set_data([p[0] for p in rest], [p[1] for p in rest])
         unreachable = _unreachable_final(result) if final else _unreachable_at(result, frame.time)
+        dropped = _dropped_at(result, result.sim_time if final else frame.time)
         for name, mark in self.goal_marks.items():
-            if name in unreachable:
+            shown = final or self.added.get(name, 0.0) <= frame.time + 1e-9
+            mark.set_visible(shown)
+            self.goal_labels[name].set_visible(shown)
+            if name in dropped and name not in frame.reached:
+                mark.set_marker("X")
+                mark.set_markersize(11)
+                mark.set_markerfacecolor(_DROPPED)
+            elif name in unreachable:
                 mark.set_marker("X")
                 mark.set_markersize(11)
                 mark.set_markerfacecolor(_UNREACHABLE)
@@ -520,6 +621,7 @@ def _legend_handles(
     ends: Iterable[str] = (),
     final: bool = True,
     to_visit: bool = True,
+    amended: bool = False,
 ) -> list[Any]:
     handles: list[Any] = [
         Line2D(
@@ -579,6 +681,17 @@ def _legend_handles(
                 label="goal unreachable",
             )
         )
+    if amended:
+        handles += [
+            Line2D([], [], marker="*", markersize=13, markerfacecolor="white",
+                   markeredgecolor=_AMENDED, markeredgewidth=2.0, linestyle="none",
+                   label="goal added by an amendment"),
+            Line2D([], [], marker="X", markersize=10, color=_DROPPED, markeredgecolor="black",
+                   linestyle="none", label="goal dropped by an amendment"),
+            Line2D([], [], marker="D", markersize=7, markerfacecolor="white",
+                   markeredgecolor=_AMENDED, markeredgewidth=2.0, linestyle="none",
+                   label="robots at an amendment"),
+        ]  # fmt: skip
     if plans:
         handles += [
             Line2D([], [], color="0.3", linestyle=(0, (4, 2)), label="path to next goal"),
@@ -708,7 +821,9 @@ def plot_run(
     }
     ends = end_states(result)
     _draw_end_marks(ax, result, ends)
-    unreachable = _unreachable_final(result)
+    _draw_amendments(ax, result)
+    dropped = _dropped_at(result, result.sim_time)
+    unreachable = _unreachable_final(result) - dropped
     reached = {str(g["goal"]) for g in result.summary.get("goals_reached", [])}
     handles = _legend_handles(
         result,
@@ -717,7 +832,8 @@ def plot_run(
         plans=any(result.paths.values()),
         unreachable=bool(unreachable),
         ends=[ends[r.name].kind for r in result.robots],
-        to_visit=bool(set(result.goals) - reached - unreachable),
+        to_visit=bool(set(result.goals) - reached - unreachable - dropped),
+        amended=bool(_amendments(result)),
     )
     ax.legend(
         handles=handles,
@@ -730,6 +846,8 @@ def plot_run(
     s = result.summary
     status = "completed" if result.completed else "not completed"
     goals = f"{len(reached & set(result.goals))}/{len(result.goals)} goals"
+    if dropped - reached:
+        goals += f" ({len(dropped - reached)} dropped)"
     counts = " · ".join(
         [
             _plural(int(s.get("replans", _count(result, "plan"))), "plan"),
@@ -737,6 +855,7 @@ def plot_run(
             _plural(_count(result, "takeover"), "takeover"),
             _plural(_count(result, "reorder"), "reorder"),
         ]
+        + ([_plural(len(_amendments(result)), "amendment")] if _amendments(result) else [])
     )
     ax.set_title(
         title
