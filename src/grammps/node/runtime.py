@@ -256,6 +256,9 @@ class Node:
         self.transport.watch_alive(self._on_appear, self._on_disappear)
         self.transport.declare_alive(self.name)
         self.transport.setup()
+        # the robot listens from the moment the node joins: the first assignment goes out with
+        # the first mission state, and a robot set up only after that state would miss it
+        self._start_robot()
 
     def _warm_robot(self, spec: Any, prior: Any, factor: int, stop_distance: float) -> None:
         """One cycle of a throw-away twin of the robot, off the network: the sensor and
@@ -502,8 +505,6 @@ class Node:
             self._startup(now)
             self.transport.wait(0.05)
             return
-        if not self._started_robot:
-            self._start_robot()
         self._elect(t)
         self._step(t)
         self.transport.deliver()
