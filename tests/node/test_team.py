@@ -78,3 +78,35 @@ def test_run_distributed_writes_the_in_process_files(tmp_path: Path) -> None:
     kinds = {e["event"] for e in events}
     assert {"leader", "plan", "goal_reached", "mission_complete"} <= kinds
     assert json.loads((out / "summary.json").read_text()) == summary
+
+
+def test_the_kernels_are_loaded_once_before_the_nodes_start(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """On a cold cache every node would compile the same kernels at once (minutes on a small
+    machine, past the start-up wait): ``run_team`` loads them first, and says so when slow."""
+    import grammps.node.launch as launch
+    from grammps.sim.scenario import SimScenario, resolve_scenario
+
+    calls: list[str] = []
+
+    def slow_warm(scenario: SimScenario, robot: str | None = None) -> None:
+        calls.append("warm")
+        import time
+
+        time.sleep(1.3)  # longer than the one second after which the user is told
+
+    def no_start(self: Team) -> None:
+        calls.append("start")
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(launch, "warm_kernels", slow_warm)
+    monkeypatch.setattr(Team, "start", no_start)
+    sc = SimScenario.load(resolve_scenario("one-car"))
+    with pytest.raises(RuntimeError, match="stop here"):
+        launch.run_team(
+            sc,
+            launch.TeamParams(str(resolve_scenario("one-car"))),
+            on_compiling=lambda: calls.append("told"),
+        )
+    assert calls == ["warm", "told", "start"]

@@ -124,7 +124,11 @@ def _run_distributed(args: argparse.Namespace, out: Path, staging: Path | None) 
         markup=False,
         highlight=False,
     )
-    result, _codes, _team = run_team(scenario, params)
+
+    def compiling() -> None:
+        err.print(f"{scenario.name}: {COMPILING}", markup=False, highlight=False)
+
+    result, _codes, _team = run_team(scenario, params, on_compiling=compiling)
     return _report(args, result, out, staging, err)
 
 

@@ -22,6 +22,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -43,6 +44,7 @@ from grammps.intercom.messages import (
 from grammps.intercom.zenoh_transport import TransportError, ZenohParams, ZenohTransport
 from grammps.node.bus import NodeBus
 from grammps.node.mission import MissionContext, newer
+from grammps.node.runtime import warm_kernels
 from grammps.sim.loop import start_map
 from grammps.sim.result import Frame, RobotRecord, RunResult, RunSummary, WorldRecord
 from grammps.sim.scenario import ObstacleEvent, SimScenario
@@ -520,9 +522,15 @@ def run_team(
     *,
     timeout: float | None = None,
     on_tick: Callable[[Team, Recorder], None] | None = None,
+    on_compiling: Callable[[], None] | None = None,
 ) -> tuple[RunResult, dict[str, int | None], Team]:
     """Start a team, listen to it until every node has ended, and return the result, each
     node's exit status and the (stopped) team.
+
+    The kernels are loaded here first (:func:`~grammps.node.runtime.warm_kernels`), so that
+    on a cold cache the nodes load what this process compiled instead of each compiling the
+    same at once; ``on_compiling`` is called (from a timer thread) when that takes more than a
+    second.
 
     Raises
     ------
@@ -530,6 +538,15 @@ def run_team(
         A node refused its input (exit status 2): its message.
     """
     ctx = MissionContext.of(scenario)
+    timer = threading.Timer(1.0, on_compiling) if on_compiling is not None else None
+    if timer is not None:
+        timer.daemon = True
+        timer.start()
+    try:
+        warm_kernels(scenario)
+    finally:
+        if timer is not None:
+            timer.cancel()
     team = Team(ctx.order, params)
     eps = tuple(team.endpoints[r] for r in ctx.order)
     mode = "peer" if params.topology == "full" else "client"

@@ -53,17 +53,17 @@ from grammps.intercom.messages import (
     Pose,
     RobotStatus,
 )
-from grammps.intercom.transport import InProcessTransport
+from grammps.intercom.transport import InProcessTransport, Transport
 from grammps.intercom.zenoh_transport import ZenohParams, ZenohTransport
 from grammps.node.bus import Link, NodeBus
 from grammps.node.hosting import PlannerHost
 from grammps.node.mission import Leader, MissionContext, leader_of, newer, quorum
-from grammps.sim.loop import body_in_obstacle, rects_gap, start_map
+from grammps.sim.loop import StartMap, body_in_obstacle, goal_positions, rects_gap, start_map
 from grammps.sim.parts import default_vehicle, navigator_factory
 from grammps.sim.robot import Robot, RobotState, Sensor
 from grammps.sim.scenario import FailEvent, ObstacleEvent, SimScenario
 
-__all__ = ["EXIT_COMPLETE", "EXIT_INCOMPLETE", "Node", "NodeParams"]
+__all__ = ["EXIT_COMPLETE", "EXIT_INCOMPLETE", "Node", "NodeParams", "make_robot", "warm_kernels"]
 
 _log = logging.getLogger(__name__)
 
@@ -204,30 +204,14 @@ class Node:
             The session cannot be opened (an endpoint in use).
         """
         self._t_wall0 = self.clock()
-        sc, p = self.ctx.scenario, self.ctx.params
+        sc = self.ctx.scenario
         known = start_map(sc)
         self.world = known.world
         self.truth = self.world.occupancy.astype(np.uint8)
         self.shared: SharedMap = known.shared
-        spec = self.ctx.specs[self.name]
-        specs = list(self.ctx.specs.values())
-        ranges = [s.sensor_range for s in specs]
-        stop_distance = p.stop_distance or (max(ranges) + max(s.body[1] for s in specs))
         self.robot_link = Link(self.bus, accept=self._robot_accepts, on_publish=self._published)
-        self.robot = Robot(
-            self.name,
-            self.ctx.order.index(self.name),
-            default_vehicle(spec),
-            Sensor(spec.sensor_range, math.radians(spec.sensor_fov)),
-            navigator_factory(sc.parts)(spec),
-            self.robot_link,
-            known.prior_fine,
-            self.world.origin,
-            self.world.resolution,
-            known.factor,
-            stop_distance,
-            self.ctx.goals,
-            self.ctx.tolerance,
+        self.robot = make_robot(
+            sc, self.name, self.ctx.order.index(self.name), self.robot_link, known
         )
         self._obstacle_events: list[ObstacleEvent] = sorted(
             (e for e in sc.events if isinstance(e, ObstacleEvent)), key=lambda e: e.at
@@ -247,43 +231,13 @@ class Node:
         self.host = PlannerHost(self.ctx, self.name, self.shared)
         # load (or compile) the planners' kernels before joining: any node may come to lead,
         # and a node busy loading would hold messages back
-        from grammps.paths import warmup as warm_paths
-        from grammps.planner.whole import warmup as warm_planner
-
-        warm_paths()
-        warm_planner()
-        self._warm_robot(spec, known.prior_fine, known.factor, stop_distance)
+        warm_kernels(sc, self.name)
         self.transport.watch_alive(self._on_appear, self._on_disappear)
         self.transport.declare_alive(self.name)
         self.transport.setup()
         # the robot listens from the moment the node joins: the first assignment goes out with
         # the first mission state, and a robot set up only after that state would miss it
         self._start_robot()
-
-    def _warm_robot(self, spec: Any, prior: Any, factor: int, stop_distance: float) -> None:
-        """One cycle of a throw-away twin of the robot, off the network: the sensor and
-        navigator kernels load now, not while messages wait."""
-        twin = Robot(
-            self.name,
-            0,
-            default_vehicle(spec),
-            Sensor(spec.sensor_range, math.radians(spec.sensor_fov)),
-            navigator_factory(self.ctx.scenario.parts)(spec),
-            InProcessTransport(),
-            prior,
-            self.world.origin,
-            self.world.resolution,
-            factor,
-            stop_distance,
-            self.ctx.goals,
-            self.ctx.tolerance,
-        )
-        twin.setup()
-        twin.perceive(self.truth, 0.0, np.zeros((0, 5)))
-        twin.goal = next(iter(self.ctx.goals), None)
-        twin.state = RobotState.DRIVING if twin.goal is not None else RobotState.IDLE
-        twin.tick(self.ctx.params.dt, self.ctx.params.dt)
-        twin.shutdown()
 
     def shutdown(self) -> None:
         """Leave the network (the token goes with the session)."""
@@ -734,6 +688,58 @@ class Node:
 
     def _publish_report(self, status: int) -> None:
         self.bus.publish("report", self.report(status))
+
+
+def warm_kernels(scenario: SimScenario, robot: str | None = None) -> None:
+    """Load (or compile, on a cold cache) every numba kernel a node of ``scenario`` runs: the
+    path planners', the mission planner's, and one cycle of a throw-away twin of ``robot``
+    (default: the first robot) off the network, for its sensor and navigator.
+
+    A node calls it before it joins. ``grammps run --distributed`` calls it once before it
+    starts the nodes, so that on a cold cache they load what it compiled instead of each
+    compiling the same kernels at once (minutes on a small machine, past the start-up wait).
+    """
+    from grammps.paths import warmup as warm_paths
+    from grammps.planner.whole import warmup as warm_planner
+
+    warm_paths()
+    warm_planner()
+    sc = scenario
+    name = robot if robot is not None else sc.robots[0].name
+    known = start_map(sc)
+    twin = make_robot(sc, name, 0, InProcessTransport(), known)
+    twin.setup()
+    twin.perceive(known.world.occupancy.astype(np.uint8), 0.0, np.zeros((0, 5)))
+    twin.goal = next(iter(goal_positions(sc)), None)
+    twin.state = RobotState.DRIVING if twin.goal is not None else RobotState.IDLE
+    twin.tick(sc.sim.dt, sc.sim.dt)
+    twin.shutdown()
+
+
+def make_robot(
+    scenario: SimScenario, robot: str, index: int, transport: Transport, known: StartMap
+) -> Robot:
+    """``robot`` of ``scenario`` as a node runs it: its vehicle, sensor and navigator, on
+    ``transport``, starting from the map ``known`` (:func:`~grammps.sim.loop.start_map`)."""
+    sc, p = scenario, scenario.sim
+    spec = next(s for s in sc.robots if s.name == robot)
+    ranges = [s.sensor_range for s in sc.robots]
+    stop_distance = p.stop_distance or (max(ranges) + max(s.body[1] for s in sc.robots))
+    return Robot(
+        robot,
+        index,
+        default_vehicle(spec),
+        Sensor(spec.sensor_range, math.radians(spec.sensor_fov)),
+        navigator_factory(sc.parts)(spec),
+        transport,
+        known.prior_fine,
+        known.world.origin,
+        known.world.resolution,
+        known.factor,
+        stop_distance,
+        goal_positions(sc),
+        {g.name: g.tolerance or p.goal_tolerance for g in sc.goals},
+    )
 
 
 def install_signal_handlers(node: Node) -> None:
