@@ -264,3 +264,23 @@ def test_an_untouched_mission_prints_as_an_equivalent_text(mission: str) -> None
     b = optimum(parse_mission(text), costs, METRIC, ROBOTS)
     assert a is not None and b is not None
     assert math.isclose(a.cost, b.cost) and a.routes == b.routes, text
+
+
+def test_the_remaining_text_of_a_large_mission_is_quick() -> None:
+    """Linear-ish in the size of what is left (tasks merged once, the order's closure both
+    ways by bit sets): a 10,000-goal TSP and a 2,000-goal route print in well under a second
+    each (2.5 s and 1 s when tasks were merged pairwise and the order transposed bit by bit)."""
+    import time
+
+    from grammps.mission import compile_mission
+    from grammps.planner.amend import remaining
+    from grammps.planner.progress import Progress
+
+    for sep in (" & ", " -> "):
+        n = 10_000 if sep == " & " else 2_000
+        text = "R1(" + sep.join(f"G{i}" for i in range(n)) + ")"
+        progress = Progress(compile_mission(parse_mission(text)))
+        t0 = time.perf_counter()
+        out = remaining(progress)
+        assert time.perf_counter() - t0 < 0.8, sep
+        assert out == text

@@ -142,8 +142,16 @@ def test_a_robot_failed_by_then_cannot_be_named() -> None:
     data = _amendment(mission="R1(G3) & R2(G2)")
     data["events"] = [{"type": "fail", "robot": "R2", "at": 2}]
     assert "amendments.0.mission: names robot 'R2', failed by then" in _problems(data)
+    data["events"] = [{"type": "fail", "robot": "R2", "at": 0}]
+    assert "amendments.0.mission: names robot 'R2', failed by then" in _problems(data)
     data["events"] = [{"type": "fail", "robot": "R2", "at": 5}]
     SimScenario.from_data(data, "s.yaml")
+
+
+def test_an_amendment_after_the_end_of_the_run_is_refused() -> None:
+    data = _amendment(time=700)
+    data["sim"] = {"max_time": 600}
+    assert "amendments.0.time: 700 s is after sim.max_time (600 s)" in _problems(data)
 
 
 def test_a_new_goal_must_not_lie_in_a_known_obstacle() -> None:

@@ -83,8 +83,8 @@ def _text_of(n: LNode) -> tuple[Mission | None, bool]:
         return None, False
     succ: dict[_Node, list[_Node]] = {}
     _order(n, succ, [0])
-    after = _closure(succ, unit_of, len(units))
-    return _series_parallel(list(range(len(units))), after, units), whole
+    order = _closure(succ, unit_of, len(units))
+    return _series_parallel(list(range(len(units))), order, units), whole
 
 
 def _visit(goal: str, robots: Sequence[str]) -> Task:
@@ -142,8 +142,8 @@ def _option(n: LComp, opt: Sequence[int], goal: Sequence[str]) -> Mission:
     for a, b in n.before:
         if a in pos and b in pos:
             succ.setdefault((0, pos[a]), []).append((0, pos[b]))
-    after = _closure(succ, {(0, j): j for j in range(len(opt))}, len(opt))
-    return _series_parallel(list(range(len(opt))), after, units)
+    order = _closure(succ, {(0, j): j for j in range(len(opt))}, len(opt))
+    return _series_parallel(list(range(len(opt))), order, units)
 
 
 def _order(n: LNode, succ: dict[_Node, list[_Node]], barrier: list[int]) -> None:
@@ -166,8 +166,11 @@ def _order(n: LNode, succ: dict[_Node, list[_Node]], barrier: list[int]) -> None
         succ.setdefault(x, []).append(y)
 
 
-def _closure(succ: Mapping[_Node, list[_Node]], unit_of: Mapping[Any, int], n: int) -> list[int]:
-    """Per unit, the units wholly after it (bit sets), by the transitive closure of ``succ``."""
+def _closure(
+    succ: Mapping[_Node, list[_Node]], unit_of: Mapping[Any, int], n: int
+) -> tuple[list[int], list[int]]:
+    """Per unit, the units wholly after it and those wholly before it (bit sets), by the
+    transitive closure of ``succ``."""
     nodes: dict[_Node, None] = dict.fromkeys(unit_of)
     for a, bs in succ.items():
         nodes[a] = None
@@ -196,10 +199,19 @@ def _closure(succ: Mapping[_Node, list[_Node]], unit_of: Mapping[Any, int], n: i
             if u is not None:
                 bits |= 1 << u
         reach[v] = bits
-    after = [0] * n
+    reached = dict.fromkeys(topo, 0)  # the units before each node
+    for v in topo:
+        u = unit_of.get(v)
+        bits = reached[v] | (0 if u is None else 1 << u)
+        for w in succ.get(v, ()):
+            reached[w] |= bits
+    after, before = [0] * n, [0] * n
     for v, u in unit_of.items():
         after[u] |= reach[v]
-    return [a & ~(1 << u) for u, a in enumerate(after)]
+        before[u] |= reached[v]
+    return [a & ~(1 << u) for u, a in enumerate(after)], [
+        b & ~(1 << u) for u, b in enumerate(before)
+    ]
 
 
 def _bits(mask: int) -> list[int]:
@@ -211,12 +223,11 @@ def _bits(mask: int) -> list[int]:
     return out
 
 
-def _series_parallel(items: list[int], after: list[int], units: Sequence[Mission]) -> Mission:
-    """The ``&`` / ``->`` tree over ``units`` whose order is ``after`` (series-parallel)."""
-    before = [0] * len(after)
-    for u, a in enumerate(after):
-        for v in _bits(a):
-            before[v] |= 1 << u
+def _series_parallel(
+    items: list[int], order: tuple[list[int], list[int]], units: Sequence[Mission]
+) -> Mission:
+    """The ``&`` / ``->`` tree over ``units`` whose order is ``order`` (series-parallel)."""
+    after, before = order
     return _split(items, after, before, units)
 
 
@@ -269,41 +280,50 @@ def _has_then(e: Mission | Any) -> bool:
 def _join(op: type[And] | type[Or] | type[Then], parts: Sequence[Mission]) -> Mission:
     """``op`` over ``parts``, tasks of the same robots merged where the meaning allows: a
     single robot's tasks under any operator (consecutive ones under ``->``), a team's (a
-    ``|`` of robots: one robot per goal) under ``&`` and ``|`` while no ``->`` is inside."""
-    out: list[Mission] = []
+    ``|`` of robots: one robot per goal) under ``&`` and ``|`` while no ``->`` is inside;
+    under ``&``, then, tasks of the same goals for several robots (``(R1 & R2)(G)``)."""
+    out: list[Mission | tuple[Any, list[Any]]] = []  # a part, or (robots, goals) of one task
     at: dict[Any, int] = {}
     for p in parts:
         if isinstance(p, Task):
             single = isinstance(p.robots, Robot)
-            if op is Then:
-                last = out[-1] if out else None
-                if single and isinstance(last, Task) and last.robots == p.robots:
-                    out[-1] = Task(p.robots, make(Then, [last.goals, p.goals]))  # type: ignore[arg-type]
-                    continue
-            elif single or not _has_then(p.goals):
-                k = at.get(p.robots)
-                if k is not None:
-                    prev = out[k]
-                    assert isinstance(prev, Task)
-                    out[k] = Task(p.robots, make(op, [prev.goals, p.goals]))  # type: ignore[arg-type]
-                    continue
-                at[p.robots] = len(out)
-        out.append(p)
-    if op is And:  # the same goals for several robots: ``(R1 & R2)(G)``
-        merged: list[Mission] = []
-        by_goals: dict[Any, int] = {}
-        for p in out:
-            j = by_goals.get(p.goals) if isinstance(p, Task) else None
-            if isinstance(p, Task) and j is not None:
-                same = merged[j]
-                assert isinstance(same, Task)
-                merged[j] = Task(make(And, [same.robots, p.robots]), p.goals)  # type: ignore[arg-type]
+            last = out[-1] if out else None
+            if op is Then and single:
+                if isinstance(last, tuple) and last[0] == p.robots:
+                    last[1].append(p.goals)
+                else:
+                    out.append((p.robots, [p.goals]))
                 continue
-            if isinstance(p, Task):
-                by_goals[p.goals] = len(merged)
-            merged.append(p)
-        out = merged
-    return make(op, out)  # type: ignore[return-value]
+            if op is not Then and (single or not _has_then(p.goals)):
+                k = at.get(p.robots)
+                if k is None:
+                    at[p.robots] = len(out)
+                    out.append((p.robots, [p.goals]))
+                else:
+                    grp = out[k]
+                    assert isinstance(grp, tuple)
+                    grp[1].append(p.goals)
+                continue
+        out.append(p)
+    tasks = [Task(x[0], make(op, x[1])) if isinstance(x, tuple) else x for x in out]  # type: ignore[arg-type]
+    if op is not And:
+        return make(op, tasks)  # type: ignore[return-value]
+    teams: list[Mission | tuple[list[Any], Any]] = []  # a part, or (robots, goals) of one task
+    by_goals: dict[Any, int] = {}
+    for p in tasks:
+        if isinstance(p, Task):
+            k = by_goals.get(p.goals)
+            if k is None:
+                by_goals[p.goals] = len(teams)
+                teams.append(([p.robots], p.goals))
+            else:
+                grp = teams[k]
+                assert isinstance(grp, tuple)
+                grp[0].append(p.robots)
+            continue
+        teams.append(p)
+    merged = [Task(make(And, x[0]), x[1]) if isinstance(x, tuple) else x for x in teams]  # type: ignore[arg-type]
+    return make(And, merged)  # type: ignore[return-value]
 
 
 # -- reading an amendment --------------------------------------------------------------------

@@ -642,14 +642,23 @@ class SimScenario(Scenario):
                     out.append(f"events.{i}.robot: unknown robot {ev.robot!r}")
                 if ev.on_goal is not None and ev.on_goal not in goals:
                     out.append(f"events.{i}.on_goal: unknown goal {ev.on_goal!r}")
-        return out + self._amended_failed_problems()
+        return out + self._amendment_run_problems()
 
-    def _amended_failed_problems(self) -> list[str]:
-        """An amendment that names a robot failed by then (a ``fail`` event ``at`` a time not
-        after it) is refused, as it would be at run time."""
-        fails = [(ev.at, ev.robot) for ev in self.events if isinstance(ev, FailEvent) and ev.at]
+    def _amendment_run_problems(self) -> list[str]:
+        """An amendment after ``sim.max_time`` (it would never apply), or naming a robot failed
+        by then (a ``fail`` event ``at`` a time not after it: refused, as at run time)."""
+        fails = [
+            (ev.at, ev.robot)
+            for ev in self.events
+            if isinstance(ev, FailEvent) and ev.at is not None
+        ]
         out = []
         for i, a in enumerate(self.amendments):
+            if a.time > self.sim.max_time:
+                out.append(
+                    f"amendments.{i}.time: {a.time:g} s is after sim.max_time "
+                    f"({self.sim.max_time:g} s), when the run ends: it would never apply"
+                )
             gone = {r for at, r in fails if at <= a.time}
             if not gone:
                 continue
