@@ -191,8 +191,9 @@ def test_new_goals_come_with_positions_and_known_ones_cannot_move() -> None:
     was = _state(p)
     with pytest.raises(InputError, match="'G1' is known at \\(1, 0\\)"):
         p.amend("R1(G1)", goals={"G1": (2.0, 0.0)})
-    with pytest.raises(InputError, match="position must be two finite numbers"):
-        p.amend("R1(G8)", goals={"G8": (math.nan, 0.0)})
+    for bad in [(math.nan, 0.0), "12", (1.0,), (1.0, 2.0, 3.0), (True, 1.0), ("1", "2"), 5, None]:
+        with pytest.raises(InputError, match="position must be two finite numbers"):
+            p.amend("R1(G8)", goals={"G8": bad})  # type: ignore[dict-item]
     with pytest.raises(InputError, match="not a valid goal name"):
         p.amend("R1(G1)", goals={"8G": (1.0, 0.0)})
     with pytest.raises(InputError, match="unknown goal 'G9'"):

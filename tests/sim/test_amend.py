@@ -195,3 +195,21 @@ def test_grammps_run_writes_the_amendment(
     assert main(["run", str(p), "--json", "--no-files", "--fast"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert [a["mission"] for a in summary["amendments"]] == ["R1(G3) & R2(G2)"]
+
+
+def test_base_station_amend_refuses_a_goal_off_the_map_and_keeps_its_planners() -> None:
+    sim = Simulation(SimScenario.from_data(_with(amendments=[]), "s.yaml"), record_frames=False)
+    sim.setup()
+    base = sim.base
+    assert base.planner is not None
+    costs, before = base.costs, base.planner.remaining_mission()
+    assert not base.amend("R1(G9)", {"G9": (500.0, 5.0)}, 1.0)
+    refused = [e for e in base.events if e["event"] == "amendment_refused"]
+    assert len(refused) == 1 and "off the map" in str(refused[0]["error"])
+    assert base.costs is costs and base.planner.remaining_mission() == before
+    assert "G9" not in base.goals
+    assert base.amend("R1(G9) & R2(G2)", {"G9": (20.0, 10.0)}, 1.0)
+    assert base.costs is not costs and base.costs is not None
+    assert base.costs.planner("G9") is not None  # a path planner for the new goal
+    assert base.routes["R1"] == ["G9"] and base.goals["G9"] == (20.0, 10.0)
+    sim.shutdown()

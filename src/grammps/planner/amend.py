@@ -364,10 +364,14 @@ def check(
     for name, xy in new.items():
         if not (isinstance(name, str) and _NAME.match(name)) or name in RESERVED_WORDS:
             raise InputError(f"{source}: {name!r} is not a valid goal name")
+        pos = (math.nan, math.nan)
         try:
-            pos = (float(xy[0]), float(xy[1]))
-            ok = len(xy) == 2 and all(math.isfinite(c) for c in pos)
-        except (TypeError, ValueError, IndexError):
+            parts = [] if isinstance(xy, str | bytes) else list(xy)
+            numbers = len(parts) == 2 and not any(isinstance(c, bool | str) for c in parts)
+            if numbers:
+                pos = (float(parts[0]), float(parts[1]))
+            ok = numbers and all(math.isfinite(c) for c in pos)
+        except (TypeError, ValueError, OverflowError):
             ok = False
         if not ok:
             raise InputError(f"{source}: goal {name!r}: position must be two finite numbers")
