@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 import random
+import re
 
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -19,7 +20,7 @@ from grammps.mission.metric import Metric
 from grammps.mission.printer import format_mission
 from grammps.mission.reference import optimum
 from grammps.planner import EventKind, MissionPlanner, PlannerParams
-from mission_gen import GOALS, ROBOTS, choice_missions, small_missions, visits, work
+from mission_gen import GOALS, METRICS, ROBOTS, choice_missions, small_missions, visits, work
 
 EXAMPLES = int(os.environ.get("GRAMMPS_EXAMPLES", "150"))
 PARAMS = PlannerParams(time_limit=30.0)
@@ -110,27 +111,41 @@ def test_the_remaining_text_is_what_is_left(
     st.integers(0, 10_000),
     st.integers(0, 4),
     st.sampled_from([None, *ROBOTS]),
+    st.sampled_from(METRICS),
+    st.one_of(st.none(), st.tuples(st.floats(0, 10), st.floats(0, 10))),
 )
 def test_an_amended_plan_is_the_optimum_from_the_current_state(
-    m: Mission, new: Mission, seed: int, steps: int, fail: str | None
+    m: Mission,
+    new: Mission,
+    seed: int,
+    steps: int,
+    fail: str | None,
+    metric: Metric,
+    added: tuple[float, float] | None,
 ) -> None:
     """After some visits (robots moved, maybe one failed), an amendment's plan is the
-    reference optimum of the new mission from where the robots stand now."""
+    reference optimum of the new mission from where the robots stand now; with ``added``,
+    its goal G5 is a new goal G6 at that position, brought by the amendment."""
     assume(visits(m) <= 6 and work(m) <= 2000 and visits(new) <= 6 and work(new) <= 2000)
     costs = _world(seed)
-    p = MissionPlanner(m, ROBOTS, costs, METRIC, PARAMS)
+    p = MissionPlanner(m, ROBOTS, costs, metric, PARAMS)
     _drive(p, costs, steps, fail)
     text = format_mission(new)
+    goals = {}
+    if added is not None:
+        text = re.sub(r"\bG5\b", "G6", text)
+        goals = {"G6": added}
     if any(r in p.failed for r in robots_of(new)):
         was = _state(p)
         with pytest.raises(InputError, match="has failed"):
-            p.amend(text)
+            p.amend(text, goals)
         assert _state(p) == was
         return
     done = list(p.visits)
-    p.amend(text)
+    p.amend(text, goals)
     plan = p.plan()
-    want = optimum(new, costs, METRIC, ROBOTS)
+    now = EuclideanCosts(costs.robots, {**costs.goals, **goals}, costs.speeds)
+    want = optimum(parse_mission(text), now, metric, ROBOTS)
     assert want is not None and plan.cost is not None
     assert plan.optimal
     assert math.isclose(plan.cost, want.cost, rel_tol=1e-9, abs_tol=1e-12), (text, plan, want)
