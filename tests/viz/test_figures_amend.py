@@ -50,7 +50,11 @@ def test_the_run_figure_shows_the_amendment(tmp_path: Path) -> None:
     label = arts["goal-label:G5"]
     assert isinstance(label, Text) and label.get_text() == "G5 (new at 130 s)"
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert {"goal added by an amendment", "goal dropped by an amendment"} <= set(labels)
+    assert {
+        "goal added by an amendment",
+        "goal dropped by an amendment",
+        "robots at an amendment",
+    } <= set(labels)
     assert "1 amendment" in ax.get_title() and "(1 dropped)" in ax.get_title()
     plt.close(fig)
     assert save_figure(res, tmp_path / "final.png").stat().st_size > 0
@@ -73,4 +77,7 @@ def test_a_frame_before_the_amendment_has_no_new_goal_yet() -> None:
     arts = _by_gid(ax)
     assert arts["goal:G5"].get_visible()  # type: ignore[attr-defined]
     assert to_hex(arts["goal:G3"].get_markerfacecolor()) == "#9e9e9e"  # type: ignore[attr-defined]
+    labels = {t.get_text() for t in ax.get_legend().get_texts()}
+    assert "goal added by an amendment" in labels
+    assert "robots at an amendment" not in labels  # a frame does not mark them
     plt.close(fig)

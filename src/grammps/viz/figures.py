@@ -688,10 +688,13 @@ def _legend_handles(
                    label="goal added by an amendment"),
             Line2D([], [], marker="X", markersize=10, color=_DROPPED, markeredgecolor="black",
                    linestyle="none", label="goal dropped by an amendment"),
+        ]  # fmt: skip
+    if amended and final:  # the whole run's figure marks where the robots were
+        handles.append(
             Line2D([], [], marker="D", markersize=7, markerfacecolor="white",
                    markeredgecolor=_AMENDED, markeredgewidth=2.0, linestyle="none",
-                   label="robots at an amendment"),
-        ]  # fmt: skip
+                   label="robots at an amendment")
+        )  # fmt: skip
     if plans:
         handles += [
             Line2D([], [], color="0.3", linestyle=(0, (4, 2)), label="path to next goal"),
