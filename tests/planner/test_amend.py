@@ -3,15 +3,18 @@ in place of what is left (docs/mission-language.md, "Amendments")."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import random
 import re
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from grammps.cli import main
 from grammps.errors import InputError
 from grammps.mission import parse_mission
 from grammps.mission.ast import Mission, robots_of
@@ -172,17 +175,22 @@ def _planner() -> tuple[MissionPlanner, EuclideanCosts]:
         "R1(G1) -> G1(R1)",  # roles swapped
     ],
 )
-def test_a_bad_amendment_gets_the_command_line_message_and_changes_nothing(text: str) -> None:
+def test_a_bad_amendment_gets_the_command_line_message_and_changes_nothing(
+    text: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     p, _ = _planner()
     p.plan()
     p.goal_reached("R1", "G1", 1.0)
     was = _state(p)
     with pytest.raises(InputError) as err:
         p.amend(text)
-    with pytest.raises(InputError) as cli:
-        parse_mission(text, robots=["R1", "R2"], goals=["G1", "G2", "G3"], source="<amendment>")
-    assert str(err.value) == str(cli.value)
     assert _state(p) == was
+    scenario = tmp_path / "s.yaml"
+    robots = [{"name": "R1", "position": [0, 0]}, {"name": "R2", "position": [10, 0]}]
+    goals = [{"name": g, "position": [1, 0]} for g in ("G1", "G2", "G3")]
+    scenario.write_text(json.dumps({"robots": robots, "goals": goals}), encoding="utf-8")
+    assert main(["compile", text, "--scenario", str(scenario)]) == 2
+    assert capsys.readouterr().err == f"grammps compile: {err.value}\n"
 
 
 def test_a_failed_robot_is_refused_with_a_caret() -> None:
@@ -193,7 +201,7 @@ def test_a_failed_robot_is_refused_with_a_caret() -> None:
     with pytest.raises(InputError) as err:
         p.amend("R1(G1) &\n  R2(G2)")
     msg = str(err.value)
-    assert msg.splitlines()[0] == "<amendment>:2:3: robot 'R2' has failed"
+    assert msg.splitlines()[0] == "<mission>:2:3: robot 'R2' has failed"
     assert msg.splitlines()[2] == "    ^^"
     assert "the robots left: R1" in msg
     assert _state(p) == was

@@ -351,7 +351,7 @@ def check(
     failed: Collection[str],
     known: Mapping[str, Point | None],
     new: Mapping[str, Sequence[float]],
-    source: str = "<amendment>",
+    source: str = "<mission>",
 ) -> tuple[Mission, dict[str, Point | None]]:
     """Read an amendment: its mission, and the goals known after it.
 

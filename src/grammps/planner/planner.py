@@ -265,7 +265,7 @@ class MissionPlanner:
         costs: TravelCosts | None = None,
         time_: float | None = None,
         *,
-        source: str = "<amendment>",
+        source: str = "<mission>",
     ) -> list[Event]:
         """Replace what is left of the mission by the mission ``text`` (an amendment).
 

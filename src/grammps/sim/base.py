@@ -358,7 +358,7 @@ class BaseStation:
         t: float,
         tolerance: Mapping[str, float] | None = None,
         *,
-        source: str = "<amendment>",
+        source: str = "<mission>",
     ) -> bool:
         """The operator amends the mission at ``t``: ``mission_text`` replaces what is left,
         with the new ``goals`` (name -> position; ``tolerance``: how close counts as there).
