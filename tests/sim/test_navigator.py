@@ -238,7 +238,9 @@ def test_a_users_navigator_runs_a_mission(tmp_path: object) -> None:
 _PLAIN_NUMBERS = {0, 1, 2, 0.5, 1e-9, 1e-12}
 
 
-@pytest.mark.parametrize("method", ["tick", "_margin", "_advice", "_inside_turn", "_dt"])
+@pytest.mark.parametrize(
+    "method", ["tick", "_margin", "_advice", "_inside_turn", "_dt", "_turning", "_goal_side"]
+)
 def test_the_cycle_has_no_tuning_constant_outside_its_params(method: str) -> None:
     """Every tuning number of ArcNavigator's cycle is a field of ArcNavigatorParams."""
     import ast
@@ -281,3 +283,51 @@ def test_the_moved_constants_tune_the_navigator() -> None:
         ArcNavigatorParams(min_speed_fraction=0.0)
     with pytest.raises(ValueError, match="approach_time"):
         ArcNavigatorParams(approach_time=0.0)
+
+
+def _uturn(wall_x: float) -> SimScenario:
+    """A car facing a wall across its way, its goal behind it on the left: no forward arc
+    reaches it, it must turn round in several moves."""
+    return SimScenario.model_validate(
+        {
+            "name": "uturn",
+            "seed": 1,
+            "world": {
+                "size": [30, 16],
+                "obstacles": [{"type": "rect", "center": [wall_x, 8], "size": [2, 16]}],
+            },
+            "robots": [
+                {"name": "R1", "position": [4, 5], "heading": 0, "kind": "car", "speed": 2.0}
+            ],
+            "goals": [{"name": "G1", "position": [3, 10]}],
+            "mission": "R1(G1)",
+            "sim": {"max_time": 300},
+        }
+    )
+
+
+@pytest.mark.parametrize("wall_x", [10.0, 14.0])
+def test_a_car_in_a_tight_spot_turns_round_in_several_moves(wall_x: float) -> None:
+    # before the multi-point turn (turn_commit_time) the car rocked between two poses for ever
+    # (the votes, or the goal inside its turning circle, undid each backing up)
+    from grammps.sim.loop import Simulation
+
+    res = Simulation(_uturn(wall_x), record_frames=False).run()
+    assert res.summary.completed, res.summary.mission_time
+    off = Simulation(
+        _uturn(wall_x),
+        navigator_factory=lambda spec: ArcNavigator(ArcNavigatorParams(turn_commit_time=0)),
+        record_frames=False,
+    ).run()
+    assert not off.summary.completed  # the case is a real trap without it
+
+
+def test_one_car_seed_0_turns_round_between_the_wall_and_a_rock() -> None:
+    # found by running the shipped one-car with other seeds: after G1 the car rocked between
+    # the long wall and a rock for the rest of the 1800 s
+    from grammps.cli.node_cmd import load_scenario
+    from grammps.sim.loop import Simulation
+
+    res = Simulation(load_scenario("one-car", seed=0, fast=True), record_frames=False).run()
+    assert res.summary.completed
+    assert len(res.summary.goals_reached) == 5

@@ -155,6 +155,16 @@ class ArcNavigatorParams:
     three_point_weight
         Cost per unit change of curvature (times the arc length) of a backward arc away from
         the one that turns the way the best forward arc wants to go (a three-point turn).
+    turn_commit_time
+        Once a car backs up for a three-point turn, it keeps turning that way for up to this
+        many seconds (a multi-point turn): forward it takes only arcs that are straight or
+        turn that way (the sharpest preferred, by ``three_point_weight``), and it backs up
+        again, turning the other way, when none of them is safe. It turns toward the goal
+        when the goal is inside a turning circle, else the way the votes' best forward arc
+        turns. The turn ends as soon as the goal is out of the turning circles and the arc
+        the votes like best among the forward ones is clear for its whole length. Without
+        this a car in a tight spot rocks between two poses for ever, because the votes change
+        their mind at each end of the rocking. 0: no commitment.
     min_speed_fraction
         The slowest the vehicle slows to for a short clear length, as a share of its top speed.
     creep_speed
@@ -187,6 +197,7 @@ class ArcNavigatorParams:
     reverse_stop_distance: float = 1.0
     backup_unknown_after: float = 3.0
     three_point_weight: float = 5.0
+    turn_commit_time: float = 30.0
     min_speed_fraction: float = 0.15
     creep_speed: float = 0.25
     approach_fraction: float = 0.3
@@ -219,6 +230,7 @@ class ArcNavigatorParams:
             "reverse_stop_distance",
             "backup_unknown_after",
             "three_point_weight",
+            "turn_commit_time",
             "creep_speed",
             "aside_turn_weight",
         ):
@@ -265,6 +277,11 @@ class ArcNavigator:
         self._blocked_since: float | None = None
         self._history: list[tuple[float, float, float]] = []
         self._tight_until = -math.inf
+        #: a multi-point turn under way: its direction (+1 left, -1 right), until when, and
+        #: for which goal
+        self._turn_sign = 0.0
+        self._turn_until = -math.inf
+        self._turn_goal: tuple[float, float] | None = None
 
     @property
     def arcs(self) -> list[Arc]:
@@ -409,7 +426,8 @@ class ArcNavigator:
             return STOP
         self._blocked_since = None
         score = self._advice(view, poses)
-        if veh.kind == "car" and self._inside_turn(view, veh.turn_radius):
+        inside = veh.kind == "car" and self._inside_turn(view, veh.turn_radius)
+        if inside:
             # the goal is inside a turning circle: no arc reaches it, and following the votes
             # would orbit it; drive straight on until it is out
             score = np.array([abs(a.curvature) * a.length for a in self._arcs])
@@ -423,17 +441,38 @@ class ArcNavigator:
         advice = score
         score = score + p.turn_weight * turn + p.blocked_weight * (lengths - free)
         score = score + np.where(reverse, p.reverse_penalty, 0.0)
-        if not (safe & ~reverse).any() and self._backing <= 0 and reverse.any():
+        forward_ok = safe & ~reverse
+        turning = self._turning(view, advice, safe, free, inside)
+        if turning:
+            # a multi-point turn: forward only straight on or the committed way, sharpest first
+            kmax = float(np.abs(kappa).max())
+            along = ~reverse & (kappa * self._turn_sign >= -1e-9)
+            forward_ok = forward_ok & along
+            score = score + np.where(
+                along, p.three_point_weight * np.abs(kappa - self._turn_sign * kmax) * lengths, 0.0
+            )
+        if not forward_ok.any() and self._backing <= 0 and reverse.any():
             # a three-point turn: back up turning the way the best forward arc wants to go
+            # (the committed way, while a multi-point turn lasts)
             fwd = np.flatnonzero(~reverse)
-            want = float(kappa[fwd[int(np.argmin(advice[fwd]))]])
+            want = (
+                self._turn_sign
+                if turning
+                else self._goal_side(view)
+                if inside
+                else float(kappa[fwd[int(np.argmin(advice[fwd]))]])
+            )
             back_k = (
                 -math.copysign(1.0, want) * float(np.abs(kappa).max()) if abs(want) > 1e-9 else 0.0
             )
             score = score + np.where(
                 reverse, p.three_point_weight * np.abs(kappa - back_k) * lengths, 0.0
             )
-        forward_ok = safe & ~reverse
+            if not turning and abs(want) > 1e-9 and p.turn_commit_time > 0:
+                self._turn_sign = math.copysign(1.0, want)
+                self._turn_until = view.time + p.turn_commit_time
+                self._turn_goal = view.goal
+                turning = True  # this first backing up already turns the committed way
         dt = self._dt(view)
         continuing = self._backing > 0 and bool(safe[self._backing_arc])
         if continuing:
@@ -442,7 +481,14 @@ class ArcNavigator:
             self._backing -= abs(view.speed) * dt
         else:
             self._backing = 0.0
-            allowed = forward_ok if forward_ok.any() else safe
+            back_ok = safe & reverse
+            if turning:  # backing up turns the same way round: the other lock, or straight
+                back_ok = back_ok & (kappa * self._turn_sign <= 1e-9)
+                if not (forward_ok.any() or back_ok.any()):
+                    # no move turns that way round: give the turn up, drive as without it
+                    self._turn_sign, self._turn_until, self._turn_goal = 0.0, -math.inf, None
+                    forward_ok, back_ok = safe & ~reverse, safe & reverse
+            allowed = forward_ok if forward_ok.any() else back_ok if back_ok.any() else safe
         score = np.where(allowed, score, np.inf)
         if not np.isfinite(score).any():
             self.chosen = None
@@ -466,6 +512,33 @@ class ArcNavigator:
                 self._backing_arc = i
             return Command(-min(v, p.reverse_speed_fraction * veh.max_speed), arc.curvature, 0.0)
         return Command(v, arc.curvature, arc.direction)
+
+    def _turning(self, view: NavigatorView, advice: FArr, safe: npt.NDArray[np.bool_],
+                 free: FArr, inside: bool) -> bool:  # fmt: skip
+        """Whether a multi-point turn is under way (``turn_commit_time``); ends it when its
+        time is up, the goal changed, or the goal is out of the turning circles and the forward
+        arc the votes like best is safe and clear for its whole length."""
+        if self._turn_sign == 0.0:
+            return False
+        fwd = np.flatnonzero(~self._reverse)
+        best = fwd[int(np.argmin(advice[fwd]))]
+        if (
+            view.time >= self._turn_until
+            or view.goal != self._turn_goal
+            or (not inside and safe[best] and free[best] >= self._lengths[best] - 1e-9)
+        ):
+            self._turn_sign, self._turn_until, self._turn_goal = 0.0, -math.inf, None
+            return False
+        return True
+
+    @staticmethod
+    def _goal_side(view: NavigatorView) -> float:
+        """+1 when the goal is to the left of the heading, -1 to the right (0: none)."""
+        if view.goal is None:
+            return 0.0
+        x, y, h = view.pose
+        cross = math.cos(h) * (view.goal[1] - y) - math.sin(h) * (view.goal[0] - x)
+        return float(np.sign(cross))
 
     @staticmethod
     def _inside_turn(view: NavigatorView, radius: float) -> bool:
