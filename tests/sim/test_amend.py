@@ -213,3 +213,29 @@ def test_base_station_amend_refuses_a_goal_off_the_map_and_keeps_its_planners() 
     assert base.costs.planner("G9") is not None  # a path planner for the new goal
     assert base.routes["R1"] == ["G9"] and base.goals["G9"] == (20.0, 10.0)
     sim.shutdown()
+
+
+def test_idle_robots_wait_for_an_amendment_to_come_but_not_when_none_is_left() -> None:
+    """G1 is walled in from the start: without the amendment the run would end idle (exit 1)
+    long before t = 60; the robots wait for it, and it completes the mission."""
+    walls = [
+        {"type": "rect", "center": [36, 5], "size": [6, 0.6]},
+        {"type": "rect", "center": [36, 1.5], "size": [6, 0.6]},
+        {"type": "rect", "center": [33, 3.3], "size": [0.6, 4]},
+        {"type": "rect", "center": [39, 3.3], "size": [0.6, 4]},
+    ]
+    data = _amendment(time=60, mission="R1(G3)")
+    data["goals"][0]["position"] = [36, 3.3]
+    data["world"] = {"size": [40, 20], "obstacles": walls}
+    data["prior"] = "world"
+    res = Simulation(SimScenario.from_data(data, "s.yaml"), record_frames=False).run()
+    assert res.completed and res.summary.mission_time > 60
+    assert [e["dropped"] for e in res.events if e["event"] == "amended"] == [["G1"]]
+    data["events"] = [
+        {"type": "fail", "robot": "R1", "on_goal": "G2"},
+        {"type": "fail", "robot": "R2", "on_goal": "G2"},
+    ]
+    data["mission"] = "(R1 & R2)(G2) & R1(G1)"
+    res = Simulation(SimScenario.from_data(data, "s.yaml"), record_frames=False).run()
+    assert not res.completed
+    assert res.summary.sim_time < 60  # nobody is left to take an amendment: no waiting

@@ -673,7 +673,7 @@ class Simulation:
             return
         alive = [r for r in self.robots if r.state is not RobotState.FAILED]
         idle = all(base.assigned.get(r.name) is None for r in alive) and not base.waiting
-        if idle and not self._amendments:  # an amendment to come may bring work
+        if idle and not (self._amendments and alive):  # an amendment to come may bring work
             if self._idle_since is None:
                 self._idle_since = t
             elif t - self._idle_since >= self.params.mission_period + self.params.dt:
