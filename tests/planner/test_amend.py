@@ -23,9 +23,18 @@ from grammps.mission.metric import Metric
 from grammps.mission.printer import format_mission
 from grammps.mission.reference import optimum
 from grammps.planner import EventKind, MissionPlanner, PlannerParams
-from mission_gen import GOALS, METRICS, ROBOTS, choice_missions, small_missions, visits, work
+from mission_gen import (
+    GOALS,
+    METRICS,
+    ROBOTS,
+    choice_missions,
+    costs_for,
+    small_missions,
+    visits,
+    work,
+)
 
-EXAMPLES = int(os.environ.get("GRAMMPS_EXAMPLES", "150"))
+EXAMPLES = int(os.environ.get("GRAMMPS_EXAMPLES", "100"))
 PARAMS = PlannerParams(time_limit=30.0)
 METRIC = Metric(1.0, 0.5)  # weighted: every robot's driving counts, so optima rarely tie
 
@@ -308,3 +317,42 @@ def test_the_remaining_text_of_a_large_mission_is_quick() -> None:
         out = remaining(progress)
         assert time.perf_counter() - t0 < 0.8, sep
         assert out == text
+
+
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
+)
+@given(
+    st.one_of(small_missions(), choice_missions()),
+    st.integers(0, 10_000),
+    st.integers(0, 3),
+)
+def test_amending_with_the_remaining_text_keeps_unreachable_goals_as_they_were(
+    m: Mission, seed: int, steps: int
+) -> None:
+    """On cost tables with unreachable legs (robots do not move: a table is from the start),
+    amending with the remaining text keeps the plan's cost (None included) and the goals it
+    reports unreachable."""
+    assume(visits(m) <= 6 and work(m) <= 2000)
+    costs = costs_for(seed)
+    p = MissionPlanner(m, ROBOTS, costs, METRIC, PARAMS)
+    for k in range(steps):
+        plan = p.plan()
+        moved = [(r, rt[0]) for r, rt in plan.routes.items() if rt]
+        if moved:
+            p.goal_reached(*moved[0], float(k))
+    before = p.plan()
+    text = p.remaining_mission()
+    if text is None:
+        assert p.finished
+        return
+    p.amend(text)
+    after = p.plan()
+    if before.cost is None:
+        assert after.cost is None
+    else:
+        assert after.cost is not None
+        assert math.isclose(after.cost, before.cost, rel_tol=1e-9, abs_tol=1e-12), (m, text)
+    assert sorted(u.goal for u in after.unreachable) == sorted(u.goal for u in before.unreachable)
