@@ -272,7 +272,8 @@ class MissionPlanner:
         It is planned from each robot's present position and clock (the next :meth:`plan`);
         visits completed before it stay in :attr:`visits`, failed robots stay failed. ``goals``
         are new goals (name -> position); ``costs`` the provider to use from now on, which must
-        price them (straight-line costs are extended on their own). Raises
+        price them (straight-line costs are extended on their own; any other provider without
+        ``costs`` is a ``ValueError``). Raises
         :class:`~grammps.errors.InputError` with the command line's message when the text does
         not parse, names an unknown or failed robot or an unknown goal, or moves a known goal:
         the planner is then untouched. Returns the ``amended`` event.
