@@ -18,6 +18,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import msgpack
 import pytest
@@ -662,3 +663,30 @@ def test_a_hung_process_token_drop_arrives_within_the_lease() -> None:
         hub.shutdown()
     assert max(took) <= lease_ms / 1000, took
     assert min(took) >= 0.5 * link_lease_ms(lease_ms) / 1000, took  # not seen before the lease
+
+
+def test_latency_is_stamped_on_arrival_before_the_checks(
+    net: Net, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The latency is the link's: sender's stamp to arrival in the receiving process, taken
+    before the body is decoded and checked (a slow check is the receiver's work, not the
+    link's)."""
+    import grammps.intercom.zenoh_transport as zt
+
+    real = zt.decode
+
+    def slow_decode(*args: Any, **kw: Any) -> Any:
+        time.sleep(0.05)
+        return real(*args, **kw)
+
+    got: list[Message] = []
+    net.peer.subscribe("slow_checks", got.append)
+    link(net.hub, net.peer, "slow_checks")
+    monkeypatch.setattr(zt, "decode", slow_decode)
+    for m in _arrivals("R_slow", 3):
+        net.hub.publish("slow_checks", m)
+        time.sleep(0.1)  # one at a time: each waits for no other's checks
+    assert pump(net.peer, until=lambda: len(mine(got, "R_slow")) >= 3)
+    lat = net.peer.stats()["latency"]["slow_checks"]
+    assert lat["count"] >= 3
+    assert lat["p50"] < 0.05, lat  # it was >= 0.05 with the stamp after the checks

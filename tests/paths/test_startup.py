@@ -32,3 +32,22 @@ def test_docstring_examples() -> None:
     for module in (grid, dstar, votes):
         result = doctest.testmod(module)
         assert result.attempted > 0 and result.failed == 0, module.__name__
+
+
+def test_the_kernels_release_the_interpreter_lock() -> None:
+    """A node's transport stamps and queues messages on Zenoh's thread, which needs the lock:
+    the path planners' and the simulator's kernels must not hold it while they run
+    (``nogil``)."""
+    from numba.core.registry import CPUDispatcher
+
+    from grammps.paths import _dijkstra, _kernels
+    from grammps.sim import _kernels as sim_kernels
+
+    found = 0
+    for mod in (_kernels, _dijkstra, sim_kernels):
+        for name in dir(mod):
+            f = getattr(mod, name)
+            if isinstance(f, CPUDispatcher):
+                found += 1
+                assert f.targetoptions.get("nogil") is True, f"{mod.__name__}.{name}"
+    assert found >= 10

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import logging
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -129,6 +130,9 @@ def run(args: argparse.Namespace) -> int:
     """Run the node; its exit status."""
     from grammps.node.runtime import Node, NodeParams, install_signal_handlers
 
+    # the transport's receiving thread needs the interpreter lock to stamp and queue a
+    # message: hand it over after 0.5 ms of Python instead of 5 (the kernels release it)
+    sys.setswitchinterval(0.0005)
     cfg = _config(args.config)
     scenario = load_scenario(args.scenario, seed=args.seed, fast=args.fast)
     logging.basicConfig(

@@ -518,10 +518,20 @@ class ZenohTransport:
             with self._lock:
                 self._drops["delete"] += 1
             return
-        self._arrive(topic, sample.payload.to_bytes(), recovered=False)
+        now = time.time()  # arrival: the latency is the link's, not the checks' below
+        self._arrive(topic, sample.payload.to_bytes(), recovered=False, arrived=now)
 
-    def _arrive(self, topic: str, body: bytes, *, recovered: bool, sender: str = "") -> None:
-        """Check ``body`` and queue it (any thread)."""
+    def _arrive(
+        self,
+        topic: str,
+        body: bytes,
+        *,
+        recovered: bool,
+        sender: str = "",
+        arrived: float | None = None,
+    ) -> None:
+        """Check ``body`` and queue it (any thread); ``arrived``: when it reached this
+        process (UNIX seconds; default now)."""
         env: Envelope | None = None
         try:
             env = decode(body, max_bytes=self.params.max_body_bytes)
@@ -541,7 +551,7 @@ class ZenohTransport:
                 exc.reason,
             )
             return
-        now = time.time()
+        now = time.time() if arrived is None else arrived
         with self._lock:
             r = self._received[topic]
             r[0] += 1

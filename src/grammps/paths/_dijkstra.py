@@ -22,8 +22,9 @@ FArr = npt.NDArray[np.float64]
 
 
 def _jit(f: F) -> F:
-    """``numba.njit(cache=True)``, typed for mypy."""
-    return cast(F, njit(cache=True)(f))
+    """``numba.njit(cache=True, nogil=True)``, typed for mypy (``nogil``: see
+    :func:`grammps.paths._kernels._jit`)."""
+    return cast(F, njit(cache=True, nogil=True)(f))
 
 
 @_jit

@@ -68,8 +68,12 @@ U8Arr = npt.NDArray[np.uint8]
 
 
 def _jit(f: F) -> F:
-    """``numba.njit(cache=True)``, typed for mypy."""
-    return cast(F, njit(cache=True, error_model="numpy")(f))
+    """``numba.njit(cache=True, nogil=True)``, typed for mypy.
+
+    ``nogil``: a kernel releases the interpreter lock while it runs, so that the transport's
+    receiving thread (a Zenoh callback) stamps and queues messages meanwhile instead of
+    waiting for the kernel to return (the message latency of a node that plans)."""
+    return cast(F, njit(cache=True, nogil=True, error_model="numpy")(f))
 
 
 INF = math.inf

@@ -41,8 +41,9 @@ OBSTACLE = 2
 
 
 def _jit(f: F) -> F:
-    """``numba.njit(cache=True)``, typed for mypy."""
-    return cast(F, njit(cache=True)(f))
+    """``numba.njit(cache=True, nogil=True)``, typed for mypy (``nogil``: see
+    :func:`grammps.paths._kernels._jit`)."""
+    return cast(F, njit(cache=True, nogil=True)(f))
 
 
 # --------------------------------------------------------------------------- perception
