@@ -19,15 +19,18 @@ Exit status: 0 completed, 1 not completed, 2 bad input or results that could not
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import io
 import json
+import math
 import os
 import shutil
 import signal
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any, TextIO, cast
 
@@ -75,6 +78,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--fast", action="store_true", help="coarser time steps and shorter plans (quick checks)"
     )
     _add_distributed_arguments(parser)
+    parser.add_argument(
+        "--serve",
+        metavar="[HOST:]PORT",
+        help="run at real time (times --time-scale) and serve the operator's console at "
+        "http://HOST:PORT/ (HOST default 127.0.0.1; PORT 0 picks a free port)",
+    )
 
 
 # -- --distributed: one `grammps node` process per robot over Zenoh (grammps.node.launch) --------
@@ -99,7 +108,8 @@ def _add_distributed_arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="X",
-        help="with --distributed: mission seconds per wall second (default 4)",
+        help="with --distributed: mission seconds per wall second (default 4); with --serve: "
+        "(default 1)",
     )
 
 
@@ -397,8 +407,24 @@ def run(args: argparse.Namespace) -> int:
     """Run the scenario; exit status 0 when the mission was completed, else 1."""
     if args.list:
         return _list(args.json)
-    if not args.distributed and (args.topology is not None or args.time_scale is not None):
-        raise InputError("--topology and --time-scale go with --distributed")
+    serve = getattr(args, "serve", None)
+    if args.distributed and serve is not None:
+        raise InputError(
+            "--serve runs the simulation in this process; it does not go with --distributed"
+        )
+    if not args.distributed and (
+        args.topology is not None or (args.time_scale is not None and serve is None)
+    ):
+        raise InputError(
+            "--topology goes with --distributed; --time-scale with --distributed or --serve"
+        )
+    if serve is not None:
+        from grammps.console.server import parse_address
+
+        address = parse_address(serve)
+        scale = 1.0 if args.time_scale is None else args.time_scale
+        if not (math.isfinite(scale) and scale > 0):
+            raise InputError(f"--time-scale {args.time_scale:g}: must be a positive number")
     out = Path(args.out) if args.out else Path("grammps-out")
     if args.distributed:
         staging = None if args.no_files else prepare_output(out)
@@ -422,6 +448,8 @@ def run(args: argparse.Namespace) -> int:
     # a bad --out costs nothing; the staging folder goes away however the run ends.
     staging = None if args.no_files else prepare_output(out)
     try:
+        if serve is not None:
+            return _run_served(args, scenario, out, staging, address, scale)
         return _run(args, scenario, out, staging)
     finally:
         if staging is not None:
@@ -457,6 +485,41 @@ def _run(args: argparse.Namespace, scenario: SimScenario, out: Path, staging: Pa
             total=max(1, len(result.summary["goals_reached"])),
             sim_time=f"{result.sim_time:7.1f}",
         )
+    return _report(args, result, out, staging, err)
+
+
+#: wall seconds the console stays up after the run ends (Ctrl-C ends it sooner)
+SERVE_LINGER = 3.0
+
+
+def _run_served(
+    args: argparse.Namespace,
+    scenario: SimScenario,
+    out: Path,
+    staging: Path | None,
+    address: tuple[str, int],
+    scale: float,
+) -> int:
+    """``--serve``: the simulation paced at ``scale`` x real time in this thread, the console
+    served from others (``docs/console.md``)."""
+    from grammps.console import ConsoleServer, InProcessSource
+
+    err = _StderrConsole()
+    sim = Simulation(scenario, record_frames=not args.no_files)
+    source = InProcessSource(sim, time_scale=scale)
+    server = ConsoleServer(source, *address)  # InputError (exit 2) when it cannot listen
+    server.start()
+    try:
+        say = partial(err.print, markup=False, highlight=False, soft_wrap=True)
+        warm_kernels(lambda: say(f"{scenario.name}: {COMPILING}"))
+        say(f"{scenario.name}: the console is at {server.url} (time scale {scale:g}; Ctrl-C ends)")
+        result = source.run()
+        outcome = "completed" if result.completed else "not completed"
+        say(f"{scenario.name}: the run is over ({outcome}); serving {SERVE_LINGER:g} s more")
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: stop serving now
+            time.sleep(SERVE_LINGER)
+    finally:
+        server.stop()
     return _report(args, result, out, staging, err)
 
 

@@ -906,6 +906,12 @@ class BaseStation:
             scale=scale,
         )
 
+    @property
+    def adopted_plan(self) -> Plan | None:
+        """The plan whose routes the robots drive (:attr:`last_plan` may be one not adopted;
+        None before the first, and right after an amendment)."""
+        return self._kept_plan
+
     def current_paths(self) -> dict[str, list[tuple[float, float]]]:
         """Each working robot's current path to its next goal (world points)."""
         out: dict[str, list[tuple[float, float]]] = {}

@@ -599,13 +599,58 @@ class Simulation:
 
     def _amend(self, k: int, a: AmendmentSpec, t: float) -> None:
         """Scheduled amendment ``k`` (the robots learn its new goals' positions with it)."""
-        new = {g.name: g.position for g in a.goals}
+        self._apply_amendment(
+            a.mission, {g.name: g.position for g in a.goals}, f"amendments.{k}.mission"
+        )
+
+    def amend(
+        self,
+        mission: str,
+        goals: dict[str, tuple[float, float]] | None = None,
+        *,
+        source: str = "<mission>",
+    ) -> str | None:
+        """The operator amends the mission now, between steps (:meth:`BaseStation.amend`; the
+        robots learn the new goals' positions with it). Returns ``None`` when it was taken,
+        else the refusal's message (the command line's; the mission is then untouched)."""
+        refusal = self._apply_amendment(mission, dict(goals or {}), source)
+        self._collect_events()
+        return refusal
+
+    def _apply_amendment(
+        self, mission: str, new: dict[str, tuple[float, float]], source: str
+    ) -> str | None:
+        """:meth:`amend` without logging its events yet (the step logs them)."""
         tol = {g: self.params.goal_tolerance for g in new}
-        if self.base.amend(a.mission, new, t, tol, source=f"amendments.{k}.mission"):
+        t = self.time
+        taken = self.base.amend(mission, new, t, tol, source=source)
+        if taken:
             for g, xy in new.items():
                 self.goals.setdefault(g, xy)
                 self.goal_tolerance.setdefault(g, tol[g])
+        refusal = None
+        if not taken:
+            refused = [e for e in self.base.events if e.get("event") == "amendment_refused"]
+            refusal = str(refused[-1]["error"]) if refused else "the amendment was refused"
         self.transport.deliver()
+        return refusal
+
+    def fail_robot(self, name: str) -> None:
+        """Fail robot ``name`` now, where it stands (the operator's "fail this robot"): its
+        visits are re-planned among the others, as for a scheduled failure.
+
+        Raises
+        ------
+        KeyError
+            No robot has that name.
+        """
+        robot = {r.name: r for r in self.robots}[name]
+        if robot.state is RobotState.FAILED:
+            return
+        robot.fail(self.time)
+        self._log({"event": "robot_failed_by_operator", "time": self.time, "robot": name})
+        self.transport.deliver()
+        self._collect_events()
 
     def _frame(self) -> None:
         self._next_frame = self.time + self.params.frame_period

@@ -1,0 +1,391 @@
+"""The console's web server: one page and a JSON API over a :class:`LiveSource`.
+
+The standard library's :class:`~http.server.ThreadingHTTPServer` (one thread per connection;
+the page holds one for its event stream and opens short ones for commands) is all it needs: no
+dependency, nothing to build. Every request is answered with JSON (or the page, or an event
+stream); a bad one gets a 4xx JSON ``{"error": ...}``, never a traceback, and nothing a
+client sends can stop the run.
+
+Routes (``docs/console.md`` has the bodies):
+
+* ``GET /`` the page; ``GET /api/state`` the latest snapshot; ``GET /api/map`` the known map;
+* ``GET /api/events`` a Server-Sent Events stream: ``state`` (each snapshot), ``log`` (each of
+  the run's events), ``end`` (the run is over);
+* ``POST /api/amend`` ``{"mission": TEXT, "goals": [{"name", "position": [x, y]}]}``;
+* ``POST /api/pause``, ``POST /api/resume``, ``POST /api/fail`` ``{"robot": NAME}``.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import math
+import socket
+import threading
+import time
+from collections.abc import Mapping
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from importlib import resources
+from typing import Any
+
+from grammps.console.source import CommandError, LiveSource, Point
+from grammps.errors import InputError
+
+__all__ = ["MAX_BODY", "ConsoleServer", "parse_address", "read_goals"]
+
+#: the largest request body taken (bytes)
+MAX_BODY = 1 << 20
+
+
+def parse_address(text: str) -> tuple[str, int]:
+    """``[HOST:]PORT`` -> ``(host, port)`` (host default ``127.0.0.1``; ``[::1]:8000`` for an
+    IPv6 address; port 0 picks a free one).
+
+    >>> parse_address("8000"), parse_address("0.0.0.0:0"), parse_address("[::1]:80")
+    (('127.0.0.1', 8000), ('0.0.0.0', 0), ('::1', 80))
+
+    Raises
+    ------
+    InputError
+        Not that form, or a port outside 0..65535.
+    """
+    where = f"--serve {text!r}"
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        host = "127.0.0.1"
+    elif host.startswith("[") and host.endswith("]"):
+        host = host[1:-1]
+    elif ":" in host:
+        raise InputError(f"{where}: write an IPv6 host in brackets, as [::1]:8000")
+    if sep and not host:
+        raise InputError(f"{where}: the host before ':' is empty; give HOST:PORT or PORT")
+    if not (port.isascii() and port.isdigit()):
+        raise InputError(f"{where}: the port must be a number 0..65535 ([HOST:]PORT)")
+    if int(port) > 65535:
+        raise InputError(f"{where}: the port must be a number 0..65535, got {int(port)}")
+    if any(c.isspace() or c in "/?#@" for c in host) or "\0" in host:
+        raise InputError(f"{where}: {host!r} is not a host name or address")
+    return host, int(port)
+
+
+def read_goals(data: object) -> dict[str, Point]:
+    """The ``goals`` of an amend body: ``[{"name": str, "position": [x, y]}]`` -> name ->
+    position (names and positions checked further by the mission planner).
+
+    Raises
+    ------
+    InputError
+        Not a list of such objects, a position that is not two finite numbers, a name twice.
+    """
+    if data is None:
+        return {}
+    if not isinstance(data, list):
+        raise InputError("goals: must be a list of {name, position}")
+    out: dict[str, Point] = {}
+    for i, g in enumerate(data):
+        if not isinstance(g, dict) or set(g) - {"name", "position"}:
+            raise InputError(f"goals.{i}: must be an object {{name, position}}")
+        name, pos = g.get("name"), g.get("position")
+        if not isinstance(name, str) or not name:
+            raise InputError(f"goals.{i}.name: must be a goal name (a string)")
+        if (
+            not isinstance(pos, list)
+            or len(pos) != 2
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in pos)
+            or not all(math.isfinite(v) for v in pos)
+        ):
+            raise InputError(f"goals.{i}.position: must be two finite numbers [x, y]")
+        if name in out:
+            raise InputError(f"goals.{i}.name: goal {name!r} is given twice")
+        out[name] = (float(pos[0]), float(pos[1]))
+    return out
+
+
+class _Server(ThreadingHTTPServer):
+    daemon_threads = True
+    allow_reuse_address = False  # a port in use is an error, not shared
+
+    def __init__(self, address: tuple[str, int], console: ConsoleServer) -> None:
+        if ":" in address[0]:
+            self.address_family = socket.AF_INET6
+        self.console = console
+        super().__init__(address, _Handler)
+
+
+class ConsoleServer:
+    """The console's HTTP server over ``source``, in a thread of its own.
+
+    Parameters
+    ----------
+    source
+        The mission.
+    host, port
+        Where to listen (port 0: a free one; :attr:`url` says which).
+
+    Raises
+    ------
+    InputError
+        The address cannot be used (port in use, unknown host, no permission).
+    """
+
+    def __init__(self, source: LiveSource, host: str = "127.0.0.1", port: int = 0) -> None:
+        self.source = source
+        try:
+            self._httpd = _Server((host, port), self)
+        except OSError as exc:
+            shown = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+            if exc.errno == errno.EADDRINUSE:
+                why = "the port is in use (choose another, or 0 for a free one)"
+            elif exc.errno == errno.EACCES:
+                why = "permission denied (ports below 1024 need privileges)"
+            elif isinstance(exc, socket.gaierror):
+                why = "unknown host"
+            else:
+                why = exc.strerror or str(exc)
+            raise InputError(f"--serve {shown}: cannot listen there: {why}") from None
+        self._thread: threading.Thread | None = None
+        self._stopping = threading.Event()
+        self._cpu_lock = threading.Lock()
+        #: CPU seconds spent in the server's request threads
+        self.cpu_seconds = 0.0
+        self._page: bytes | None = None
+        self._encoded: tuple[int, bytes] = (-1, b"")
+        self._encoded_map: tuple[int, bytes] = (-2, b"")
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """``(host, port)`` it listens on."""
+        host, port = self._httpd.server_address[:2]
+        return str(host), int(port)
+
+    @property
+    def url(self) -> str:
+        """The page's address."""
+        host, port = self.address
+        return f"http://[{host}]:{port}/" if ":" in host else f"http://{host}:{port}/"
+
+    def start(self) -> None:
+        """Serve in a background thread."""
+        self._thread = threading.Thread(
+            target=self._httpd.serve_forever,
+            kwargs={"poll_interval": 0.2},
+            daemon=True,
+            name="grammps-console",
+        )
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop serving (event streams end) and close the socket."""
+        self._stopping.set()
+        self._httpd.shutdown()
+        self._httpd.server_close()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+
+    @property
+    def stopping(self) -> bool:
+        """Whether :meth:`stop` was called."""
+        return self._stopping.is_set()
+
+    # -- cached bodies (any request thread) ------------------------------------------------
+
+    def page(self) -> bytes:
+        """The HTML page (read once from the package)."""
+        if self._page is None:
+            self._page = resources.files("grammps.console").joinpath("page.html").read_bytes()
+        return self._page
+
+    def state_body(self) -> bytes:
+        """The latest snapshot as JSON, encoded once per version."""
+        snap = self.source.snapshot()
+        version = int(snap.get("version", 0))
+        cached = self._encoded
+        if cached[0] != version:
+            cached = (version, json.dumps(snap, separators=(",", ":")).encode())
+            self._encoded = cached
+        return cached[1]
+
+    def map_body(self) -> bytes:
+        """The known map as JSON, encoded once per version."""
+        m = self.source.known_map()
+        version = int(m.get("version", -1))
+        cached = self._encoded_map
+        if cached[0] != version:
+            cached = (version, json.dumps(m, separators=(",", ":")).encode())
+            self._encoded_map = cached
+        return cached[1]
+
+    def add_cpu(self, seconds: float) -> None:
+        """Count ``seconds`` of a request thread's CPU."""
+        with self._cpu_lock:
+            self.cpu_seconds += seconds
+
+
+class _Handler(BaseHTTPRequestHandler):
+    server: _Server
+    protocol_version = "HTTP/1.1"
+    server_version = "grammps-console"
+
+    def log_message(self, format: str, *args: Any) -> None:
+        """Quiet: the run's progress bar owns stderr."""
+
+    def handle(self) -> None:
+        c0 = time.thread_time()
+        try:
+            super().handle()
+        except (ConnectionError, TimeoutError):
+            pass  # the client went away; nothing to answer
+        finally:
+            self.server.console.add_cpu(time.thread_time() - c0)
+
+    # -- replies ---------------------------------------------------------------------------
+
+    def _send(self, status: int, body: bytes, ctype: str = "application/json") -> None:
+        self.send_response(status)
+        self.send_header("Content-Type", ctype)
+        self.send_header("Content-Length", str(len(body)))
+        self.send_header("Cache-Control", "no-store")
+        self.end_headers()
+        if self.command != "HEAD":
+            self.wfile.write(body)
+
+    def _json(self, status: int, data: Mapping[str, Any]) -> None:
+        self._send(status, json.dumps(data).encode())
+
+    def _error(self, status: int, message: str) -> None:
+        self._json(status, {"error": message})
+
+    # -- GET -------------------------------------------------------------------------------
+
+    def do_GET(self) -> None:
+        console = self.server.console
+        path = self.path.split("?", 1)[0]
+        if path in ("/", "/index.html"):
+            self._send(200, console.page(), "text/html; charset=utf-8")
+        elif path == "/api/state":
+            self._send(200, console.state_body())
+        elif path == "/api/map":
+            self._send(200, console.map_body())
+        elif path == "/api/events":
+            self._stream()
+        elif path in ("/api/amend", "/api/pause", "/api/resume", "/api/fail"):
+            self._error(405, f"{path} takes POST")
+        else:
+            self._error(404, f"no such page or API: {path}")
+
+    def do_HEAD(self) -> None:
+        self.do_GET()
+
+    def _stream(self) -> None:
+        """Server-Sent Events: each snapshot (``state``), each event (``log``), then ``end``."""
+        console, source = self.server.console, self.server.console.source
+        self.send_response(200)
+        self.send_header("Content-Type", "text/event-stream")
+        self.send_header("Cache-Control", "no-store")
+        self.send_header("Connection", "close")
+        self.end_headers()
+        self.close_connection = True
+        version, cursor = -1, 0
+        last = self.headers.get("Last-Event-ID")
+        if last and last.isdigit():
+            cursor = int(last)
+        while not console.stopping:
+            version = source.wait(version, timeout=1.0)
+            finished = source.finished
+            cursor, events = source.events(cursor)
+            out = [f"event: log\ndata: {e}\n\n" for e in events]
+            if events:
+                out.append(f"id: {cursor}\n\n")
+            out.append("event: state\ndata: ")
+            chunk = "".join(out).encode() + console.state_body() + b"\n\n"
+            if finished:
+                chunk += b"event: end\ndata: {}\n\n"
+            self.wfile.write(chunk)
+            self.wfile.flush()
+            if finished:
+                return
+
+    # -- POST ------------------------------------------------------------------------------
+
+    def _body(self) -> dict[str, Any] | None:
+        """The JSON object of the request (an error is answered and None returned)."""
+        length = self.headers.get("Content-Length")
+        if self.headers.get("Transfer-Encoding"):
+            self._error(411, "send the body with a Content-Length")
+            return None
+        if length is None or not length.isdigit():
+            if length is None:
+                return {}
+            self._error(400, "Content-Length must be a number")
+            return None
+        n = int(length)
+        if n > MAX_BODY:
+            self._error(413, f"the body is larger than {MAX_BODY} bytes")
+            self.close_connection = True
+            return None
+        raw = self.rfile.read(n) if n else b""
+        if not raw.strip():
+            return {}
+        try:
+            data = json.loads(raw.decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            self._error(400, f"the body is not JSON: {exc}")
+            return None
+        if not isinstance(data, dict):
+            self._error(400, "the body must be a JSON object")
+            return None
+        return data
+
+    def do_POST(self) -> None:
+        path = self.path.split("?", 1)[0]
+        routes = {
+            "/api/amend": self._amend,
+            "/api/pause": self._pause,
+            "/api/resume": self._resume,
+            "/api/fail": self._fail,
+        }
+        act = routes.get(path)
+        if act is None:
+            self._error(404, f"no such API: POST {path}")
+            return
+        body = self._body()
+        if body is None:
+            return
+        try:
+            status, reply = act(body)
+        except InputError as exc:
+            self._error(400, str(exc))
+        except CommandError as exc:
+            self._error(exc.status, str(exc))
+        else:
+            self._json(status, reply)
+
+    def do_PUT(self) -> None:
+        self._error(405, "the console takes GET and POST")
+
+    do_DELETE = do_PATCH = do_PUT
+
+    def _amend(self, body: Mapping[str, Any]) -> tuple[int, Mapping[str, Any]]:
+        if set(body) - {"mission", "goals"}:
+            extra = ", ".join(sorted(set(body) - {"mission", "goals"}))
+            raise InputError(f"unknown fields: {extra} (give mission and goals)")
+        mission = body.get("mission")
+        if not isinstance(mission, str):
+            raise InputError("mission: give the new mission as text")
+        goals = read_goals(body.get("goals"))
+        return 200, self.server.console.source.amend(mission, goals)
+
+    def _pause(self, body: Mapping[str, Any]) -> tuple[int, Mapping[str, Any]]:
+        self.server.console.source.pause()
+        return 200, {"paused": True}
+
+    def _resume(self, body: Mapping[str, Any]) -> tuple[int, Mapping[str, Any]]:
+        self.server.console.source.resume()
+        return 200, {"paused": False}
+
+    def _fail(self, body: Mapping[str, Any]) -> tuple[int, Mapping[str, Any]]:
+        robot = body.get("robot")
+        if not isinstance(robot, str):
+            raise InputError("robot: give the name of the robot to fail")
+        self.server.console.source.fail(robot)
+        return 200, {"robot": robot, "state": "failed"}
