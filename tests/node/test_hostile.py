@@ -9,7 +9,6 @@ import time
 from typing import Any
 
 import msgpack
-import pytest
 import zenoh
 from _team import SCALE, goals, in_process, team
 from test_team import check_same_goals
@@ -144,10 +143,6 @@ def _two_teams() -> list[tuple[Any, dict[str, int | None]]]:
             r.shutdown()
 
 
-# slow, not in CI, while issue 10 is open: under a loaded machine, run in the same worker right
-# after the hostile-team test, a node sometimes never ends (exit status None after 150 s);
-# alone, it passes. Not diagnosed yet.
-@pytest.mark.slow
 def test_two_missions_on_one_network_do_not_see_each_other() -> None:
     want = goals(in_process("one-car"))
     for result, codes in _two_teams():
