@@ -57,8 +57,7 @@ def test_every_shipped_scenario(name: str, topology: str) -> None:
 
 
 def test_run_distributed_writes_the_in_process_files(tmp_path: Path) -> None:
-    # takeover (two nodes, one failing), not one-car: a single-node distributed run sometimes
-    # never ends (about 1 run in 3 on this machine; issue 10, not diagnosed yet)
+    # takeover: two nodes, one of them failing on purpose, through the command line
     out = tmp_path / "out"
     proc = subprocess.run(
         [
