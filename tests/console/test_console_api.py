@@ -5,33 +5,15 @@ from __future__ import annotations
 import base64
 import http.client
 import json
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import Live, start_live, stop_live
+from _live import Live, cli_message, start_live, stop_live
 
 from grammps.console import parse_address, read_goals
 from grammps.errors import InputError
-from grammps.sim.scenario import shipped_scenarios
-
-FIVE = shipped_scenarios()["five-omni"]
-
-
-def cli_message(text: str) -> str:
-    """What ``grammps compile --scenario five-omni TEXT`` says about ``text`` (without its
-    ``grammps compile:`` prefix)."""
-    p = subprocess.run(
-        [sys.executable, "-m", "grammps", "compile", "--scenario", str(FIVE), text],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert p.returncode == 2, p.stderr
-    return p.stderr.removeprefix("grammps compile: ").rstrip("\n")
 
 
 def test_state_and_map(live: Live) -> None:

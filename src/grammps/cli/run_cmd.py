@@ -508,10 +508,11 @@ def _run_served(
     sim = Simulation(scenario, record_frames=not args.no_files)
     source = InProcessSource(sim, time_scale=scale)
     server = ConsoleServer(source, *address)  # InputError (exit 2) when it cannot listen
-    server.start()
     try:
         say = partial(err.print, markup=False, highlight=False, soft_wrap=True)
         warm_kernels(lambda: say(f"{scenario.name}: {COMPILING}"))
+        source.prepare()  # the first plan: the page has a whole state from its first look
+        server.start()
         say(f"{scenario.name}: the console is at {server.url} (time scale {scale:g}; Ctrl-C ends)")
         result = source.run()
         outcome = "completed" if result.completed else "not completed"

@@ -177,10 +177,10 @@ class ConsoleServer:
     def stop(self) -> None:
         """Stop serving (event streams end) and close the socket."""
         self._stopping.set()
-        self._httpd.shutdown()
-        self._httpd.server_close()
-        if self._thread is not None:
+        if self._thread is not None:  # shutdown() waits for a serve_forever that runs
+            self._httpd.shutdown()
             self._thread.join(timeout=5)
+        self._httpd.server_close()
 
     @property
     def stopping(self) -> bool:

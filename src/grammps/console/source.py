@@ -162,7 +162,15 @@ class InProcessSource:
         self.lock = threading.Lock()
         self._changed = threading.Condition(self.lock)
         self._commands: queue.Queue[_Command] = queue.Queue()
-        self._snapshot: dict[str, Any] = {"version": 0, "time": 0.0, "finished": False}
+        self._snapshot: dict[str, Any] = {
+            "version": 0,
+            "time": 0.0,
+            "status": "setting up",
+            "finished": False,
+            "paused": paused,
+            "time_scale": self.time_scale,
+            "scenario": sim.scenario.name,
+        }
         self._map: dict[str, Any] = {"version": -1}
         self._events: list[str] = []
         self._finished = False
@@ -297,16 +305,23 @@ class InProcessSource:
 
     # -- the sim thread ----------------------------------------------------------------------
 
+    def prepare(self) -> None:
+        """Set the simulation up (if not yet) and take the first snapshot; :meth:`run` does
+        it when not done before. Raises what :meth:`Simulation.setup` raises."""
+        sim = self.sim
+        if self not in sim.observers:
+            sim.observers.append(self)
+        if sim.status is SimStatus.INVALID:
+            sim.setup()
+        self._take_snapshot()
+
     def run(self) -> RunResult:
         """Run the simulation to its end at the time scale (call it in the sim thread);
         its result (as :meth:`Simulation.run`)."""
         sim = self.sim
-        if self not in sim.observers:
-            sim.observers.append(self)
         try:
-            if sim.status is SimStatus.INVALID:
-                sim.setup()
-            self._take_snapshot()
+            if sim.status is SimStatus.INVALID or self not in sim.observers:
+                self.prepare()
             self._loop()
             result = sim.result()
             sim.shutdown()
