@@ -29,8 +29,9 @@ def test_state_and_map(live: Live) -> None:
     working = [r for r in st["robots"].values() if r["goal"]]
     assert working and all(r["path"] for r in working)
     assert all(r["eta"] is None or r["eta"] >= st["time"] - 1 for r in working)
+    st = live.wait_for(lambda s: s["map_version"] > 0)
     m = live.get("/api/map")
-    assert m["version"] <= st["map_version"] or m["version"] >= 0
+    assert m["version"] >= st["map_version"] > 0
     bits = np.unpackbits(np.frombuffer(base64.b64decode(m["obstacles"]), dtype=np.uint8))
     cells = bits[: m["rows"] * m["cols"]].reshape(m["rows"], m["cols"])
     assert m["rows"] == m["cols"] == 100 and cells.sum() > 0  # rocks found (or known)

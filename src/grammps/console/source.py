@@ -137,7 +137,13 @@ class InProcessSource:
     time_scale
         Mission seconds per wall second (> 0).
     update_rate
-        The most snapshots per wall second (they are taken between steps).
+        Snapshots per wall second (taken between steps, on a fixed beat).
+    path_period
+        Wall seconds between two searches of the robots' current paths (and at each new
+        assignment); the snapshots between reuse them.
+    map_period
+        Wall seconds between two copies of the known map (when it changed; the snapshot's
+        ``map_version`` names the copy :meth:`known_map` gives).
     command_timeout
         How long (wall seconds) a server thread waits for the sim thread to take a command.
     paused
@@ -149,7 +155,9 @@ class InProcessSource:
         sim: Simulation,
         *,
         time_scale: float = 1.0,
-        update_rate: float = 20.0,
+        update_rate: float = 16.0,
+        path_period: float = 0.5,
+        map_period: float = 0.5,
         command_timeout: float = 10.0,
         paused: bool = False,
     ) -> None:
@@ -158,6 +166,8 @@ class InProcessSource:
         self.sim = sim
         self.time_scale = float(time_scale)
         self.update_period = 1.0 / update_rate
+        self.path_period = path_period
+        self.map_period = map_period
         self.command_timeout = command_timeout
         self.lock = threading.Lock()
         self._changed = threading.Condition(self.lock)
@@ -179,6 +189,12 @@ class InProcessSource:
         self._clock_reset = True
         self._stop = threading.Event()
         self._next_snapshot = 0.0
+        self._paths_due = 0.0
+        self._map_due = 0.0
+        self._paths_key: tuple[tuple[str, str], ...] = ()
+        self._path_cache: dict[str, list[list[float]]] = {}
+        self._goals_key: tuple[int, ...] = ()
+        self._goals: dict[str, Any] = {}
         self._mission_key: tuple[int, int, int] | None = None
         self._mission_text: str | None = None
         #: CPU seconds the sim thread spent taking snapshots (the console's share of it)
@@ -225,7 +241,7 @@ class InProcessSource:
             refusal = self.sim.amend(mission, new)
             if refusal is not None:
                 raise InputError(refusal)
-            self._take_snapshot()
+            self._take_snapshot(whole=True)
             return self._plan_body()
 
         result: Mapping[str, Any] = self._command(apply)
@@ -247,7 +263,7 @@ class InProcessSource:
 
         def apply() -> None:
             self.sim.fail_robot(robot)
-            self._take_snapshot()
+            self._take_snapshot(whole=True)
 
         self._command(apply)
 
@@ -301,7 +317,7 @@ class InProcessSource:
     def _set_paused(self, paused: bool) -> None:
         self._paused = paused
         self._clock_reset = True
-        self._take_snapshot()
+        self._take_snapshot(whole=True)
 
     # -- the sim thread ----------------------------------------------------------------------
 
@@ -313,7 +329,7 @@ class InProcessSource:
             sim.observers.append(self)
         if sim.status is SimStatus.INVALID:
             sim.setup()
-        self._take_snapshot()
+        self._take_snapshot(whole=True)
 
     def run(self) -> RunResult:
         """Run the simulation to its end at the time scale (call it in the sim thread);
@@ -354,7 +370,7 @@ class InProcessSource:
             sim.tick()
             if time.monotonic() >= self._next_snapshot:
                 self._take_snapshot()
-        self._take_snapshot()
+        self._take_snapshot(whole=True)
 
     # SimObserver callbacks (sim thread)
 
@@ -413,11 +429,14 @@ class InProcessSource:
             return [None] * len(route)
         return [_num(self._adopted_time + t) for t in times[k:]]
 
-    def _take_snapshot(self) -> None:
+    def _take_snapshot(self, *, whole: bool = False) -> None:
+        """Publish the state (``whole``: the known map too, however recent its last copy)."""
         c0 = time.thread_time()
         sim, base = self.sim, self.sim.base
-        self._next_snapshot = time.monotonic() + self.update_period
-        paths = base.current_paths()
+        now = time.monotonic()
+        # due times on a fixed beat (not "now + period": steps would stretch every period)
+        self._next_snapshot = max(self._next_snapshot + self.update_period, now)
+        paths = self._paths(now)
         plan = self._plan_body()
         robots: dict[str, Any] = {}
         for r in sim.robots:
@@ -434,18 +453,23 @@ class InProcessSource:
                 "route": route,
                 "etas": etas,
                 "eta": etas[-1] if etas else None,
-                "path": [[_num(px), _num(py)] for px, py in paths.get(r.name, [])],
+                "path": paths.get(r.name, []),
                 "kind": spec.kind,
                 "body": [float(spec.body[0]), float(spec.body[1])],
                 "sensor_range": float(spec.sensor_range),
                 "sensor_fov": float(spec.sensor_fov),
                 "distance": _num(r.vehicle.odometer),
             }
-        goals = self._goal_states(plan)
+        key = (base.replans, len(base.reached), len(base.failed), len(base.goals))
+        if key != self._goals_key:
+            self._goals_key, self._goals = key, self._goal_states(plan)
+        goals = self._goals
         shared = base.shared
-        map_version = int(shared.updates)
+        map_version = int(self._map.get("version", -1))
         new_map = None
-        if map_version != self._map.get("version"):
+        if int(shared.updates) != map_version and (now >= self._map_due or whole):
+            self._map_due = now + self.map_period
+            map_version = int(shared.updates)
             new_map = self._map_body(map_version)
         ox, oy, w, h = _world_extent(sim)
         snap = {
@@ -473,6 +497,19 @@ class InProcessSource:
             self._changed.notify_all()
         self.snapshots += 1
         self.snapshot_cpu += time.thread_time() - c0
+
+    def _paths(self, now: float) -> dict[str, list[list[float]]]:
+        """Each working robot's current path (rounded points), found again every
+        :attr:`path_period` wall seconds or when an assignment changed."""
+        base = self.sim.base
+        key = tuple(sorted((r, g) for r, g in base.assigned.items() if g is not None))
+        if now >= self._paths_due or key != self._paths_key:
+            self._paths_due, self._paths_key = now + self.path_period, key
+            self._path_cache = {
+                r: np.round(np.asarray(pts, dtype=np.float64).reshape(-1, 2), 3).tolist()
+                for r, pts in base.current_paths().items()
+            }
+        return self._path_cache
 
     def _goal_states(self, plan: Mapping[str, Any]) -> dict[str, Any]:
         base = self.sim.base
