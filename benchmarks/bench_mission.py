@@ -29,7 +29,8 @@ A third part replans a few return-home missions after a reached goal (the warm s
 the whole-mission search) and compares with a fresh plan of the same state.
 
 Run: ``python benchmarks/bench_mission.py [--budgets 1,10] [--quick] [--part 1,2,3]
-[--instances eil51-3,mtsp100 …] [--metrics minmax,sum] [--peers parts,or|none] [--json FILE]``
+[--instances eil51-3,mtsp100 …] [--metrics minmax,sum] [--peers parts,or|none] [--seeds 0,1,2]
+[--json FILE]`` (``--seeds``: part 1 plans each mission once per seed and adds the worst gap)
 (``--quick``: four instances, at 1 s unless ``--budgets`` is given). The full run takes about
 80 minutes; ``--instances`` and ``--peers`` run a chunk of it.
 """
@@ -73,6 +74,9 @@ QUICK = (("eil51", 3), ("berlin52", 5), ("rat99", 3), ("mtsp100_3", 3))
 NAN = float("nan")
 #: The peers each mission is also planned by (``--peers``): the part-by-part plan, OR-Tools.
 PEERS: set[str] = {"parts", "or"}
+#: The planner's seeds (``--seeds``): each mission is planned once per seed; the table shows
+#: the first seed's plan and, with several, the worst gap over the seeds.
+SEEDS: list[int] = [0]
 
 
 @dataclass
@@ -199,11 +203,11 @@ def rescore(ms: Mission, routes: dict[str, list[str]]) -> float:
     return ms.metric.cost(max(clock.values(), default=0.0), travel)
 
 
-def plan_grammps(ms: Mission, budget: float, mode: str) -> tuple[float, float]:
+def plan_grammps(ms: Mission, budget: float, mode: str, seed: int = 0) -> tuple[float, float]:
     """(re-scored cost, seconds) of the planner's plan."""
     kw: dict[str, Any] = {} if mode == "whole" else {"mission_search": "parts", "stopping": None}
     robots = list(ms.costs.robot_node)
-    params = PlannerParams(time_limit=budget, **kw)
+    params = PlannerParams(time_limit=budget, seed=seed, **kw)
     tic = time.perf_counter()
     p = MissionPlanner(parse_mission(ms.text), robots, ms.costs, ms.metric, params).plan()
     took = time.perf_counter() - tic
@@ -310,7 +314,16 @@ def run(
     for ms, ref in missions:
         row: dict[str, Any] = {"instance": ms.name, "m": ms.m, "ref": ref}
         for b in budgets:
-            w, wt = plan_grammps(ms, b, "whole")
+            w, wt = plan_grammps(ms, b, "whole", SEEDS[0])
+            others = [plan_grammps(ms, b, "whole", s)[0] for s in SEEDS[1:]]
+            row[f"seeds@{b:g}"] = [w, *others]
+            if others:
+                print(
+                    f"  {title[:12]:12s} {ms.name:12s} @{b:g}s seeds {SEEDS}: "
+                    + " ".join(f"{v:.2f} ({gap(v, ref):+.2f}%)" for v in [w, *others]),
+                    file=sys.stderr,
+                    flush=True,
+                )
             p, pt = plan_grammps(ms, b, "parts") if "parts" in PEERS else (NAN, NAN)
             o = plan_ortools(ms, b) if "or" in PEERS else None
             row |= {f"whole@{b:g}": w, f"whole_s@{b:g}": wt, f"parts@{b:g}": p,
@@ -329,8 +342,11 @@ def run(
 def table(rows: list[dict[str, Any]], budgets: list[float], title: str, ref_name: str) -> None:
     print(f"\n{title}")
     head = f"{'instance':12s} {'m':>2s} {ref_name:>10s}"
+    many = len(SEEDS) > 1
     for b in budgets:
         head += f" | {'grammps@' + f'{b:g}':>12s} {'gap%':>6s} {'s':>5s} {'parts%':>7s} {'OR%':>7s}"
+        if many:
+            head += f" {'worst%':>7s}"
     print(head)
     for r in rows:
         line = f"{r['instance']:12s} {r['m']:2d} {r['ref']:10.2f}"
@@ -340,6 +356,8 @@ def table(rows: list[dict[str, Any]], budgets: list[float], title: str, ref_name
                 f" | {w:12.2f} {gap(w, r['ref']):6.2f} {r[f'whole_s@{b:g}']:5.1f} "
                 f"{gap(p, r['ref']):7.2f} {gap(o, r['ref']):7.2f}"
             )
+            if many:
+                line += f" {gap(max(r[f'seeds@{b:g}']), r['ref']):7.2f}"
         print(line)
     for b in budgets:
         gw = [gap(r[f"whole@{b:g}"], r["ref"]) for r in rows]
@@ -405,7 +423,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--metrics", default="minmax,sum", help="minmax, sum or both (parts 1, 2)")
     ap.add_argument("--peers", default="parts,or", help="also plan by: parts, or (OR-Tools), none")
+    ap.add_argument(
+        "--seeds", default="0", help="planner seeds, comma-separated (part 1: worst gap column)"
+    )
     args = ap.parse_args(argv)
+    SEEDS[:] = [int(x) for x in args.seeds.split(",")]
     quick_budget = args.quick and args.budgets == "1,10"
     budgets = [1.0] if quick_budget else [float(x) for x in args.budgets.split(",")]
     parts = {int(x) for x in args.part.split(",")}

@@ -17,7 +17,9 @@ Two solvers:
   (2-opt, or-opt, relocate, swap, 2-opt* between routes) under the energy
   ``E = N * C_max + sum C_i`` (any weighted metric: its own mix), ruin-and-recreate and
   segment-exchange kicks, Metropolis acceptance; or plain simulated annealing with the spec's
-  moves (``method="anneal"``).
+  moves (``method="anneal"``). A min-max search with several robots splits its budget among
+  several starts (new randomized constructions, the last one a crossover of the two best),
+  since one long run tends to settle in one basin early (:class:`SearchParams` ``starts``).
 
 ``method="auto"`` picks exact while the calibrated exact time (:mod:`grammps.planner.calibrate`)
 is below the heuristic's and within ``time_limit``.
@@ -56,6 +58,7 @@ __all__ = [
     "BOUND_GOALS",
     "ILS_SUM_WEIGHT",
     "MAX_EXACT_MTSP",
+    "STARTS",
     "EndTable",
     "Method",
     "SearchParams",
@@ -75,6 +78,10 @@ FloatArray = npt.NDArray[np.float64]
 #: lets the search trade makespan for total length; on mTSPLib rat99 it ends 10-25 % above
 #: the makespan that ``w = 0.01`` reaches (benchmarks/bench_mtsp.py).
 ILS_SUM_WEIGHT = 0.01
+
+#: Starts that share the budget of a min-max search with several robots (see
+#: :class:`SearchParams`).
+STARTS = 4
 
 #: Largest number of goals the exact MTSP search accepts (memory: ``m * 2**n`` tables).
 MAX_EXACT_MTSP = 18
@@ -122,6 +129,17 @@ class SearchParams:
     restart_after
         Go back to the best solution after this many iterations without improvement
         (``None``: ``20 * n + 200``; ``0``: never).
+    starts
+        Independent starts that share the budget (the time limit or the iteration cap) in
+        equal parts, each annealed over its own part; the best of them is returned. ``None``:
+        :data:`STARTS` for a pure min-max ILS with several robots, a budget and no warm start,
+        else 1. The search's patience ends the whole search (as with one start); for a
+        stopping rule, a start that improves its own best is progress.
+    crossovers
+        How many of the last starts begin from a crossover of the two best finished starts
+        (route-based: robot by robot, alternating parents, the route that keeps the most goals
+        not yet placed; the rest inserted at their cheapest place) instead of a new randomized
+        construction.
     """
 
     max_iterations: int | None = None
@@ -136,12 +154,18 @@ class SearchParams:
     sum_weight: float | None = None
     full_check: bool | None = None
     restart_after: int | None = None
+    starts: int | None = None
+    crossovers: int = 1
 
     def __post_init__(self) -> None:
         for name in ("max_iterations", "patience", "restart_after"):
             v = getattr(self, name)
             if v is not None and (not isinstance(v, int) or v < 0):
                 raise InputError(f"SearchParams.{name} must be a non-negative integer or None")
+        if self.starts is not None and (not isinstance(self.starts, int) or self.starts < 1):
+            raise InputError("SearchParams.starts must be a positive integer or None")
+        if not isinstance(self.crossovers, int) or self.crossovers < 0:
+            raise InputError("SearchParams.crossovers must be a non-negative integer")
         if not isinstance(self.neighbours, int) or self.neighbours < 1:
             raise InputError("SearchParams.neighbours must be a positive integer")
         if not isinstance(self.ruin_length, int) or self.ruin_length < 1:
@@ -801,6 +825,75 @@ def temperature(T0: float, T1: float, p: float) -> float:
     return float(T0 * (T1 / T0) ** p)
 
 
+def _interchangeable(pb: _Problem) -> bool:
+    """Whether every robot is the same to the search (same costs, speed, clock, goals)."""
+    return bool(
+        (pb.S[0] == pb.S).all()
+        and (pb.tail == pb.tail[0]).all()
+        and (pb.tail_idle == pb.tail_idle[0]).all()
+        and (pb.speeds == pb.speeds[0]).all()
+        and (pb.t0 == pb.t0[0]).all()
+        and (pb.elig == pb.elig[0]).all()
+    )
+
+
+def _crossover(
+    pb: _Problem,
+    kern: Any,
+    rng: npt.NDArray[np.uint64],
+    a: tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]],
+    b: tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]],
+) -> list[list[int]]:
+    """A child of two solutions (route-based, greedy): robot by robot, alternating between the
+    parents, the route that keeps the most goals not yet placed, without the placed ones.
+
+    Interchangeable robots may take any parent's route; otherwise robot ``r`` takes route ``r``
+    of a parent. Goals no chosen route keeps are left out (the caller inserts them).
+    """
+    m = pb.m
+    parents = []
+    for rt, ln in (a, b):
+        parents.append([[int(x) for x in rt[r, 1 : ln[r] - 1]] for r in range(m)])
+    any_route = _interchangeable(pb)
+    placed: set[int] = set()
+    child: list[list[int]] = [[] for _ in range(m)]
+    used = [[False] * m, [False] * m]
+    order = list(range(m))
+    for t in range(m - 1, 0, -1):  # robots in a random order
+        q = int(kern.rng_int(rng, t + 1))
+        order[t], order[q] = order[q], order[t]
+    first = int(kern.rng_int(rng, 2))
+    for step, r in enumerate(order):
+        side = (first + step) % 2
+        routes = parents[side]
+        cands = [k for k in range(m) if not used[side][k]] if any_route else [r]
+        best_k, best_left = cands[0], -1
+        for k in cands:
+            left = sum(1 for g in routes[k] if g not in placed)
+            if left > best_left:
+                best_k, best_left = k, left
+        used[side][best_k] = True
+        child[r] = [g for g in routes[best_k] if g not in placed]
+        placed.update(child[r])
+    return child
+
+
+def _starts(
+    params: SearchParams,
+    pb: _Problem,
+    method: str,
+    time_limit: float | None,
+    warm_start: Sequence[Sequence[int]] | None,
+) -> int:
+    """How many independent starts share the heuristic's budget (see :data:`STARTS`)."""
+    if params.starts is not None:
+        return params.starts
+    budget = time_limit is not None or params.max_iterations is not None
+    if method == "ils" and pb.m > 1 and pb.metric.beta == 0 and warm_start is None and budget:
+        return STARTS
+    return 1
+
+
 def _heuristic(
     pb: _Problem,
     params: SearchParams,
@@ -823,6 +916,21 @@ def _heuristic(
     buf1 = np.zeros(n + 2, np.int64)
     buf2 = np.zeros(n + 2, np.int64)
     posb = np.zeros(n, np.int64)
+    big_moves = 50 * (n + 10)
+
+    def construct(S: Any, missing: list[int]) -> None:
+        # the routes in S completed by cheapest insertion, then a local search
+        for r in range(m):
+            kern.rebuild(P, S, r)
+        kern.refresh(P, S)
+        if missing:
+            rem = np.array(missing, np.int64)
+            kern.recreate(P, S, rng, rem, rem.size, 0.0, qa, qin, qs)
+        for u in range(n):
+            kern.push(u, qa, qin, qs)
+        kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
+        S[K.S_DIRTY][:] = 0
+
     missing = _place(pb, S, warm_start) if warm_start is not None else list(range(n))
     if warm_start is not None and P[K.P_IP][K.I_HAS_PREC]:
         # a warm start that breaks a precedence is rebuilt from scratch
@@ -830,19 +938,9 @@ def _heuristic(
         if not kern.prec_ok(P, seq, int(S[K.S_LN][0]), posb):
             S = kern.make_state(m, n)
             missing = list(range(n))
-    for r in range(m):
-        kern.rebuild(P, S, r)
-    kern.refresh(P, S)
-    if missing:
-        rem = np.array(missing, np.int64)
-        kern.recreate(P, S, rng, rem, rem.size, 0.0, qa, qin, qs)
-    for u in range(n):
-        kern.push(u, qa, qin, qs)
-    big_moves = 50 * (n + 10)
-    kern.local_search(P, S, qa, qin, qs, buf1, buf2, posb, big_moves)
+    construct(S, missing)
     rtc, lnc = S[K.S_RT].copy(), S[K.S_LN].copy()
     rtb, lnb = S[K.S_RT].copy(), S[K.S_LN].copy()
-    S[K.S_DIRTY][:] = 0
     E = float(kern.energy(P, S))
     V = float(kern.metric_value(P, S))
     restart = params.restart_after if params.restart_after is not None else 20 * n + 200
@@ -866,6 +964,13 @@ def _heuristic(
         t_start = 1.0 if method == "anneal" or m == 1 else 0.3
     T0 = t_start * unit
     T1 = params.t_end * unit if params.t_end > 0 else 0.0
+    # Several starts share the budget in equal parts, each annealed over its own part: the
+    # first from the construction (or the warm start), the next ones from a new randomized
+    # construction or, once two starts have ended, from a crossover of the two best. The best
+    # of all is polished and returned.
+    starts = _starts(params, pb, method, time_limit, warm_start) if n > 1 else 1
+    pool: list[tuple[float, float, Any, Any]] = []  # (value, energy, routes, lengths) per start
+    start = 0
 
     def temp(p: float) -> float:
         return temperature(T0, T1, p)
@@ -878,14 +983,18 @@ def _heuristic(
             p = max(p, el / time_limit)
         return p
 
+    def local(p: float) -> float:
+        # the progress within the current start
+        return min(max(p * starts - start, 0.0), 1.0)
+
     it = 0
     per_it = 0.0
     chunk = 1 if method != "anneal" else 256
-    best_seen = float(vals[K.V_BEST])
+    start_best = float(vals[K.V_BEST])
     # a value at the lower bound is optimal: nothing left to find (the search's own scale)
     goal = target * _search_scale(_max_finite(pb.S, pb.D, pb.tail, pb.tail_idle))
     goal *= 1.0 + BOUND_TOL
-    improved_at = 0.0  # seconds into the search when the best last improved
+    improved_at = 0.0  # seconds into the search when the best (of any start) last improved
     while n > 1:
         el = time.perf_counter() - t_begin
         if max_it is not None and it >= max_it:
@@ -904,17 +1013,39 @@ def _heuristic(
             stalled_iterations=int(vals[K.V_STALL]),
         ):
             break
+        if starts > 1 and start < starts - 1 and progress(it, el) * starts >= start + 1:
+            # the next start: this one's best joins the pool
+            pool.append((float(vals[K.V_BEST]), float(vals[K.V_BEST_ENERGY]), rtb, lnb))
+            start = min(int(progress(it, el) * starts), starts - 1)
+            S = kern.make_state(m, n)
+            if len(pool) >= 2 and start >= starts - params.crossovers:
+                pool.sort(key=lambda e: (e[0], e[1]))
+                child = _crossover(pb, kern, rng, pool[0][2:], pool[1][2:])
+                missing = _place(pb, S, child)
+            else:
+                missing = list(range(n))
+            construct(S, missing)
+            rtc, lnc = S[K.S_RT].copy(), S[K.S_LN].copy()
+            rtb, lnb = S[K.S_RT].copy(), S[K.S_LN].copy()
+            vals[K.V_ENERGY] = vals[K.V_BEST_ENERGY] = float(kern.energy(P, S))
+            vals[K.V_BEST] = float(kern.metric_value(P, S))
+            vals[K.V_STALL] = 0.0
+            start_best = float(vals[K.V_BEST])
+            # a restart that improves its own best is progress for the stopping rule
+            improved_at = el
         if time_limit is None:
             chunk = max_it - it if max_it is not None else 1 << 30  # deterministic: no timing
         elif per_it > 0:
-            target = min(0.05, max(time_limit - el, 0) / 3 + 1e-4)
-            chunk = max(1, int(target / per_it))
+            target_s = min(0.05, max(time_limit - el, 0) / 3 + 1e-4)
+            chunk = max(1, int(target_s / per_it))
         if max_it is not None:
             chunk = min(chunk, max_it - it)
+            if start < starts - 1:  # end this start at its share of the iterations
+                chunk = min(chunk, max(1, -(-(start + 1) * max_it // starts) - it))
         if patience:
             chunk = min(chunk, max(1, patience - int(vals[K.V_STALL])))
-        p0 = progress(it, el)
-        p1 = progress(it + chunk, el + chunk * per_it)
+        p0 = local(progress(it, el))
+        p1 = local(progress(it + chunk, el + chunk * per_it))
         tic = time.perf_counter()
         if method == "anneal":
             kern.anneal_run(P, S, rtb, lnb, rng, chunk, temp(p0), temp(p1), vals)
@@ -923,9 +1054,13 @@ def _heuristic(
         dt = time.perf_counter() - tic
         per_it = dt / chunk if per_it == 0 else 0.5 * per_it + 0.5 * dt / chunk
         it += chunk
-        if vals[K.V_BEST] < best_seen:
-            best_seen = float(vals[K.V_BEST])
+        if vals[K.V_BEST] < start_best:
+            start_best = float(vals[K.V_BEST])
             improved_at = time.perf_counter() - t_begin
+    for v, e, rt_, ln_ in pool:  # the best start
+        if kern.better(v, e, vals[K.V_BEST], vals[K.V_BEST_ENERGY], 1e-12):
+            vals[K.V_BEST], vals[K.V_BEST_ENERGY] = v, e
+            rtb, lnb = rt_, ln_
     # polish the best with a final local search (annealing ends wherever it cooled)
     kern.load_routes(P, S, rtb, lnb, True)
     if method == "anneal":
