@@ -23,18 +23,20 @@ import math
 import socket
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 from typing import Any
 
-from grammps.console.source import CommandError, LiveSource, Point
+from grammps.console.source import CommandError, LiveSource, Point, encode
 from grammps.errors import InputError
 
-__all__ = ["MAX_BODY", "ConsoleServer", "parse_address", "read_goals"]
+__all__ = ["MAX_BODY", "MAX_NEW_GOALS", "ConsoleServer", "parse_address", "read_goals"]
 
 #: the largest request body taken (bytes)
 MAX_BODY = 1 << 20
+#: the most new goals one amendment may bring (each gets a path planner on the shared map)
+MAX_NEW_GOALS = 100
 
 
 def parse_address(text: str) -> tuple[str, int]:
@@ -75,12 +77,17 @@ def read_goals(data: object) -> dict[str, Point]:
     Raises
     ------
     InputError
-        Not a list of such objects, a position that is not two finite numbers, a name twice.
+        Not a list of such objects, a position that is not two finite numbers, a name twice,
+        more than :data:`MAX_NEW_GOALS` goals.
     """
     if data is None:
         return {}
     if not isinstance(data, list):
         raise InputError("goals: must be a list of {name, position}")
+    if len(data) > MAX_NEW_GOALS:
+        raise InputError(
+            f"goals: {len(data)} new goals; an amendment brings at most {MAX_NEW_GOALS}"
+        )
     out: dict[str, Point] = {}
     for i, g in enumerate(data):
         if not isinstance(g, dict) or set(g) - {"name", "position"}:
@@ -201,7 +208,7 @@ class ConsoleServer:
         version = int(snap.get("version", 0))
         cached = self._encoded
         if cached[0] != version:
-            cached = (version, json.dumps(snap, separators=(",", ":")).encode())
+            cached = (version, encode(snap).encode())
             self._encoded = cached
         return cached[1]
 
@@ -211,7 +218,7 @@ class ConsoleServer:
         version = int(m.get("version", -1))
         cached = self._encoded_map
         if cached[0] != version:
-            cached = (version, json.dumps(m, separators=(",", ":")).encode())
+            cached = (version, encode(m).encode())
             self._encoded_map = cached
         return cached[1]
 
@@ -224,7 +231,23 @@ class ConsoleServer:
 class _Handler(BaseHTTPRequestHandler):
     server: _Server
     protocol_version = "HTTP/1.1"
+    default_request_version = "HTTP/1.0"  # a request line too bad to say: answer with headers
     server_version = "grammps-console"
+    timeout = 60.0  # a client that sends nothing (or reads nothing) for a minute is dropped
+
+    def send_error(self, code: int, message: str | None = None, explain: str | None = None) -> None:
+        """The standard library's errors (a bad request line, a method it has no ``do_``
+        for, a line too long) as JSON, like the console's own."""
+        self.close_connection = True
+        text = message or self.responses.get(code, ("error",))[0]
+        body = json.dumps({"error": f"{code} {text}"}).encode()
+        self.send_response(code, message)
+        self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(body)))
+        self.send_header("Connection", "close")
+        self.end_headers()
+        if self.command != "HEAD" and code >= 200 and code not in (204, 304):
+            self.wfile.write(body)
 
     def log_message(self, format: str, *args: Any) -> None:
         """Quiet: the run's progress bar owns stderr."""
@@ -250,7 +273,7 @@ class _Handler(BaseHTTPRequestHandler):
             self.wfile.write(body)
 
     def _json(self, status: int, data: Mapping[str, Any]) -> None:
-        self._send(status, json.dumps(data).encode())
+        self._send(status, encode(data).encode())
 
     def _error(self, status: int, message: str) -> None:
         self._json(status, {"error": message})
@@ -258,6 +281,25 @@ class _Handler(BaseHTTPRequestHandler):
     # -- GET -------------------------------------------------------------------------------
 
     def do_GET(self) -> None:
+        self._guarded(self._get)
+
+    def do_POST(self) -> None:
+        self._guarded(self._post)
+
+    def do_HEAD(self) -> None:
+        self._guarded(self._get)
+
+    def _guarded(self, act: Callable[[], None]) -> None:
+        """Run ``act``; an error nobody foresaw is a 500 JSON answer, not a traceback."""
+        try:
+            act()
+        except (ConnectionError, TimeoutError):
+            raise  # the client went away (handle() ends quietly)
+        except Exception as exc:
+            self.close_connection = True
+            self._error(500, f"internal error: {type(exc).__name__}: {exc}")
+
+    def _get(self) -> None:
         console = self.server.console
         path = self.path.split("?", 1)[0]
         if path in ("/", "/index.html"):
@@ -273,9 +315,6 @@ class _Handler(BaseHTTPRequestHandler):
         else:
             self._error(404, f"no such page or API: {path}")
 
-    def do_HEAD(self) -> None:
-        self.do_GET()
-
     def _stream(self) -> None:
         """Server-Sent Events: each snapshot (``state``), each event (``log``), then ``end``."""
         console, source = self.server.console, self.server.console.source
@@ -285,6 +324,8 @@ class _Handler(BaseHTTPRequestHandler):
         self.send_header("Connection", "close")
         self.end_headers()
         self.close_connection = True
+        if self.command == "HEAD":
+            return
         version, cursor = -1, 0
         last = self.headers.get("Last-Event-ID")
         if last and last.isdigit():
@@ -311,11 +352,13 @@ class _Handler(BaseHTTPRequestHandler):
         """The JSON object of the request (an error is answered and None returned)."""
         length = self.headers.get("Content-Length")
         if self.headers.get("Transfer-Encoding"):
+            self.close_connection = True  # the body's bytes are not read: do not reuse
             self._error(411, "send the body with a Content-Length")
             return None
-        if length is None or not length.isdigit():
+        if length is None or not (length.isascii() and length.isdigit()):
             if length is None:
                 return {}
+            self.close_connection = True
             self._error(400, "Content-Length must be a number")
             return None
         n = int(length)
@@ -331,12 +374,15 @@ class _Handler(BaseHTTPRequestHandler):
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             self._error(400, f"the body is not JSON: {exc}")
             return None
+        except RecursionError:
+            self._error(400, "the body is not JSON this console takes: nested too deeply")
+            return None
         if not isinstance(data, dict):
             self._error(400, "the body must be a JSON object")
             return None
         return data
 
-    def do_POST(self) -> None:
+    def _post(self) -> None:
         path = self.path.split("?", 1)[0]
         routes = {
             "/api/amend": self._amend,

@@ -37,6 +37,7 @@ __all__ = [
     "InProcessSource",
     "LiveSource",
     "Point",
+    "encode",
 ]
 
 Point = tuple[float, float]
@@ -120,6 +121,26 @@ class _Command:
     done: threading.Event = field(default_factory=threading.Event)
     result: Any = None
     error: BaseException | None = None
+
+
+def _finite(x: Any) -> Any:
+    """``x`` with every float that is not finite replaced by None (JSON has no NaN)."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {str(k): _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    return x
+
+
+def encode(data: Any) -> str:
+    """``data`` as strict JSON (one line; a number that is not finite becomes null; what JSON
+    cannot hold, its ``str``)."""
+    try:
+        return json.dumps(data, allow_nan=False, default=str, separators=(",", ":"))
+    except ValueError:
+        return json.dumps(_finite(data), allow_nan=False, default=str, separators=(",", ":"))
 
 
 def _num(x: float) -> float | None:
@@ -301,6 +322,8 @@ class InProcessSource:
                 cmd.result = cmd.run()
             except (InputError, CommandError) as exc:
                 cmd.error = exc
+            except Exception as exc:  # a fault in a command: its client hears it, the run goes on
+                cmd.error = exc
             finally:
                 cmd.done.set()
 
@@ -381,7 +404,7 @@ class InProcessSource:
         """Encode and publish the event."""
         if event.get("event") == "plan" and event.get("adopted"):
             self._adopted_time = float(event.get("time", self.sim.time))
-        text = json.dumps(event, default=str)
+        text = encode(event)
         with self.lock:
             self._events.append(text)
 
