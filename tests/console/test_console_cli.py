@@ -62,6 +62,9 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
         (["--serve", "nonsense"], "--serve 'nonsense': the port must be a number"),
         (["--serve", "127.0.0.1:99999"], "0..65535"),
         (["--serve", "no.such.host.invalid:0"], "cannot listen there"),
+        (["--serve", "a" * 300 + ":0"], "not a host name or address"),
+        (["--serve", "a." * 100 + "a:0"], "cannot listen there"),
+        (["--serve", "ä:0"], "cannot listen there"),
         (["--serve", "0", "--time-scale", "0"], "--time-scale 0: must be a positive number"),
         (["--serve", "0", "--time-scale", "nan"], "must be a positive number"),
         (["--serve", "0", "--distributed"], "does not go with --distributed"),
@@ -72,7 +75,7 @@ def test_bad_serve_options_are_exit_2(args: list[str], needle: str) -> None:
     p = _run(*args)
     assert p.returncode == 2, p.stderr
     assert needle in p.stderr and "Traceback" not in p.stderr
-    assert len(p.stderr.strip().splitlines()) == 1
+    assert len(p.stderr.strip().splitlines()) == 1 and len(p.stderr) < 300
 
 
 def test_a_port_in_use_is_exit_2() -> None:

@@ -51,7 +51,8 @@ def parse_address(text: str) -> tuple[str, int]:
     InputError
         Not that form, or a port outside 0..65535.
     """
-    where = f"--serve {text!r}"
+    shown = text if len(text) <= 80 else text[:40] + "…" + text[-30:]
+    where = f"--serve {shown!r}"
     host, sep, port = text.rpartition(":")
     if not sep:
         host = "127.0.0.1"
@@ -65,8 +66,8 @@ def parse_address(text: str) -> tuple[str, int]:
         raise InputError(f"{where}: the port must be a number 0..65535 ([HOST:]PORT)")
     if int(port) > 65535:
         raise InputError(f"{where}: the port must be a number 0..65535, got {int(port)}")
-    if any(c.isspace() or c in "/?#@" for c in host) or "\0" in host:
-        raise InputError(f"{where}: {host!r} is not a host name or address")
+    if len(host) > 253 or any(c.isspace() or c in "/?#@" for c in host) or "\0" in host:
+        raise InputError(f"{where}: the host is not a host name or address")
     return host, int(port)
 
 
@@ -141,6 +142,7 @@ class ConsoleServer:
             self._httpd = _Server((host, port), self)
         except OSError as exc:
             shown = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+            shown = shown if len(shown) <= 80 else shown[:40] + "…" + shown[-30:]
             if exc.errno == errno.EADDRINUSE:
                 why = "the port is in use (choose another, or 0 for a free one)"
             elif exc.errno == errno.EACCES:
