@@ -45,6 +45,7 @@ from grammps.intercom.wire import (
     encode,
     history_key,
     message_fields,
+    optional_fields,
     parse_key,
     topic_key,
     wire_types,
@@ -108,6 +109,10 @@ def mission_states(draw: st.DrawFn) -> MissionState:
         end_time=draw(st.one_of(st.none(), times)),
         unreachable=draw(st.lists(names, max_size=3)),
         replans=draw(st.integers(0, 1000)),
+        mission_since=draw(st.one_of(st.just(0.0), times)),
+        mission_from=draw(st.integers(0, 5)),
+        added_goals=draw(st.dictionaries(names, st.tuples(coords, coords).map(list), max_size=3)),
+        scheduled=draw(st.integers(0, 3)),
     )
 
 
@@ -288,8 +293,33 @@ def test_round_trip(kind: str, data: st.DataObject) -> None:
     # the envelope comes first, in order, then the fields
     keys = list(msgpack.unpackb(body))
     assert keys[:5] == ["v", "type", "sender", "seq", "time"]
-    fields = list(message_fields(kind))
+    # (the optional ones only when they differ from their defaults)
+    optional = optional_fields(kind)
+    fields = [
+        f for f in message_fields(kind) if f not in optional or getattr(message, f) != optional[f]
+    ]
     assert fields and keys[-len(fields) :] == fields
+
+
+def test_a_state_without_the_optional_fields_reads_with_their_defaults() -> None:
+    # what a node of the first version sends (and a state never amended still is)
+    st_ = MissionState("R1", 1.0, term=1, revision=2, leader="R1", status="running")
+    body = encode(st_, seq=1)
+    keys = set(msgpack.unpackb(body))
+    assert not keys & {"mission_since", "mission_from", "added_goals", "scheduled"}
+    assert decode(body).message == st_
+    amended = MissionState(
+        "R1", 9.0, term=1, revision=3, leader="R1", status="running", mission="R1(G9)",
+        mission_since=8.5, mission_from=2, added_goals={"G9": [3.0, 4.0]}, scheduled=1,
+    )  # fmt: skip
+    assert decode(encode(amended, seq=2)).message == amended
+    raw = msgpack.unpackb(encode(amended, seq=3))
+    raw["added_goals"] = {"G9": [3.0, "far"]}
+    with pytest.raises(WireError, match="added_goals"):
+        decode(msgpack.packb(raw))
+    raw["added_goals"], raw["surprise"] = {}, 1
+    with pytest.raises(WireError, match="unknown"):
+        decode(msgpack.packb(raw))
 
 
 def test_nan_votes_travel_as_vetoes() -> None:

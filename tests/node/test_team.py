@@ -49,6 +49,14 @@ def test_takeover_ring_topology_reaches_the_in_process_goals() -> None:
     _check_same_goals("takeover", "ring")
 
 
+def test_a_scheduled_amendment_is_applied_by_the_leader() -> None:
+    # walled-amendment: G3 walled off, dropped at 130 s by the scenario's amendment, G5 added
+    result = _check_same_goals("walled-amendment", "full")
+    (a,) = result.summary.to_dict()["amendments"]
+    assert a["goals"] == ["G5"] and a["mission"] == "(R1 | R2)(G5)"
+    assert "G5" in result.goals
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("topology", ["full", "ring"])
 @pytest.mark.parametrize("name", sorted(shipped_scenarios()))

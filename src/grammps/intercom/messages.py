@@ -210,6 +210,13 @@ class MissionState(Message):
     the start; ``status`` ``"starting"``, ``"running"``, ``"complete"`` or ``"incomplete"``;
     ``end_time`` when it ended (None: not yet); ``unreachable`` goals the last plan could not
     reach; ``replans`` plans made so far.
+
+    After an amendment, ``mission`` is the amended mission's text, in force since mission time
+    ``mission_since`` and from visit ``mission_from`` on (the visits before it are the record
+    only); ``added_goals`` the positions of the goals amendments brought (name -> ``[x,
+    y]``); ``scheduled`` how many of the scenario's scheduled amendments have been applied.
+    These four are optional on the wire (left out while they hold their defaults, so that a
+    mission never amended speaks the first version's state).
     """
 
     type_name: ClassVar[str] = "mission_state"
@@ -232,6 +239,10 @@ class MissionState(Message):
     end_time: float | None = None
     unreachable: list[str] = field(default_factory=list)
     replans: int = 0
+    mission_since: float = 0.0
+    mission_from: int = 0
+    added_goals: dict[str, list[float]] = field(default_factory=dict)
+    scheduled: int = 0
 
 
 @dataclass(frozen=True)

@@ -90,6 +90,7 @@ __all__ = [
     "history_pattern",
     "message_fields",
     "mission_prefix",
+    "optional_fields",
     "parse_key",
     "topic_key",
     "wire_types",
@@ -452,6 +453,10 @@ _SCHEMAS: Final[dict[str, tuple[type[Message], _Schema]]] = {
             ("end_time", _optional(_TIME)),
             ("unreachable", _list(_name, 0, 65536)),
             ("replans", _int(0, MAX_SEQ)),
+            ("mission_since", _TIME),
+            ("mission_from", _int(0, 65536)),
+            ("added_goals", _name_map(_POINT)),
+            ("scheduled", _int(0, 65536)),
         ),
     ),
     PathCosts.type_name: (
@@ -511,6 +516,18 @@ def _cost_rows(fields: dict[str, Any]) -> None:
                 )
 
 
+#: per wire type, the fields a body may leave out, and their values then: fields added after
+#: the first version, which :func:`encode` leaves out while they hold these values (so that
+#: older readers keep reading what does not use them)
+_OPTIONAL: Final[dict[str, dict[str, Any]]] = {
+    MissionState.type_name: {
+        "mission_since": 0.0,
+        "mission_from": 0,
+        "added_goals": {},
+        "scheduled": 0,
+    },
+}
+
 #: checks across fields of one type
 _CROSS: Final[dict[str, Callable[[dict[str, Any]], None]]] = {
     MapUpdate.type_name: _same_length("cells", "obstacle"),
@@ -532,6 +549,12 @@ TOPIC_TYPES: Final[dict[str, frozenset[str]]] = {
     "report": frozenset({NodeReport.type_name}),
     "costs": frozenset({PathCosts.type_name}),
 }
+
+
+def optional_fields(type_name: str) -> dict[str, Any]:
+    """The fields of ``type_name`` a body may leave out, and the values they then take (a body
+    :func:`encode` writes leaves them out while they hold these values)."""
+    return dict(_OPTIONAL.get(type_name, {}))
 
 
 def wire_types() -> dict[str, type[Message]]:
@@ -572,7 +595,11 @@ class Envelope:
 
 def _fields_of(type_name: str, data: dict[str, Any]) -> dict[str, Any]:
     _, schema = _SCHEMAS[type_name]
-    out = {name: check(data[name], name) for name, check in schema}
+    optional = _OPTIONAL.get(type_name, {})
+    out = {
+        name: check(data[name], name) if name in data else optional[name]
+        for name, check in schema
+    }
     cross = _CROSS.get(type_name)
     if cross is not None:
         cross(out)
@@ -615,7 +642,11 @@ def encode(
     prepare = _PREPARE.get(kind)
     if prepare is not None:
         prepare(raw)
-    body.update(_fields_of(kind, raw))
+    fields = _fields_of(kind, raw)
+    for name, default in _OPTIONAL.get(kind, {}).items():
+        if fields[name] == default:
+            del fields[name]
+    body.update(fields)
     out: bytes = msgpack.packb(body, use_bin_type=True)
     if len(out) > max_bytes:
         raise WireError(
@@ -695,11 +726,13 @@ def _decode_map(data: dict[str, Any], sender: str | None) -> Envelope:
     except WireError as exc:
         raise WireError("envelope", exc.detail) from None
     cls, schema = _SCHEMAS[kind]
-    expected = len(schema) + 5 + ("run" in data) + ("stamp" in data)
+    optional = _OPTIONAL.get(kind, {})
+    left_out = sum(1 for n in optional if n not in data)
+    expected = len(schema) - left_out + 5 + ("run" in data) + ("stamp" in data)
     if len(data) != expected:
         known = set(ENVELOPE_FIELDS) | {n for n, _ in schema}
         extra = sorted(str(k) for k in data if k not in known)
-        missing = [n for n, _ in schema if n not in data]
+        missing = [n for n, _ in schema if n not in data and n not in optional]
         parts = []
         if missing:
             parts.append("missing " + ", ".join(missing))

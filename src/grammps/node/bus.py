@@ -44,7 +44,9 @@ def admissible(message: Message, robots: frozenset[str], goals: frozenset[str]) 
     """Why ``message`` is not for this mission (None: it is).
 
     Every message comes from a robot of the mission; arrivals, statuses and reports are about
-    their sender; goals named are goals of the mission; votes and assignments are for a robot
+    their sender; goals named are goals of the mission (a mission state may name the goals its
+    amendments brought, in its ``added_goals``: the bus knows them from then on); votes and
+    assignments are for a robot
     of the mission; a mission state's leader is its sender.
     """
     if message.sender not in robots:
@@ -74,7 +76,8 @@ def admissible(message: Message, robots: frozenset[str], goals: frozenset[str]) 
             return f"{message.sender} publishes a state led by {message.leader!r}"
         if not set(message.lost) <= set(message.failed):
             return "a mission state naming lost robots that are not failed"
-        if any(n not in robots for n in names) or any(g not in goals for g in named_goals):
+        known = goals | set(message.added_goals)  # the goals its amendments brought
+        if any(n not in robots for n in names) or any(g not in known for g in named_goals):
             return "a mission state naming unknown robots or goals"
     if isinstance(message, PathCosts):
         named_goals = [*message.goals, *message.hosted]
@@ -133,6 +136,8 @@ class NodeBus:
             self.refused[why.split(" ")[0]] += 1
             _log.warning("ignored a %s on %s: %s", message.type_name, topic, why)
             return
+        if isinstance(message, MissionState) and not set(message.added_goals) <= self.goals:
+            self.goals = self.goals | set(message.added_goals)  # amendments brought them
         for _, h in list(self._handlers.get(topic, ())):
             h(message)
 

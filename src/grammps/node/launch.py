@@ -419,6 +419,20 @@ class Recorder:
                 "missing_reports": [r for r in ctx.order if r not in reps],
             },
             "leader_changes": changes,
+            "amendments": [
+                {
+                    "time": float(e.get("time", 0.0)),
+                    "mission": str(e.get("mission", "")),
+                    "before": e.get("before"),
+                    "goals": sorted(
+                        str(g["name"])
+                        for g in e.get("goals") or []
+                        if isinstance(g, dict) and g.get("name") not in ctx.goals
+                    ),
+                }
+                for e in self.events
+                if e.get("event") == "amended"
+            ],
         }
         truth = self._truth_at(end)
         world = WorldRecord(
@@ -461,7 +475,13 @@ class Recorder:
             summary=RunSummary.from_dict(summary),
             events=list(self.events),
             robots=robots,
-            goals=dict(ctx.goals),
+            goals={
+                **ctx.goals,
+                **{
+                    g: (float(xy[0]), float(xy[1]))
+                    for g, xy in (s.added_goals.items() if s is not None else ())
+                },
+            },
             world=world,
             tracks={k: np.array(sorted(v)) for k, v in self.tracks.items()},
             routes={k: list(v) for k, v in (s.plan.items() if s is not None else ())},

@@ -229,6 +229,14 @@ class Leader:
         self.events: list[dict[str, Any]] = []
         #: failed robots whose liveliness token went (they rejoin when it comes back)
         self.lost_robots: set[str] = set()
+        #: the mission in force (the scenario's, or the last amendment's text), since when and
+        #: from which visit on; the goals amendments brought; the scheduled amendments applied
+        self.mission_text = sc.mission or ""
+        self.mission_since = 0.0
+        self.mission_from = 0
+        self.added_goals: dict[str, tuple[float, float]] = {}
+        self.scheduled = 0
+        self._schedule = [(i, sc.amendments[i]) for i in sc.amendment_order()]
 
     # -- the path planners' costs ------------------------------------------------------------
 
@@ -326,10 +334,19 @@ class Leader:
         )
 
     def _resume(self, state: MissionState) -> None:
-        """Replay ``state`` into the new mission planner."""
+        """Replay ``state`` into the new mission planner (the amended mission from the visit
+        it took effect at, when it was amended)."""
         failures = [
             (str(r), float(ft)) for r, ft in zip(state.failed, state.failed_times, strict=True)
         ]
+        amended = (
+            state.mission_since > 0
+            or state.mission_from > 0
+            or state.scheduled > 0
+            or bool(state.added_goals)
+            or state.mission != (self.ctx.scenario.mission or "")
+        )
+        added = {g: (float(xy[0]), float(xy[1])) for g, xy in state.added_goals.items()}
         self.base.restore(
             [_visit(v) for v in state.visits],
             failures,
@@ -337,7 +354,14 @@ class Leader:
             state.assigned,
             state.holding,
             state.replans,
+            amendment=(state.mission_since, state.mission_from, state.mission, added)
+            if amended
+            else None,
         )
+        if amended:
+            self.mission_text, self.mission_since = state.mission, state.mission_since
+            self.mission_from, self.added_goals = state.mission_from, added
+        self.scheduled = state.scheduled
         self.failed_times.update(failures)
         self.lost_robots = set(state.lost) & self.base.failed
         self.acked = [_visit(a) for a in state.acked]
@@ -400,6 +424,41 @@ class Leader:
         """The mission planner's cycle."""
         self.base.mission_tick(t)
 
+    def amend(
+        self,
+        text: str,
+        goals: Mapping[str, tuple[float, float]],
+        t: float,
+        *,
+        source: str = "<mission>",
+    ) -> bool:
+        """The mission is amended at ``t`` (:meth:`~grammps.sim.base.BaseStation.amend`):
+        ``text`` replaces what is left, with the new ``goals``; whether it was taken (a refusal
+        is an ``amendment_refused`` event and changes nothing). The mission state carries it."""
+        if self.status != "running":
+            return False
+        tol = {g: self.ctx.params.goal_tolerance for g in goals}
+        before = len(self.base.reached)
+        if not self.base.amend(text, goals, t, tol, source=source):
+            return False
+        self.mission_text, self.mission_since, self.mission_from = text, t, before
+        for g, xy in goals.items():
+            if g not in self.ctx.goals:
+                self.added_goals[g] = (float(xy[0]), float(xy[1]))
+        return True
+
+    def amend_tick(self, t: float) -> None:
+        """Apply the scenario's scheduled amendments that are due by ``t``."""
+        while self.scheduled < len(self._schedule) and self._schedule[self.scheduled][1].time <= t:
+            k, a = self._schedule[self.scheduled]
+            self.scheduled += 1
+            self.amend(
+                a.mission,
+                {g.name: (g.position[0], g.position[1]) for g in a.goals},
+                t,
+                source=f"amendments.{k}.mission",
+            )
+
     def check_end(self, t: float) -> None:
         """Whether the mission is over: complete, or nothing more can be done, or time is up."""
         if self.status != "running":
@@ -410,7 +469,8 @@ class Leader:
             return
         alive = [r for r in self.ctx.order if r not in base.failed]
         idle = all(base.assigned.get(r) is None for r in alive) and not base.waiting
-        if idle:
+        to_come = self.scheduled < len(self._schedule) and bool(alive)
+        if idle and not to_come:  # an amendment to come may bring work
             if self._idle_since is None:
                 self._idle_since = t
             elif t - self._idle_since >= p.mission_period + p.dt:
@@ -447,6 +507,9 @@ class Leader:
             len(self.leaders),
             self.status,
             tuple(unreachable),
+            self.mission_text,
+            self.scheduled,
+            tuple(sorted(self.added_goals)),
         )
         if content == self._last_content:
             return None
@@ -468,7 +531,7 @@ class Leader:
             leader=self.name,
             start=self.start,
             scale=self.scale,
-            mission=self.ctx.scenario.mission or "",
+            mission=self.mission_text,
             visits=[
                 [str(v["robot"]), str(v["goal"]), float(v["time"])]  # type: ignore[arg-type]
                 for v in base.reached
@@ -485,6 +548,10 @@ class Leader:
             end_time=self.end_time,
             unreachable=unreachable,
             replans=base.replans,
+            mission_since=self.mission_since,
+            mission_from=self.mission_from,
+            added_goals={g: [xy[0], xy[1]] for g, xy in self.added_goals.items()},
+            scheduled=self.scheduled,
         )
 
 

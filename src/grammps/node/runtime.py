@@ -320,6 +320,7 @@ class Node:
         if self.leader is not None and m.sender != self.name and m.term >= self.leader.term:
             self._resign(f"{m.sender} leads term {m.term}")
         self.state = m
+        self._learn_goals(m)
         acked = {(str(a[0]), str(a[1]), round(float(a[2]), 6)) for a in m.acked}
         self.pending_arrivals = [
             a for a in self.pending_arrivals if (a.robot, a.goal, round(a.time, 6)) not in acked
@@ -332,6 +333,14 @@ class Node:
         elif self.name not in m.failed and self._failed_self:
             self._failed_self = False
             self._note({"event": "rejoined", "robot": self.name, "leader": m.sender})
+
+    def _learn_goals(self, m: MissionState) -> None:
+        """The robot learns where the goals amendments brought are (it may be sent there)."""
+        r = self.robot
+        for g, xy in m.added_goals.items():
+            if g not in r.goal_positions:
+                r.goal_positions[g] = (float(xy[0]), float(xy[1]))
+                r.goal_tolerance.setdefault(g, self.ctx.params.goal_tolerance)
 
     def _stand_by(self) -> None:
         """Stop where the robot is (no goal, no point aside) and wait for an assignment."""
@@ -428,7 +437,7 @@ class Node:
         self._publish_event(e)
 
     def _publish_event(self, e: dict[str, Any]) -> None:
-        data = json.loads(json.dumps(e, default=str))
+        data = _fit(json.loads(json.dumps(e, default=str)))
         name = str(data.pop("event", "event"))
         t = float(data.get("time", self.mission_time() or 0.0) or 0.0)
         data["wall"] = round(self.clock(), 6)
@@ -613,6 +622,7 @@ class Node:
         if leader is None:
             return
         p = self.ctx.params
+        leader.amend_tick(t)
         if t + 1e-9 >= self._next_path:
             self._next_path = max(self._next_path + p.path_period, t)
             leader.path_tick(t)
@@ -688,6 +698,22 @@ class Node:
 
     def _publish_report(self, status: int) -> None:
         self.bus.publish("report", self.report(status))
+
+
+#: the longest string an event may carry on the wire (bytes; :mod:`grammps.intercom.wire`)
+EVENT_TEXT_BYTES = 256
+
+
+def _fit(v: Any) -> Any:
+    """Event data with every string cut to what the wire takes (a long mission text in an
+    ``amended`` event ends in ``...``; the mission state carries it whole)."""
+    if isinstance(v, str) and len(v.encode()) > EVENT_TEXT_BYTES:
+        return v.encode()[: EVENT_TEXT_BYTES - 3].decode(errors="ignore") + "..."
+    if isinstance(v, list):
+        return [_fit(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _fit(x) for k, x in v.items()}
+    return v
 
 
 def warm_kernels(scenario: SimScenario, robot: str | None = None) -> None:

@@ -52,7 +52,7 @@ from grammps.paths.grid import Cell, Changes, GridMap, Point
 from grammps.paths.planner import PathPlanner
 from grammps.paths.provider import CostProvider, CostProviderFactory, GridCostProvider
 from grammps.paths.votes import arc_votes
-from grammps.planner import EventKind, MissionPlanner, Plan, PlannerParams
+from grammps.planner import Event, EventKind, MissionPlanner, Plan, PlannerParams
 from grammps.sim.navigator import body_cells
 from grammps.sim.scenario import SimParams
 
@@ -323,17 +323,40 @@ class BaseStation:
         assigned: Mapping[str, str | None],
         holding: Mapping[str, str],
         replans: int,
+        amendment: tuple[float, int, str, Mapping[str, Point]] | None = None,
     ) -> None:
         """Resume a mission another base station ran (after :meth:`setup`, before the first
         :meth:`replan`): its completed ``visits`` ``(robot, goal, time)`` and ``failures``
         ``(robot, time)`` are replayed into the mission planner in time order (a visit before a
         failure at the same instant), and its routes, assignments, holdings and replan count
-        taken over. Nothing is published."""
+        taken over. Nothing is published.
+
+        ``amendment``: the mission was amended, ``(time, first, text, goals)``: the mission
+        ``text`` (with the amendments' new ``goals``) has been in force since ``time``, from
+        visit ``first`` on; it is taken after the earlier visits and the failures before
+        ``time``.
+
+        Raises
+        ------
+        InputError
+            The amendment does not fit this mission (it cannot, when the state came from a
+            base station of the same scenario)."""
         planner = self.planner
         assert planner is not None
         order = [(float(v[2]), 0, i) for i, v in enumerate(visits)]
         order += [(float(f[1]), 1, i) for i, f in enumerate(failures)]
+        amended = amendment is None
         for _, kind, i in sorted(order):
+            if (
+                not amended
+                and amendment is not None
+                and (
+                    (kind == 0 and i >= amendment[1])
+                    or (kind == 1 and failures[i][1] >= amendment[0])
+                )
+            ):
+                amended = True
+                self._take_amendment(amendment[2], amendment[3], amendment[0], None, "<mission>")
             if kind == 0:
                 robot, goal, t = visits[i]
                 planner.goal_reached(robot, goal, t)
@@ -342,6 +365,8 @@ class BaseStation:
                 robot, t = failures[i]
                 planner.robot_failed(robot, t)
                 self.failed.add(robot)
+        if not amended and amendment is not None:
+            self._take_amendment(amendment[2], amendment[3], amendment[0], None, "<mission>")
         self.routes = {r: list(routes.get(r, [])) for r in self.robots}
         self.assigned = {r: assigned.get(r) for r in self.robots}
         self.holding = {r: g for r, g in holding.items() if r not in self.failed}
@@ -372,27 +397,14 @@ class BaseStation:
         """
         assert self.planner is not None and self.costs is not None
         self._apply_pending()
-        new = {g: (float(xy[0]), float(xy[1])) for g, xy in goals.items() if g not in self.goals}
         try:
-            costs = self.costs
-            if new:
-                costs = self.cost_provider(
-                    self.shared, {**self.goals, **new}, self.positions, self.speeds,
-                    self.cost_factory,
-                )  # fmt: skip
-            evs = self.planner.amend(mission_text, goals, costs if new else None, t, source=source)
+            evs, new = self._take_amendment(mission_text, goals, t, tolerance, source)
         except InputError as exc:
             self._emit(
                 {"event": "amendment_refused", "time": t, "mission": mission_text,
                  "error": str(exc)}
             )  # fmt: skip
             return False
-        self.goals.update(new)
-        self.goal_tolerance.update({g: (tolerance or {}).get(g, 1.5) for g in new})
-        self.costs, self._grid = costs, costs.grid
-        self._kept, self._kept_plan = None, None  # the visits they held are gone
-        self._kept_basis = (frozenset(), frozenset(), frozenset())
-        self.waiting.clear()  # a robot waits again if the new mission wants it to
         for e in evs:
             ev = {**e.to_dict(), "time": t}
             before = ev.get("before")
@@ -405,6 +417,39 @@ class BaseStation:
         )  # fmt: skip
         self.replan(t, "amendment")
         return True
+
+    def _take_amendment(
+        self,
+        mission_text: str,
+        goals: Mapping[str, Point],
+        t: float,
+        tolerance: Mapping[str, float] | None,
+        source: str,
+    ) -> tuple[list[Event], dict[str, Point]]:
+        """The mission planner takes the amendment (new goals get path planners first);
+        its events and the new goals. Nothing is emitted or planned.
+
+        Raises
+        ------
+        InputError
+            The amendment is refused (nothing changed).
+        """
+        assert self.planner is not None and self.costs is not None
+        new = {g: (float(xy[0]), float(xy[1])) for g, xy in goals.items() if g not in self.goals}
+        costs = self.costs
+        if new:
+            costs = self.cost_provider(
+                self.shared, {**self.goals, **new}, self.positions, self.speeds,
+                self.cost_factory,
+            )  # fmt: skip
+        evs = self.planner.amend(mission_text, goals, costs if new else None, t, source=source)
+        self.goals.update(new)
+        self.goal_tolerance.update({g: (tolerance or {}).get(g, 1.5) for g in new})
+        self.costs, self._grid = costs, costs.grid
+        self._kept, self._kept_plan = None, None  # the visits they held are gone
+        self._kept_basis = (frozenset(), frozenset(), frozenset())
+        self.waiting.clear()  # a robot waits again if the new mission wants it to
+        return list(evs), new
 
     def _emit(self, ev: dict[str, object]) -> None:
         self.events.append(ev)

@@ -434,6 +434,8 @@ class Robot:
     def _target(self) -> tuple[tuple[float, float], float, FArr | None] | None:
         """Where the navigator drives: the goal (tolerance, votes), or the point aside."""
         if self.goal is not None:
+            if self.goal not in self.goal_positions:
+                return None  # a goal an amendment brought, its position still on its way
             return self.goal_positions[self.goal], self.goal_tolerance[self.goal], self.votes
         if self.aside is not None:
             return self.aside, self.aside_tolerance, None
@@ -478,7 +480,7 @@ class Robot:
 
     def _check_arrival(self, t: float) -> None:
         g = self.goal
-        if g is None or self.arrived == g:
+        if g is None or self.arrived == g or g not in self.goal_positions:
             return
         gx, gy = self.goal_positions[g]
         if math.hypot(self.vehicle.x - gx, self.vehicle.y - gy) <= self.goal_tolerance[g]:
