@@ -459,7 +459,7 @@ class InProcessSource:
         now = time.monotonic()
         # due times on a fixed beat (not "now + period": steps would stretch every period)
         self._next_snapshot = max(self._next_snapshot + self.update_period, now)
-        paths = self._paths(now)
+        paths = self._paths(now, fresh=whole)
         plan = self._plan_body()
         robots: dict[str, Any] = {}
         for r in sim.robots:
@@ -521,12 +521,12 @@ class InProcessSource:
         self.snapshots += 1
         self.snapshot_cpu += time.thread_time() - c0
 
-    def _paths(self, now: float) -> dict[str, list[list[float]]]:
+    def _paths(self, now: float, *, fresh: bool = False) -> dict[str, list[list[float]]]:
         """Each working robot's current path (rounded points), found again every
-        :attr:`path_period` wall seconds or when an assignment changed."""
+        :attr:`path_period` wall seconds, when an assignment changed, or ``fresh``."""
         base = self.sim.base
         key = tuple(sorted((r, g) for r, g in base.assigned.items() if g is not None))
-        if now >= self._paths_due or key != self._paths_key:
+        if fresh or now >= self._paths_due or key != self._paths_key:
             self._paths_due, self._paths_key = now + self.path_period, key
             self._path_cache = {
                 r: np.round(np.asarray(pts, dtype=np.float64).reshape(-1, 2), 3).tolist()
