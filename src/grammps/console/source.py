@@ -176,7 +176,7 @@ class InProcessSource:
         sim: Simulation,
         *,
         time_scale: float = 1.0,
-        update_rate: float = 16.0,
+        update_rate: float = 15.0,
         path_period: float = 0.5,
         map_period: float = 0.5,
         command_timeout: float = 10.0,
