@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from grammps.errors import InputError
-from grammps.planner import _kernels
 from grammps.planner import mtsp as mtsp_module
 from grammps.planner.mtsp import (
     STARTS,
@@ -93,7 +92,7 @@ def test_a_crossover_child_keeps_its_parents_routes_and_each_goal_once(
             pb.S[0] += 1.0  # robot 0 starts elsewhere: routes stay with their robot
         ra, rb = random_routes(rng, m, n), random_routes(rng, m, n)
         state = np.array([trial + 1], np.uint64)
-        child = _crossover(pb, _kernels, state, as_state(ra, n), as_state(rb, n))
+        child = _crossover(pb, state, as_state(ra, n), as_state(rb, n))
         assert len(child) == m
         flat = [g for seq in child for g in seq]
         assert len(flat) == len(set(flat)) and set(flat) <= set(range(n))
@@ -101,7 +100,7 @@ def test_a_crossover_child_keeps_its_parents_routes_and_each_goal_once(
             sources = ra + rb if interchangeable else [ra[r], rb[r]]
             assert any(is_subsequence(seq, src) for src in sources)
         # a solution crossed with itself gives it back (its routes, possibly among robots)
-        same = _crossover(pb, _kernels, state, as_state(ra, n), as_state(ra, n))
+        same = _crossover(pb, state, as_state(ra, n), as_state(ra, n))
         if interchangeable:
             assert sorted(same) == sorted(ra)
         else:

@@ -839,7 +839,6 @@ def _interchangeable(pb: _Problem) -> bool:
 
 def _crossover(
     pb: _Problem,
-    kern: Any,
     rng: npt.NDArray[np.uint64],
     a: tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]],
     b: tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]],
@@ -848,7 +847,9 @@ def _crossover(
     parents, the route that keeps the most goals not yet placed, without the placed ones.
 
     Interchangeable robots may take any parent's route; otherwise robot ``r`` takes route ``r``
-    of a parent. Goals no chosen route keeps are left out (the caller inserts them).
+    of a parent. Goals no chosen route keeps are left out (the caller inserts them). The order
+    of the robots and the first parent are drawn from the search's random state ``rng`` (read,
+    not advanced; no kernel is called, so nothing is compiled after the warm-up).
     """
     m = pb.m
     parents = []
@@ -858,11 +859,9 @@ def _crossover(
     placed: set[int] = set()
     child: list[list[int]] = [[] for _ in range(m)]
     used = [[False] * m, [False] * m]
-    order = list(range(m))
-    for t in range(m - 1, 0, -1):  # robots in a random order
-        q = int(kern.rng_int(rng, t + 1))
-        order[t], order[q] = order[q], order[t]
-    first = int(kern.rng_int(rng, 2))
+    gen = np.random.Generator(np.random.PCG64(int(rng[0])))
+    order = [int(r) for r in gen.permutation(m)]  # robots in a random order
+    first = int(gen.integers(2))
     for step, r in enumerate(order):
         side = (first + step) % 2
         routes = parents[side]
@@ -1020,7 +1019,7 @@ def _heuristic(
             S = kern.make_state(m, n)
             if len(pool) >= 2 and start >= starts - params.crossovers:
                 pool.sort(key=lambda e: (e[0], e[1]))
-                child = _crossover(pb, kern, rng, pool[0][2:], pool[1][2:])
+                child = _crossover(pb, rng, pool[0][2:], pool[1][2:])
                 missing = _place(pb, S, child)
             else:
                 missing = list(range(n))
