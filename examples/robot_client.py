@@ -56,9 +56,10 @@ class Robot:
         root = f"grammps/{self.mission}"
         self.root = root
         self.token = self.session.liveliness().declare_token(f"{root}/alive/{self.name}")
+        # every key names its sender: grammps/<mission>/from/<sender>/<topic>
         self.subs = [
-            self.session.declare_subscriber(f"{root}/state", self.on_state),
-            self.session.declare_subscriber(f"{root}/assign", self.on_assign),
+            self.session.declare_subscriber(f"{root}/from/*/state", self.on_state),
+            self.session.declare_subscriber(f"{root}/from/*/assign", self.on_assign),
         ]
 
     # -- receiving: decode, check what we use, ignore the rest ---------------------------
@@ -101,7 +102,7 @@ class Robot:
         self.seq[topic] = seq
         body = {"v": 1, "type": kind, "sender": self.name, "seq": seq, "time": max(0.0, t)}
         body.update(run=self.run, stamp=time.time(), **fields)
-        self.session.put(f"{self.root}/{topic}", msgpack.packb(body))
+        self.session.put(f"{self.root}/from/{self.name}/{topic}", msgpack.packb(body))
 
     def mission_time(self) -> float | None:
         s = self.state

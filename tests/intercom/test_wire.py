@@ -577,8 +577,11 @@ def test_version_constant_is_written() -> None:
 
 
 def test_keys_round_trip() -> None:
-    assert topic_key("m-1", "votes/R2") == "grammps/m-1/votes/R2"
-    assert parse_key("grammps/m-1/votes/R2") == wire.ParsedKey("m-1", "topic", topic="votes/R2")
+    assert topic_key("m-1", "votes/R2", "R1") == "grammps/m-1/from/R1/votes/R2"
+    assert parse_key("grammps/m-1/from/R1/votes/R2") == wire.ParsedKey(
+        "m-1", "topic", topic="votes/R2", robot="R1"
+    )
+    assert wire.topic_pattern("m", "pose") == "grammps/m/from/*/pose"
     assert alive_key("m", "R1") == "grammps/m/alive/R1"
     assert parse_key(alive_key("m", "R1")) == wire.ParsedKey("m", "alive", robot="R1")
     assert history_key("m", "R1", "map") == "grammps/m/history/R1/map"
@@ -596,7 +599,7 @@ def test_bad_mission_ids(bad: object) -> None:
         check_mission_id(bad)
     assert info.value.code == "key"
     with pytest.raises(WireError):
-        topic_key(bad, "pose")  # type: ignore[arg-type]
+        topic_key(bad, "pose", "R1")  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("bad", [*HOSTILE, "1R", "R-1", "x" * 65, 3])
@@ -627,7 +630,7 @@ def test_bad_topics(bad: str) -> None:
     with pytest.raises(WireError):
         check_topic(bad)
     with pytest.raises(WireError):
-        topic_key("m", bad)
+        topic_key("m", bad, "R1")
 
 
 @pytest.mark.parametrize(
@@ -645,6 +648,10 @@ def test_bad_topics(bad: str) -> None:
         "grammps//pose",
         "grammps/m/pose?x=1",
         "grammps/m/$*",
+        "grammps/m/pose",
+        "grammps/m/from/R1",
+        "grammps/m/from/*/pose",
+        "grammps/m/from/R1/alive/R1",
     ],
 )
 def test_parse_key_refuses_wildcards_and_foreign_keys(key: str) -> None:

@@ -130,10 +130,33 @@ def link(
     raise AssertionError(f"the subscription to {topic!r} never got through")
 
 
-def raw_publisher(net: Net, topic: str) -> zenoh.Publisher:
-    """A raw Zenoh publisher on ``topic``, once the hub's subscription is through (raw garbage
-    probes until the hub counts one: a publisher's matching status does not say so here)."""
-    pub = net.raw.declare_publisher(topic_key(MISSION, topic))
+class RawPublisher:
+    """Raw Zenoh puts on ``topic``, each under the key of the sender its body names (the body's
+    ``sender`` when it decodes, else ``R_raw``), as a hostile or foreign program would."""
+
+    def __init__(self, session: zenoh.Session, topic: str) -> None:
+        self.session, self.topic = session, topic
+
+    def key(self, body: bytes) -> str:
+        try:
+            data = msgpack.unpackb(body)
+        except (ValueError, msgpack.UnpackException):
+            data = None
+        sender = data.get("sender") if isinstance(data, dict) else None
+        return topic_key(MISSION, self.topic, sender if isinstance(sender, str) else "R_raw")
+
+    def put(self, body: bytes, *, sender: str | None = None) -> None:
+        key = self.key(body) if sender is None else topic_key(MISSION, self.topic, sender)
+        self.session.put(key, body)
+
+    def delete(self) -> None:
+        self.session.delete(topic_key(MISSION, self.topic, "R_raw"))
+
+
+def raw_publisher(net: Net, topic: str) -> RawPublisher:
+    """Raw puts on ``topic``, once the hub's subscription is through (raw garbage probes until
+    the hub counts one: a publisher's matching status does not say so here)."""
+    pub = RawPublisher(net.raw, topic)
     deadline = time.monotonic() + 5
     while _n(net.hub.stats(), topic) == 0:
         assert time.monotonic() < deadline, f"the hub never heard on {topic!r}"
@@ -280,7 +303,7 @@ def test_garbage_is_dropped_counted_and_logged(net: Net, caplog: pytest.LogCaptu
     lines = [r.getMessage() for r in caplog.records if "dropped a message" in r.getMessage()]
     assert len(lines) == 4
     assert sum("R_bad" in line for line in lines) == 2
-    assert all("grammps/test-m1/map" in line for line in lines)
+    assert all("grammps/test-m1/from/*/map" in line for line in lines)
     # and it keeps working
     net.hub.publish("map", MapUpdate("R_after", 2.0))
     assert pump(net.hub, until=lambda: any(m.sender == "R_after" for m in got))
@@ -690,3 +713,20 @@ def test_latency_is_stamped_on_arrival_before_the_checks(
     lat = net.peer.stats()["latency"]["slow_checks"]
     assert lat["count"] >= 3
     assert lat["p50"] < 0.05, lat  # it was >= 0.05 with the stamp after the checks
+
+
+def test_a_body_under_another_senders_key_is_dropped(net: Net) -> None:
+    """The key names its sender (so access control can hold each robot to its own keys): a
+    body whose envelope names another sender is dropped, and counted."""
+    got: list[Message] = []
+    net.hub.subscribe("forged_key", got.append)
+    pub = raw_publisher(net, "forged_key")
+    before = net.hub.stats()["dropped"].get("wire:key", 0)
+    forged = GoalArrival("R_victim2", 1.0, robot="R_victim2", goal="G")
+    pub.put(encode(forged, seq=1), sender="R_thief")
+    honest = GoalArrival("R_thief", 2.0, robot="R_thief", goal="G")
+    pub.put(encode(honest, seq=1), sender="R_thief")
+    assert pump(net.hub, until=lambda: bool(mine(got, "R_thief")))
+    settle(net.hub, seconds=0.1)
+    assert mine(got, "R_victim2") == [] and mine(got, "R_thief") == [honest]
+    assert net.hub.stats()["dropped"]["wire:key"] == before + 1

@@ -37,7 +37,7 @@ def _garbage(mission: str, rng: random.Random) -> list[tuple[str, bytes]]:
     good = msgpack.unpackb(encode(GoalArrival("R1", 1.0, robot="R1", goal="G1"), seq=1))
     out: list[tuple[str, bytes]] = []
     for topic in topics:
-        key = f"{root}/{topic}"
+        key = f"{root}/from/R1/{topic}"  # claiming to be R1
         out.append((key, rng.randbytes(rng.randint(0, 300))))
         out.append((key, msgpack.packb({**good, "v": 2})))  # a wrong version
         out.append((key, msgpack.packb({**good, "v": "1"})))
@@ -58,10 +58,13 @@ def _garbage(mission: str, rng: random.Random) -> list[tuple[str, bytes]]:
         ("pose", Pose("X9", 1.0, x=5.0, y=5.0, radius=1.0, length=1.0, width=1.0)),
     ]
     for i, (topic, m) in enumerate(stranger):
-        out.append((f"{root}/{topic}", encode(m, seq=i + 1)))
+        out.append((f"{root}/from/X9/{topic}", encode(m, seq=i + 1)))
     # a known robot reporting for another one, an arrival at a goal that does not exist
-    out.append((f"{root}/status", encode(GoalArrival("R2", 1.0, robot="R1", goal="G1"), seq=50)))
-    out.append((f"{root}/status", encode(GoalArrival("R2", 1.0, robot="R2", goal="G99"), seq=51)))
+    st = f"{root}/from/R2/status"
+    out.append((st, encode(GoalArrival("R2", 1.0, robot="R1", goal="G1"), seq=50)))
+    out.append((st, encode(GoalArrival("R2", 1.0, robot="R2", goal="G99"), seq=51)))
+    # R1's arrival under R2's key (a forged sender)
+    out.append((st, encode(GoalArrival("R1", 1.0, robot="R1", goal="G1"), seq=52)))
     return out
 
 
@@ -99,7 +102,7 @@ def test_garbage_changes_nothing_and_stops_no_node() -> None:
     assert s["distributed"]["term"] == 1
     for node in s["distributed"]["nodes"].values():
         dropped = node["dropped"]
-        for code in ("wire:msgpack", "wire:version", "wire:size", "wire:envelope"):
+        for code in ("wire:msgpack", "wire:version", "wire:size", "wire:envelope", "wire:key"):
             assert dropped.get(code, 0) > 0, dropped
         assert node["refused"].get("unknown", 0) > 0, node["refused"]
 

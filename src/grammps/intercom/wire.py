@@ -93,6 +93,7 @@ __all__ = [
     "optional_fields",
     "parse_key",
     "topic_key",
+    "topic_pattern",
     "wire_types",
 ]
 
@@ -137,7 +138,7 @@ _NAME_RE: Final = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _MISSION_RE: Final = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]*\Z")
 _CHUNK_RE: Final = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]*\Z")
 #: first topic chunks that belong to the transport itself
-_RESERVED_TOPICS: Final = frozenset({"alive", "history"})
+_RESERVED_TOPICS: Final = frozenset({"alive", "history", "from"})
 
 
 class WireError(ValueError):
@@ -780,7 +781,8 @@ def check_mission_id(mission: object) -> str:
 
 def check_topic(topic: object) -> str:
     """``topic`` if it is a topic: 1 to 4 chunks joined by ``/``, each of letters, digits,
-    ``_`` and ``-``, the first not ``alive`` or ``history``; else :class:`WireError` ``"key"``."""
+    ``_`` and ``-``, the first not ``alive``, ``history`` or ``from``; else :class:`WireError`
+    ``"key"``."""
     if not isinstance(topic, str) or len(topic) > 4 * (MAX_NAME_LEN + 1):
         raise WireError("key", f"{_show(topic)} is not a topic")
     chunks = topic.split("/")
@@ -792,7 +794,7 @@ def check_topic(topic: object) -> str:
         raise WireError(
             "key",
             f"{_show(topic)} is not a topic (1 to {_MAX_TOPIC_CHUNKS} chunks of letters, "
-            "digits, _ and -, joined by /; not alive/... or history/...)",
+            "digits, _ and -, joined by /; not alive/..., history/... or from/...)",
         )
     return topic
 
@@ -818,9 +820,17 @@ def mission_prefix(mission: str) -> str:
     return f"{KEY_ROOT}/{check_mission_id(mission)}"
 
 
-def topic_key(mission: str, topic: str) -> str:
-    """The key of ``topic``: ``grammps/<mission>/<topic>``."""
-    return f"{mission_prefix(mission)}/{check_topic(topic)}"
+def topic_key(mission: str, topic: str, sender: str) -> str:
+    """The key ``sender`` publishes ``topic`` under: ``grammps/<mission>/from/<sender>/<topic>``.
+
+    The sender is in the key so that access control can let each robot publish under its own
+    keys only (a receiver drops a body whose envelope names another sender than its key)."""
+    return f"{mission_prefix(mission)}/from/{check_name(sender, 'sender')}/{check_topic(topic)}"
+
+
+def topic_pattern(mission: str, topic: str) -> str:
+    """The key expression of every sender's ``topic``: ``grammps/<mission>/from/*/<topic>``."""
+    return f"{mission_prefix(mission)}/from/*/{check_topic(topic)}"
 
 
 def alive_key(mission: str, robot: str) -> str:
@@ -877,7 +887,16 @@ def parse_key(key: str) -> ParsedKey:
             topic=check_topic("/".join(rest[2:])),
             robot=check_name(rest[1], "sender"),
         )
-    return ParsedKey(mission, "topic", topic=check_topic("/".join(rest)))
+    if rest[0] == "from":
+        if len(rest) < 3:
+            raise WireError("key", f"{_show(key)}: a topic key is from/<sender>/<topic>")
+        return ParsedKey(
+            mission,
+            "topic",
+            topic=check_topic("/".join(rest[2:])),
+            robot=check_name(rest[1], "sender"),
+        )
+    raise WireError("key", f"{_show(key)} is not a topic, alive or history key")
 
 
 # ----------------------------------------------------------------------------- gaps

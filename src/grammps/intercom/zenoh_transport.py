@@ -68,6 +68,7 @@ from grammps.intercom.wire import (
     history_pattern,
     parse_key,
     topic_key,
+    topic_pattern,
 )
 
 __all__ = [
@@ -326,7 +327,7 @@ class ZenohTransport:
         self._ready = threading.Event()
         self._subs: dict[str, list[Handler]] = {}
         self._zsubs: dict[str, Any] = {}
-        self._publishers: dict[str, Any] = {}
+        self._publishers: dict[tuple[str, str], Any] = {}
         self._queryable: Any = None
         self._tokens: dict[str, Any] = {}
         self._watchers: list[tuple[AliveCallback, AliveCallback]] = []
@@ -475,16 +476,16 @@ class ZenohTransport:
         if not latest:
             with self._lock:
                 self._remember(key, self._run, seq, body)
-        pub = self._publishers.get(topic)
+        pub = self._publishers.get(key)
         if pub is None:
             pub = session.declare_publisher(
-                topic_key(self.params.mission, topic),
+                topic_key(self.params.mission, topic, message.sender),
                 congestion_control=(
                     zenoh.CongestionControl.DROP if latest else zenoh.CongestionControl.BLOCK
                 ),
                 reliability=zenoh.Reliability.RELIABLE,
             )
-            self._publishers[topic] = pub
+            self._publishers[key] = pub
         pub.put(body)  # not under the lock: local subscribers are called back right here
         with self._lock:
             s = self._sent[topic]
@@ -508,7 +509,7 @@ class ZenohTransport:
             self._on_sample(topic, sample)
 
         self._zsubs[topic] = self._session.declare_subscriber(
-            topic_key(self.params.mission, topic), on_sample
+            topic_pattern(self.params.mission, topic), on_sample
         )
 
     # ------------------------------------------------------------------ zenoh threads
@@ -519,7 +520,11 @@ class ZenohTransport:
                 self._drops["delete"] += 1
             return
         now = time.time()  # arrival: the latency is the link's, not the checks' below
-        self._arrive(topic, sample.payload.to_bytes(), recovered=False, arrived=now)
+        # grammps/<mission>/from/<sender>/<topic>: the key's sender (the subscription's
+        # pattern matched everything else)
+        parts = str(sample.key_expr).split("/", 4)
+        sender = parts[3] if len(parts) == 5 and parts[2] == "from" else "?"
+        self._arrive(topic, sample.payload.to_bytes(), recovered=False, arrived=now, keyed=sender)
 
     def _arrive(
         self,
@@ -529,15 +534,18 @@ class ZenohTransport:
         recovered: bool,
         sender: str = "",
         arrived: float | None = None,
+        keyed: str = "",
     ) -> None:
         """Check ``body`` and queue it (any thread); ``arrived``: when it reached this
-        process (UNIX seconds; default now)."""
+        process (UNIX seconds; default now); ``keyed``: the sender its key names."""
         env: Envelope | None = None
         try:
             env = decode(body, max_bytes=self.params.max_body_bytes)
             check_topic_message(topic, env.message)
             if sender and env.sender != sender:
                 raise WireError("schema", f"a reply for {sender}'s history came from {env.sender}")
+            if keyed and env.sender != keyed:
+                raise WireError("key", f"a message under {keyed}'s key names {env.sender}")
         except WireError as exc:
             with self._lock:
                 r = self._received[topic]
@@ -547,7 +555,7 @@ class ZenohTransport:
             _log.warning(
                 "dropped a message from %s on %s: %s",
                 exc.sender or (env.sender if env is not None else "an unknown sender"),
-                topic_key(self.params.mission, topic),
+                topic_pattern(self.params.mission, topic),
                 exc.reason,
             )
             return
