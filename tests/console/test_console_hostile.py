@@ -107,3 +107,30 @@ def test_many_clients_at_once(live: Live) -> None:
         r.close()
     t = live.get("/api/state")["time"]
     live.wait_for(lambda s: s["time"] > t)
+
+
+def test_a_mission_too_long_is_400_at_once(paused_live: Live) -> None:
+    text = " & ".join(f"R{1 + i % 5}(G{1 + i % 18})" for i in range(20_000))
+    t0 = time.monotonic()
+    status, body = paused_live.post("/api/amend", {"mission": text})
+    assert status == 400 and "at most 100,000" in str(body["error"])
+    assert time.monotonic() - t0 < 2
+
+
+def test_a_fault_in_the_snapshots_does_not_stop_the_run() -> None:
+    from _live import start_live, stop_live
+
+    live = start_live(100.0, paused=True)
+    try:
+
+        def broken() -> str:
+            raise RuntimeError("boom")
+
+        live.source._remaining = broken  # type: ignore[method-assign]
+        live.post("/api/resume")  # its own snapshot fails: a 500 answer, the run goes on
+        live.thread.join(timeout=30)
+        assert live.result and live.result[0].completed
+        st = live.get("/api/state")
+        assert "RuntimeError: boom" in st["error"] and st["time"] > 10
+    finally:
+        stop_live(live)

@@ -31,10 +31,19 @@ from typing import Any
 from grammps.console.source import CommandError, LiveSource, Point, encode
 from grammps.errors import InputError
 
-__all__ = ["MAX_BODY", "MAX_NEW_GOALS", "ConsoleServer", "parse_address", "read_goals"]
+__all__ = [
+    "MAX_BODY",
+    "MAX_MISSION",
+    "MAX_NEW_GOALS",
+    "ConsoleServer",
+    "parse_address",
+    "read_goals",
+]
 
 #: the largest request body taken (bytes)
 MAX_BODY = 1 << 20
+#: the longest mission text an amendment may have (characters)
+MAX_MISSION = 100_000
 #: the most new goals one amendment may bring (each gets a path planner on the shared map)
 MAX_NEW_GOALS = 100
 
@@ -420,6 +429,10 @@ class _Handler(BaseHTTPRequestHandler):
         mission = body.get("mission")
         if not isinstance(mission, str):
             raise InputError("mission: give the new mission as text")
+        if len(mission) > MAX_MISSION:
+            raise InputError(
+                f"mission: {len(mission):,} characters; an amendment has at most {MAX_MISSION:,}"
+            )
         goals = read_goals(body.get("goals"))
         return 200, self.server.console.source.amend(mission, goals)
 

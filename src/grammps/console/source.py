@@ -179,7 +179,7 @@ class InProcessSource:
         update_rate: float = 15.0,
         path_period: float = 0.5,
         map_period: float = 0.5,
-        command_timeout: float = 10.0,
+        command_timeout: float = 30.0,
         paused: bool = False,
     ) -> None:
         if not (math.isfinite(time_scale) and time_scale > 0):
@@ -301,7 +301,11 @@ class InProcessSource:
         cmd = _Command(run)
         self._commands.put(cmd)
         if not cmd.done.wait(self.command_timeout):
-            raise CommandError("the simulation did not take the command in time", status=503)
+            raise CommandError(
+                f"the simulation has not finished the command after {self.command_timeout:g} s; "
+                "it may still be applied (watch /api/state)",
+                status=503,
+            )
         if cmd.error is not None:
             raise cmd.error
         return cmd.result
@@ -392,8 +396,25 @@ class InProcessSource:
                 continue
             sim.tick()
             if time.monotonic() >= self._next_snapshot:
-                self._take_snapshot()
-        self._take_snapshot(whole=True)
+                self._snapshot_safely()
+        self._snapshot_safely(whole=True)
+
+    def _snapshot_safely(self, *, whole: bool = False) -> None:
+        """:meth:`_take_snapshot`, but a fault in it does not stop the run: the last snapshot
+        is published again with the fault in ``error`` (and the next one tries again)."""
+        try:
+            self._take_snapshot(whole=whole)
+        except Exception as exc:  # the console must never end the mission
+            self._next_snapshot = time.monotonic() + self.update_period
+            with self._changed:
+                snap = dict(self._snapshot)
+                snap["version"] = int(snap["version"]) + 1
+                snap["error"] = (
+                    f"the console could not take a snapshot: {type(exc).__name__}: {exc}"
+                )
+                snap["time"] = _num(self.sim.time)
+                self._snapshot = snap
+                self._changed.notify_all()
 
     # SimObserver callbacks (sim thread)
 
