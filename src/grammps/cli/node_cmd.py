@@ -6,8 +6,10 @@ shares its pose and map changes, keeps the shared map and the latest mission sta
 the mission planner and path planners while it is the leader (the first robot, in the
 scenario's order, whose process is alive). Endpoints are explicit (``tcp/127.0.0.1:7447``);
 scouting is off. ``--config FILE`` (YAML or JSON) may give ``listen``, ``connect``,
-``mission``, ``mode``, ``lease_ms``, ``time_scale`` and ``startup_timeout``; options on the
-command line win.
+``mission``, ``mode``, ``lease_ms``, ``time_scale``, ``startup_timeout`` and ``secure``;
+options on the command line win. ``--secure DIR`` (a fleet directory, :mod:`grammps.security`):
+TLS links with mutual authentication, and the access control generated from the scenario (this
+robot may publish only under its own keys).
 
 Exit status: 0 the mission was completed, 1 it ended incomplete, 2 bad input. SIGTERM and SIGINT
 leave the network cleanly (status 1: the mission did not end here).
@@ -31,7 +33,7 @@ from grammps.sim.scenario import SimScenario, resolve_scenario
 __all__ = ["add_arguments", "load_scenario", "mission_id_for", "run"]
 
 _CONFIG_KEYS = frozenset(
-    {"listen", "connect", "mission", "mode", "lease_ms", "time_scale", "startup_timeout"}
+    {"listen", "connect", "mission", "mode", "lease_ms", "time_scale", "startup_timeout", "secure"}
 )
 
 
@@ -63,6 +65,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="seed (random clutter, annealing)")
     parser.add_argument(
         "--fast", action="store_true", help="coarser time steps and shorter plans (quick checks)"
+    )
+    parser.add_argument(
+        "--secure",
+        metavar="DIR",
+        help="TLS links with mutual authentication and per-robot access control, with the "
+        "fleet directory DIR (ca.pem, robots/NAME.pem and .key; see docs/security.md); every "
+        "endpoint is then tls/HOST:PORT",
     )
     parser.add_argument("--verbose", "-v", action="store_true", help="log more")
 
@@ -126,6 +135,30 @@ def _pick(args: argparse.Namespace, cfg: dict[str, Any], name: str, default: Any
     return cfg.get(name, default)
 
 
+def _secure(
+    directory: Any, robot: str, scenario: SimScenario, mission: str, mode: str
+) -> dict[str, Any]:
+    """``ZenohParams``' ``tls`` and ``access_control`` for ``--secure DIR`` (none without)."""
+    if directory is None:
+        return {}
+    from grammps.security.acl import access_control_json, fleet_roles, tls_files
+
+    if not isinstance(directory, str):
+        raise InputError(f"--secure must be a fleet directory, not {directory!r}")
+    if robot not in scenario.robot_names:
+        raise InputError(f"--robot {robot}: not a robot of {scenario.name}")
+    tls = tls_files(directory, robot, "robot")
+    operators, observers = fleet_roles(directory)
+    acl = access_control_json(
+        mission,
+        list(scenario.robot_names),
+        operators=operators,
+        observers=observers,
+        forwarding=mode == "router",
+    )
+    return {"tls": tls, "access_control": acl}
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the node; its exit status."""
     from grammps.node.runtime import Node, NodeParams, install_signal_handlers
@@ -139,13 +172,17 @@ def run(args: argparse.Namespace) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format=f"grammps node {args.robot}: %(message)s",
     )
+    mission = str(_pick(args, cfg, "mission", mission_id_for(scenario.name)))
+    mode = str(_pick(args, cfg, "mode", "peer"))
+    secure = _pick(args, cfg, "secure", None)
     try:
         transport = ZenohParams(
-            mission=str(_pick(args, cfg, "mission", mission_id_for(scenario.name))),
+            mission=mission,
             listen=tuple(_pick(args, cfg, "listen", []) or ()),
             connect=tuple(_pick(args, cfg, "connect", []) or ()),
-            mode=str(_pick(args, cfg, "mode", "peer")),
+            mode=mode,
             lease_ms=_pick(args, cfg, "lease_ms", 2000),
+            **_secure(secure, args.robot, scenario, mission, mode),
         )
         params = NodeParams(
             robot=args.robot,

@@ -111,6 +111,14 @@ def _add_distributed_arguments(parser: argparse.ArgumentParser) -> None:
         help="with --distributed: mission seconds per wall second (default 4); with --serve: "
         "(default 1)",
     )
+    parser.add_argument(
+        "--secure",
+        metavar="DIR",
+        default=None,
+        help="with --distributed: TLS links with mutual authentication and per-robot access "
+        "control, with the fleet directory DIR (made, and missing certificates issued, when "
+        "DIR has the authority's key or does not exist; see docs/security.md)",
+    )
 
 
 def _run_distributed(args: argparse.Namespace, out: Path, staging: Path | None) -> int:
@@ -126,6 +134,7 @@ def _run_distributed(args: argparse.Namespace, out: Path, staging: Path | None) 
         time_scale=4.0 if args.time_scale is None else args.time_scale,
         seed=args.seed,
         fast=args.fast,
+        secure=None if args.secure is None else str(Path(args.secure).absolute()),
     )
     err = _StderrConsole()
     err.print(
@@ -412,6 +421,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             "--serve runs the simulation in this process; it does not go with --distributed"
         )
+    if not args.distributed and getattr(args, "secure", None) is not None:
+        raise InputError("--secure goes with --distributed")
     if not args.distributed and (
         args.topology is not None or (args.time_scale is not None and serve is None)
     ):

@@ -76,6 +76,7 @@ __all__ = [
     "LATEST_TOPICS",
     "LINK_LEASE_FRACTION",
     "AliveCallback",
+    "TlsFiles",
     "TransportConfigError",
     "TransportError",
     "ZenohParams",
@@ -105,6 +106,24 @@ class TransportConfigError(InputError, ValueError):
 
 class TransportError(RuntimeError):
     """The Zenoh session could not be opened (an endpoint in use or unreachable)."""
+
+
+@dataclass(frozen=True)
+class TlsFiles:
+    """A session's TLS identity: PEM files (paths), for mutually authenticated links.
+
+    Parameters
+    ----------
+    ca
+        The fleet authority's certificate: the only one trusted.
+    certificate, key
+        This session's certificate (its common name is the member's name: what access
+        control matches) and private key, used both to listen and to connect.
+    """
+
+    ca: str
+    certificate: str
+    key: str
 
 
 @dataclass(frozen=True)
@@ -156,6 +175,15 @@ class ZenohParams:
         Distinct (sender, topic) streams followed; messages of further ones are dropped.
     latency_window
         Latency samples kept per topic for the statistics.
+    tls
+        With TLS files, every link is TLS with mutual authentication (``enable_mtls``):
+        every endpoint must be ``tls/...``, and a session without a certificate of the same
+        authority cannot link. The peer's host name is not checked (fleet addresses change);
+        the certificate's authority and common name are.
+    access_control
+        Zenoh's ``access_control`` section as JSON text (``""``: none), e.g. from
+        :func:`grammps.security.acl.access_control_json`; it needs ``tls`` (it matches
+        certificate common names).
     """
 
     mission: str
@@ -177,6 +205,8 @@ class ZenohParams:
     max_reply_bytes: int = 8 << 20
     max_streams: int = 4096
     latency_window: int = 2048
+    tls: TlsFiles | None = None
+    access_control: str = ""
 
     def __post_init__(self) -> None:
         def bad(text: str) -> TransportConfigError:
@@ -222,6 +252,12 @@ class ZenohParams:
                 check_topic(t)
             except WireError as exc:
                 raise bad(f"latest_topics: {exc.detail}") from None
+        if self.tls is not None:
+            plain = [e for e in (*self.listen, *self.connect) if not e.startswith("tls/")]
+            if plain:
+                raise bad(f"with TLS every endpoint must be tls/..., not {plain[0][:60]!r}")
+        if self.access_control and self.tls is None:
+            raise bad("access control needs TLS (it matches certificate common names)")
 
 
 def link_lease_ms(lease_ms: int) -> int:
@@ -239,7 +275,10 @@ def zenoh_config(params: ZenohParams) -> zenoh.Config:
     Sets ``mode``, ``listen/endpoints``, ``connect/endpoints``,
     ``scouting/multicast/enabled = false``, ``scouting/gossip/enabled = false``,
     ``transport/link/tx/lease`` (:func:`link_lease_ms`) and ``transport/link/tx/keep_alive``
-    (:data:`KEEP_ALIVES_PER_LEASE`).
+    (:data:`KEEP_ALIVES_PER_LEASE`); with :attr:`ZenohParams.tls`, ``transport/link/tls``
+    (the authority, the certificate and key to listen and to connect with, ``enable_mtls``,
+    ``verify_name_on_connect = false``); with :attr:`ZenohParams.access_control`,
+    ``access_control``.
     """
     import json
 
@@ -251,6 +290,24 @@ def zenoh_config(params: ZenohParams) -> zenoh.Config:
     cfg.insert_json5("connect/endpoints", json.dumps(list(params.connect)))
     cfg.insert_json5("transport/link/tx/lease", str(link_lease_ms(params.lease_ms)))
     cfg.insert_json5("transport/link/tx/keep_alive", str(KEEP_ALIVES_PER_LEASE))
+    if params.tls is not None:
+        tls = params.tls
+        cfg.insert_json5(
+            "transport/link/tls",
+            json.dumps(
+                {
+                    "root_ca_certificate": tls.ca,
+                    "listen_private_key": tls.key,
+                    "listen_certificate": tls.certificate,
+                    "connect_private_key": tls.key,
+                    "connect_certificate": tls.certificate,
+                    "enable_mtls": True,
+                    "verify_name_on_connect": False,
+                }
+            ),
+        )
+    if params.access_control:
+        cfg.insert_json5("access_control", params.access_control)
     return cfg
 
 

@@ -108,6 +108,13 @@ class TeamParams:
         Per robot, more command-line arguments for its node.
     skip
         Robots not started here (external robots that join by themselves).
+    host
+        The address every node listens on.
+    secure
+        A fleet directory (:mod:`grammps.security`): TLS endpoints with mutual
+        authentication and the scenario's access control; each node gets ``--secure`` and its
+        robot's certificate, the recorder the observer certificate ``recorder``. What is
+        missing is issued into it by :func:`run_team` (:func:`~grammps.security.acl.prepare_team`).
     """
 
     scenario: str
@@ -120,6 +127,7 @@ class TeamParams:
     extra: dict[str, tuple[str, ...]] = field(default_factory=dict)
     skip: frozenset[str] = frozenset()
     host: str = "127.0.0.1"
+    secure: str | None = None
 
     def __post_init__(self) -> None:
         if self.topology not in TOPOLOGIES:
@@ -146,8 +154,9 @@ class Team:
         self.params = params
         self.mission = params.mission or f"run-{os.getpid()}-{secrets.token_hex(4)}"
         ports = free_ports(len(self.order), params.host)
+        scheme = "tcp" if params.secure is None else "tls"
         self.endpoints = {
-            r: f"tcp/{params.host}:{p}" for r, p in zip(self.order, ports, strict=True)
+            r: f"{scheme}/{params.host}:{p}" for r, p in zip(self.order, ports, strict=True)
         }
         self.logs = logs or Path(tempfile.mkdtemp(prefix="grammps-team-"))
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
@@ -172,6 +181,8 @@ class Team:
             cmd += ["--seed", str(p.seed)]
         if p.fast:
             cmd.append("--fast")
+        if p.secure is not None:
+            cmd += ["--secure", p.secure]
         cmd += list(p.extra.get(robot, ()))
         return cmd
 
@@ -571,7 +582,14 @@ def run_team(
     eps = tuple(team.endpoints[r] for r in ctx.order)
     mode = "peer" if params.topology == "full" else "client"
     rec = Recorder(
-        scenario, ZenohParams(team.mission, connect=eps, mode=mode, lease_ms=params.lease_ms)
+        scenario,
+        ZenohParams(
+            team.mission,
+            connect=eps,
+            mode=mode,
+            lease_ms=params.lease_ms,
+            **_recorder_security(params, team.mission, ctx.order),
+        ),
     )
     limit = timeout
     if limit is None:
@@ -603,6 +621,31 @@ def run_team(
     finally:
         team.stop()
         rec.shutdown()
+
+
+def _recorder_security(params: TeamParams, mission: str, order: Sequence[str]) -> dict[str, Any]:
+    """The recorder's ``tls`` and ``access_control`` for a secure team (issuing what the
+    fleet directory lacks), none for a plain one."""
+    if params.secure is None:
+        return {}
+    from grammps.security.acl import (
+        OBSERVER,
+        access_control_json,
+        fleet_roles,
+        prepare_team,
+        tls_files,
+    )
+
+    prepare_team(params.secure, order, OBSERVER)
+    operators, observers = fleet_roles(params.secure)
+    acl = access_control_json(
+        mission,
+        list(order),
+        operators=operators,
+        observers=observers,
+        forwarding=params.topology == "ring",
+    )
+    return {"tls": tls_files(params.secure, OBSERVER, "observer"), "access_control": acl}
 
 
 def _open_when_up(rec: Recorder, team: Team) -> None:
