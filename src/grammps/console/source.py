@@ -300,7 +300,13 @@ class InProcessSource:
             raise CommandError("the run is over", status=409)
         cmd = _Command(run)
         self._commands.put(cmd)
-        if not cmd.done.wait(self.command_timeout):
+        end = time.monotonic() + self.command_timeout
+        while not cmd.done.wait(0.2) and time.monotonic() < end:
+            with self.lock:
+                over = self._finished
+            if over and not cmd.done.is_set():  # queued as the run ended
+                raise CommandError("the run is over", status=409)
+        if not cmd.done.is_set():
             raise CommandError(
                 f"the simulation has not finished the command after {self.command_timeout:g} s; "
                 "it may still be applied (watch /api/state)",
@@ -324,10 +330,8 @@ class InProcessSource:
                 return
             try:
                 cmd.result = cmd.run()
-            except (InputError, CommandError) as exc:
-                cmd.error = exc
-            except Exception as exc:  # a fault in a command: its client hears it, the run goes on
-                cmd.error = exc
+            except Exception as exc:  # refused (InputError, CommandError) or a fault: its
+                cmd.error = exc  # client hears it, the run goes on
             finally:
                 cmd.done.set()
 
@@ -520,7 +524,7 @@ class InProcessSource:
             "time": _num(sim.time),
             "paused": self._paused,
             "status": sim.status.value,
-            "finished": sim.status is not SimStatus.RUNNING,
+            "finished": sim.status is not SimStatus.RUNNING or self._stop.is_set(),
             "time_scale": self.time_scale,
             "scenario": sim.scenario.name,
             "world": {"origin": [ox, oy], "size": [w, h]},
