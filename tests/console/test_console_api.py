@@ -223,3 +223,15 @@ def test_page_is_served_and_self_contained(live: Live) -> None:
     assert "<canvas" in html and "/api/events" in html
     assert "http://" not in html and "https://" not in html and "src=" not in html
     assert Path(__file__).exists()
+
+
+def test_the_run_is_paced_at_the_time_scale() -> None:
+    live = start_live(5.0)
+    try:
+        t0, w0 = live.get("/api/state")["time"], time.monotonic()
+        time.sleep(1.5)
+        t1, w1 = live.get("/api/state")["time"], time.monotonic()
+        rate = (t1 - t0) / (w1 - w0)
+        assert 2.5 <= rate <= 5.5  # mission seconds per wall second (unpaced: about 80)
+    finally:
+        stop_live(live)
