@@ -24,6 +24,7 @@ from grammps.intercom.messages import (
     MissionState,
     NodeEvent,
     NodeReport,
+    OperatorRequest,
     PathCosts,
     Pose,
     RobotStatus,
@@ -113,6 +114,8 @@ def mission_states(draw: st.DrawFn) -> MissionState:
         mission_from=draw(st.integers(0, 5)),
         added_goals=draw(st.dictionaries(names, st.tuples(coords, coords).map(list), max_size=3)),
         scheduled=draw(st.integers(0, 3)),
+        remaining=draw(st.text(max_size=100)),
+        cost=draw(st.one_of(st.none(), st.floats(0.0, 1e9))),
     )
 
 
@@ -193,6 +196,16 @@ def _message_strategies() -> dict[str, st.SearchStrategy[Message]]:
             **_aside(),
         ),
         "goal_arrival": st.builds(GoalArrival, names, times, robot=names, goal=names),
+        "operator_request": st.builds(
+            OperatorRequest,
+            names,
+            times,
+            request=st.integers(0, 2**63 - 1),
+            action=st.sampled_from(["amend", "fail"]),
+            mission=st.text(max_size=200),
+            goals=st.dictionaries(names, point, max_size=3),
+            robot=st.one_of(st.none(), names),
+        ),
         "robot_status": st.builds(
             RobotStatus, names, times, robot=names, state=st.sampled_from(["ok", "failed"])
         ),

@@ -51,6 +51,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plan": ("grammps.cli.plan_cmd", "plan a mission on a scenario's costs"),
     "run": ("grammps.cli.run_cmd", "run a whole mission in simulation"),
     "node": ("grammps.cli.node_cmd", "run one robot of a mission across processes (Zenoh)"),
+    "console": ("grammps.cli.console_cmd", "the operator's console for a distributed mission"),
     "certs": ("grammps.cli.certs_cmd", "make a fleet authority and issue certificates (TLS)"),
     "path": (
         "grammps.cli.path_cmd",

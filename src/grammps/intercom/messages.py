@@ -34,6 +34,7 @@ __all__ = [
     "MissionState",
     "NodeEvent",
     "NodeReport",
+    "OperatorRequest",
     "PathCosts",
     "Pose",
     "RobotStatus",
@@ -215,8 +216,10 @@ class MissionState(Message):
     ``mission_since`` and from visit ``mission_from`` on (the visits before it are the record
     only); ``added_goals`` the positions of the goals amendments brought (name -> ``[x,
     y]``); ``scheduled`` how many of the scenario's scheduled amendments have been applied.
-    These four are optional on the wire (left out while they hold their defaults, so that a
-    mission never amended speaks the first version's state).
+    ``remaining`` is what is left of the mission as text (what an operator edits; ``""``: not
+    given) and ``cost`` the current plan's cost (None: none). These six are optional on the
+    wire (left out while they hold their defaults, so that such a state is the first
+    version's).
     """
 
     type_name: ClassVar[str] = "mission_state"
@@ -243,6 +246,8 @@ class MissionState(Message):
     mission_from: int = 0
     added_goals: dict[str, list[float]] = field(default_factory=dict)
     scheduled: int = 0
+    remaining: str = ""
+    cost: float | None = None
 
 
 @dataclass(frozen=True)
@@ -280,6 +285,23 @@ class NodeEvent(Message):
     type_name: ClassVar[str] = "node_event"
     event: str = ""
     data: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class OperatorRequest(Message):
+    """An operator's request to the leader (topic ``operator``; the sender is the operator's
+    name, not a robot's): ``action`` ``"amend"`` (``mission`` replaces what is left, with the
+    new ``goals``, name -> ``[x, y]``) or ``"fail"`` (``robot`` is failed where it stands).
+    ``request`` numbers the sender's requests: the leader's answer is an event (``amended``,
+    ``amendment_refused``, ``failed_by_operator``, ``request_refused``) carrying it and the
+    operator's name."""
+
+    type_name: ClassVar[str] = "operator_request"
+    request: int = 0
+    action: str = "amend"
+    mission: str = ""
+    goals: dict[str, list[float]] = field(default_factory=dict)
+    robot: str | None = None
 
 
 @dataclass(frozen=True)

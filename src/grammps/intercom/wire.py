@@ -57,6 +57,7 @@ from grammps.intercom.messages import (
     MissionState,
     NodeEvent,
     NodeReport,
+    OperatorRequest,
     PathCosts,
     Pose,
     RobotStatus,
@@ -458,6 +459,18 @@ _SCHEMAS: Final[dict[str, tuple[type[Message], _Schema]]] = {
             ("mission_from", _int(0, 65536)),
             ("added_goals", _name_map(_POINT)),
             ("scheduled", _int(0, 65536)),
+            ("remaining", _text(MAX_TEXT)),
+            ("cost", _optional(_float(0.0, 1e300))),
+        ),
+    ),
+    OperatorRequest.type_name: (
+        OperatorRequest,
+        (
+            ("request", _int(0, MAX_SEQ)),
+            ("action", _choice("amend", "fail")),
+            ("mission", _text(MAX_TEXT)),
+            ("goals", _name_map(_POINT)),
+            ("robot", _optional(_name)),
         ),
     ),
     PathCosts.type_name: (
@@ -526,6 +539,8 @@ _OPTIONAL: Final[dict[str, dict[str, Any]]] = {
         "mission_from": 0,
         "added_goals": {},
         "scheduled": 0,
+        "remaining": "",
+        "cost": None,
     },
 }
 
@@ -549,6 +564,7 @@ TOPIC_TYPES: Final[dict[str, frozenset[str]]] = {
     "events": frozenset({NodeEvent.type_name}),
     "report": frozenset({NodeReport.type_name}),
     "costs": frozenset({PathCosts.type_name}),
+    "operator": frozenset({OperatorRequest.type_name}),
 }
 
 
@@ -598,8 +614,7 @@ def _fields_of(type_name: str, data: dict[str, Any]) -> dict[str, Any]:
     _, schema = _SCHEMAS[type_name]
     optional = _OPTIONAL.get(type_name, {})
     out = {
-        name: check(data[name], name) if name in data else optional[name]
-        for name, check in schema
+        name: check(data[name], name) if name in data else optional[name] for name, check in schema
     }
     cross = _CROSS.get(type_name)
     if cross is not None:

@@ -28,6 +28,7 @@ from grammps.intercom.messages import (
     Message,
     MissionState,
     NodeReport,
+    OperatorRequest,
     PathCosts,
     RobotStatus,
     Votes,
@@ -49,6 +50,12 @@ def admissible(message: Message, robots: frozenset[str], goals: frozenset[str]) 
     assignments are for a robot
     of the mission; a mission state's leader is its sender.
     """
+    if isinstance(message, OperatorRequest):  # from an operator: not a robot of the mission
+        if message.sender in robots:
+            return f"{message.sender} is a robot, not an operator"
+        if message.action == "fail" and message.robot not in robots:
+            return f"a request to fail an unknown robot ({message.robot!r})"
+        return None
     if message.sender not in robots:
         return f"unknown sender {message.sender!r}"
     if isinstance(message, GoalArrival | RobotStatus | NodeReport) and (

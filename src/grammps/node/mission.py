@@ -237,6 +237,8 @@ class Leader:
         self.added_goals: dict[str, tuple[float, float]] = {}
         self.scheduled = 0
         self._schedule = [(i, sc.amendments[i]) for i in sc.amendment_order()]
+        self._remaining_key: tuple[Any, ...] | None = None
+        self._remaining_text = ""
 
     # -- the path planners' costs ------------------------------------------------------------
 
@@ -510,6 +512,7 @@ class Leader:
             self.mission_text,
             self.scheduled,
             tuple(sorted(self.added_goals)),
+            None if plan is None else plan.cost,
         )
         if content == self._last_content:
             return None
@@ -552,7 +555,31 @@ class Leader:
             mission_from=self.mission_from,
             added_goals={g: [xy[0], xy[1]] for g, xy in self.added_goals.items()},
             scheduled=self.scheduled,
+            remaining=self._remaining(),
+            cost=(
+                float(plan.cost)
+                if plan is not None and plan.cost is not None and math.isfinite(plan.cost)
+                else None
+            ),
         )
+
+    def _remaining(self) -> str:
+        """What is left of the mission as text (computed again only when it moved on)."""
+        base = self.base
+        key = (base.replans, len(base.reached), len(base.failed), self.mission_text)
+        if self._remaining_key != key and base.planner is not None:
+            self._remaining_key = key
+            self._remaining_text = base.planner.remaining_mission() or ""
+        return self._remaining_text
+
+    def fail(self, robot: str, t: float) -> bool:
+        """The operator fails ``robot`` where it stands (it does not rejoin); whether it was
+        taken (not an unknown, already failed robot, or a mission over)."""
+        if robot not in self.ctx.order or robot in self.base.failed or self.status != "running":
+            return False
+        self.failed_times[robot] = t
+        self.base.fail(robot, t)
+        return True
 
 
 def finite_or_none(x: float) -> float | None:

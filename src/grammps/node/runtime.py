@@ -49,6 +49,7 @@ from grammps.intercom.messages import (
     MissionState,
     NodeEvent,
     NodeReport,
+    OperatorRequest,
     PathCosts,
     Pose,
     RobotStatus,
@@ -228,6 +229,7 @@ class Node:
         self.bus.subscribe("status", self._on_status)
         self.bus.subscribe("state", self._on_state)
         self.bus.subscribe("costs", self._on_costs)
+        self.bus.subscribe("operator", self._on_operator)
         self.host = PlannerHost(self.ctx, self.name, self.shared)
         # load (or compile) the planners' kernels before joining: any node may come to lead,
         # and a node busy loading would hold messages back
@@ -312,6 +314,38 @@ class Node:
         assert isinstance(m, PathCosts)
         if self.leader is not None:
             self.leader.take_costs(m)
+
+    def _on_operator(self, m: Message) -> None:
+        """An operator's request (the leader alone acts on it): its answer is an event naming
+        the request and the operator."""
+        assert isinstance(m, OperatorRequest)
+        leader, t = self.leader, self.mission_time()
+        if leader is None or t is None:
+            return
+        tag = {"request": m.request, "operator": m.sender}
+        if m.action == "amend":
+            n = len(leader.base.events)
+            goals = {g: (float(xy[0]), float(xy[1])) for g, xy in m.goals.items()}
+            leader.amend(m.mission, goals, t)
+            answered = False
+            for e in leader.base.events[n:]:
+                if e.get("event") in ("amended", "amendment_refused"):
+                    e.update(tag)
+                    answered = True
+            if not answered:  # the mission is over
+                leader.events.append(
+                    {"event": "request_refused", "time": round(t, 3), **tag,
+                     "error": f"the mission is {leader.status}"}
+                )  # fmt: skip
+        elif m.robot is not None and leader.fail(m.robot, t):
+            leader.events.append(
+                {"event": "failed_by_operator", "time": round(t, 3), "robot": m.robot, **tag}
+            )
+        else:
+            leader.events.append(
+                {"event": "request_refused", "time": round(t, 3), **tag,
+                 "error": f"{m.robot} cannot be failed (failed already, or the mission is over)"}
+            )  # fmt: skip
 
     def _on_state(self, m: Message) -> None:
         assert isinstance(m, MissionState)
