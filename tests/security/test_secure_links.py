@@ -271,3 +271,39 @@ def test_plain_endpoints_are_refused_with_tls(fleet: Path) -> None:
         ZenohParams("m", listen=("tcp/127.0.0.1:7447",), tls=tls)
     with pytest.raises(TransportConfigError, match="needs TLS"):
         ZenohParams("m", access_control='{"enabled": true}')
+
+
+def test_a_name_outside_the_scenario_hears_and_sends_nothing(
+    fleet: Path, node: _Node, tally: Tally
+) -> None:
+    """Revocation by dropping the name: a fleet certificate whose name is no robot, operator
+    or observer of the mission links (TLS) but is denied everything, both ways."""
+    from grammps.security.certs import issue
+
+    if not (fleet / "robots" / "R9.pem").exists():
+        issue(fleet, "R9")
+    s = _open(raw_config(node.ep, tls_files(fleet, "R9")))
+    heard: list[str] = []
+    try:
+        assert _linked(s)
+        sub = s.declare_subscriber(
+            f"grammps/{node.mission}/from/*/pose", lambda x: heard.append(str(x.key_expr))
+        )
+        time.sleep(0.5)
+        s.put(node.key("R9", "pose"), _body(_pose("R9")))
+        s.liveliness().declare_token(f"grammps/{node.mission}/alive/R9")
+        for i in range(5):
+            node.t.publish("pose", Pose("R1", float(i), x=1.0))
+            time.sleep(0.1)
+        assert pump([node.t], lambda: len(node.got) >= 5, 3.0)  # its own, delivered locally
+        time.sleep(0.5)
+        node.t.deliver()
+        del sub
+    finally:
+        s.close()  # type: ignore[no-untyped-call]
+    heard = [k for k in heard if "/from/R9/" not in k]  # its own put, delivered locally
+    tally.record("unknown name R9: hear R1's pose", not heard)
+    tally.record("unknown name R9: put its pose", node.arrived("pose") == 5)
+    assert heard == []
+    assert node.arrived("pose") == 5 and "R9" not in node.t.alive()  # R1's own five only
+    assert {m.sender for _, m in node.got} == {"R1"}
