@@ -116,7 +116,7 @@ def test_it_loads_robots_move_and_goals_get_reached(browser: Any, artifacts: Pat
         n0 = browser.execute_script("return window.grammps.updates();")
         time.sleep(1.0)
         n1 = browser.execute_script("return window.grammps.updates();")
-        assert n1 - n0 >= 10  # updates a second in the page
+        assert n1 - n0 >= 3  # updates keep coming (their rate: benchmarks/bench_console.py)
         assert browser.find_elements(By.CSS_SELECTOR, "#log li")
         browser.save_screenshot(str(artifacts / "console-running.png"))
     finally:
