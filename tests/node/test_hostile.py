@@ -105,6 +105,10 @@ def test_garbage_changes_nothing_and_stops_no_node() -> None:
         for code in ("wire:msgpack", "wire:version", "wire:size", "wire:envelope", "wire:key"):
             assert dropped.get(code, 0) > 0, dropped
         assert node["refused"].get("unknown", 0) > 0, node["refused"]
+    # the leader planned on R2's tables for the goals R2 hosts (the placement), not only on
+    # its own planners
+    costs = s["distributed"]["nodes"]["R1"]["costs"]
+    assert costs.get("taken:R2", 0) > 0 and costs["table"] > 0, costs
 
 
 def _two_teams() -> list[tuple[Any, dict[str, int | None]]]:

@@ -160,6 +160,10 @@ class HostedCosts:
     which still give the votes, paths and the map). ``owner(goal)`` names the robot whose table
     prices ``goal`` now (the placement under the leader's failures; None: nobody); ``key()``
     changes whenever the placement may have (then :attr:`version` increases).
+
+    :attr:`counts` (shared with the provider it replaces, ``counts``) tells how the mission
+    planner's costs were answered: ``table`` (from a host's table), ``own`` (the leader's own
+    planner), and ``taken:<host>`` (goals priced by each host's tables taken in).
     """
 
     def __init__(
@@ -167,9 +171,11 @@ class HostedCosts:
         inner: CostProvider,
         owner: Callable[[str], str | None],
         key: Callable[[], Hashable] = lambda: None,
+        counts: dict[str, int] | None = None,
     ) -> None:
         self.inner = inner
         self.owner = owner
+        self.counts: dict[str, int] = counts if counts is not None else {"table": 0, "own": 0}
         self._key_of = key
         self._key = key()
         self._tables: dict[str, tuple[str, dict[str, float | None], dict[str, float | None]]] = {}
@@ -185,6 +191,8 @@ class HostedCosts:
             n += 1
         if n:
             self._bump += 1
+            key = f"taken:{m.sender}"
+            self.counts[key] = self.counts.get(key, 0) + n
         return n
 
     def _table(self, goal: str) -> tuple[dict[str, float | None], dict[str, float | None]] | None:
@@ -213,8 +221,10 @@ class HostedCosts:
         """From the goal's host's table, else from the leader's own planner."""
         tab = self._table(goal)
         if tab is not None and robot in tab[0]:
+            self.counts["table"] += 1
             v = tab[0][robot]
             return math.inf if v is None else float(v)
+        self.counts["own"] += 1
         return self.inner.robot_to_goal(robot, goal)
 
     def goal_to_goal(self, a: str, b: str) -> float:
@@ -223,8 +233,10 @@ class HostedCosts:
             return 0.0
         tab = self._table(b)
         if tab is not None and a in tab[1]:
+            self.counts["table"] += 1
             v = tab[1][a]
             return math.inf if v is None else float(v)
+        self.counts["own"] += 1
         return self.inner.goal_to_goal(a, b)
 
     def speed(self, robot: str) -> float:

@@ -511,7 +511,9 @@ npt_bool = Any  # a boolean array (kept loose: numpy's typing of kron is not pre
 
 def _node_summary(stats: dict[str, Any], exit_status: int) -> dict[str, Any]:
     """A node's statistics as the summary shows them: per topic messages and bytes sent and
-    received, rates, latency p50/p99 (ms), drops."""
+    received, rates, latency p50/p99 (ms), drops; for the last leader, how its mission
+    planner's costs were answered (``costs``: from hosts' ``table``s, its ``own`` planners,
+    goals ``taken:<host>``)."""
     wall = float(stats.get("wall_time") or 0.0) or 1.0
     sent = stats.get("sent", {})
     received = stats.get("received", {})
@@ -542,6 +544,7 @@ def _node_summary(stats: dict[str, Any], exit_status: int) -> dict[str, Any]:
         "dropped": dict(stats.get("dropped", {})),
         "refused": dict(stats.get("refused", {})),
         "recovery": dict(stats.get("recovery", {})),
+        "costs": dict(stats.get("costs", {})),
         "map_bytes": int(sent.get("map", {}).get("bytes", 0)),
         "raw_bytes": int(stats.get("looks", 0)) * int(stats.get("raw_window_bytes", 0)),
     }

@@ -251,7 +251,10 @@ class Leader:
     ) -> CostProvider:
         """The base station's costs: the hosts' tables around this node's own planners."""
         self.hosted = HostedCosts(
-            GridCostProvider(grid, goals, robots, speeds), self.host_of, self.failure_order
+            GridCostProvider(grid, goals, robots, speeds),
+            self.host_of,
+            self.failure_order,
+            counts=self.hosted.counts if self.hosted is not None else None,
         )
         return self.hosted
 

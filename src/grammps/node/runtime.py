@@ -714,6 +714,9 @@ class Node:
         stats["lost_at"] = {r: round(w, 6) for r, w in self._lost_at.items()}
         side = 2 * math.ceil(self.robot.sensor.range / self.world.resolution) + 1
         stats["looks"] = self.robot.looks
+        if self.leader is not None and self.leader.hosted is not None:
+            # how the mission planner's costs were answered while this node led
+            stats["costs"] = dict(self.leader.hosted.counts)
         stats["raw_window_bytes"] = side * side  # one byte a cell of the sensor's window
         plain = json.loads(json.dumps(stats, default=str).replace("NaN", "null"))
         return NodeReport(
