@@ -54,10 +54,10 @@ def test_each_robot_only_under_its_own_keys() -> None:
             assert not _allowed(acl, r, "put", f"grammps/m/from/{o}/**")
             assert not _allowed(acl, r, "liveliness_token", f"grammps/m/alive/{o}")
             assert not _allowed(acl, r, "reply", f"grammps/m/history/{o}/**")
-        assert not _allowed(acl, r, "put", f"grammps/m/from/{r}/amend")
+        assert not _allowed(acl, r, "put", f"grammps/m/from/{r}/operator")
         assert not _allowed(acl, r, "delete", "grammps/m/**")
         assert not _allowed(acl, r, "put", "grammps/other/**")
-    assert _allowed(acl, "op", "put", "grammps/m/from/op/amend")
+    assert _allowed(acl, "op", "put", "grammps/m/from/op/operator")
     assert not _allowed(acl, "op", "put", "grammps/m/from/op/pose")
     for who in ("op", "rec"):
         assert not _allowed(acl, who, "liveliness_token", "grammps/m/alive/**")
@@ -71,7 +71,7 @@ def test_each_robot_only_under_its_own_keys() -> None:
 def test_forwarding_is_fleet_wide() -> None:
     acl = access_control("m", ROBOTS, operators=["op"], forwarding=True)
     assert _allowed(acl, "R2", "put", "grammps/m/from/R1/pose")
-    assert _allowed(acl, "R2", "put", "grammps/m/from/op/amend")  # forwarded for the operator
+    assert _allowed(acl, "R2", "put", "grammps/m/from/op/operator")  # forwarded for the operator
     assert _allowed(acl, "R2", "liveliness_token", "grammps/m/alive/R1")
     assert not _allowed(acl, "op", "put", "grammps/m/from/R1/pose")
     assert not _allowed(acl, "stranger", "put", "**")
@@ -159,3 +159,14 @@ def test_node_secure_bad_input(
 def test_run_secure_needs_distributed(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", "two-cars", "--secure", "/tmp/x", "--no-files"]) == 2
     assert "--secure goes with --distributed" in capsys.readouterr().err
+
+
+def test_every_wire_topic_has_a_publisher_role() -> None:
+    """A topic added to the wire without a role in the access control would be denied to
+    everyone under --secure: every topic the wire knows is a robot's or an operator's."""
+    from grammps.intercom.wire import TOPIC_TYPES
+    from grammps.security.acl import OPERATOR_TOPICS
+
+    heads = {t.split("/")[0] for t in (*ROBOT_TOPICS, *OPERATOR_TOPICS)}
+    assert set(TOPIC_TYPES) <= heads
+    assert not set(ROBOT_TOPICS) & set(OPERATOR_TOPICS)

@@ -24,7 +24,7 @@ from grammps.intercom.messages import (
     GoalArrival,
     Message,
     MissionState,
-    NodeEvent,
+    OperatorRequest,
     Pose,
 )
 from grammps.intercom.transport import Handler
@@ -32,7 +32,7 @@ from grammps.intercom.wire import encode
 from grammps.intercom.zenoh_transport import ZenohParams, ZenohTransport
 from grammps.security.acl import tls_files
 
-TOPICS = ("pose", "status", "state", "assign", "events", "amend")
+TOPICS = ("pose", "status", "state", "assign", "events", "operator")
 
 
 def _body(m: Message, seq: int = 1) -> bytes:
@@ -136,7 +136,7 @@ def test_outsiders_cannot_join(fleet: Path, foreign: Path, node: _Node, tally: T
 def test_a_robot_cannot_speak_for_another(fleet: Path, node: _Node, tally: Tally) -> None:
     """R2's own certificate (a stolen robot running its own code): it may publish its own
     pose; not R1's pose, arrivals, assignments, mission state, token, nor an operator's
-    amendment, nor delete; its own key with R1 in the envelope is dropped by the transport."""
+    request, nor delete; its own key with R1 in the envelope is dropped by the transport."""
     s = _open(raw_config(node.ep, tls_files(fleet, "R2")))
     try:
         assert _linked(s), "R2 (a fleet robot) did not link"
@@ -158,15 +158,15 @@ def test_a_robot_cannot_speak_for_another(fleet: Path, node: _Node, tally: Tally
                 node.key("R1", "state"),
                 _body(MissionState("R1", 2.0, leader="R1", term=99)),
             ),
-            "an operator's amendment (R2's key)": (
-                "amend",
-                node.key("R2", "amend"),
-                _body(NodeEvent("R2", 2.0, event="amend")),
+            "an operator's request (R2's key)": (
+                "operator",
+                node.key("R2", "operator"),
+                _body(OperatorRequest("R2", 2.0, request=1, action="fail", robot="R1")),
             ),
-            "op1's amendment": (
-                "amend",
-                node.key(OPERATOR, "amend"),
-                _body(NodeEvent(OPERATOR, 2.0, event="amend")),
+            "op1's request": (
+                "operator",
+                node.key(OPERATOR, "operator"),
+                _body(OperatorRequest(OPERATOR, 2.0, request=1, action="fail", robot="R1")),
             ),
         }
         s.liveliness().declare_token(f"grammps/{m}/alive/R1")
@@ -186,13 +186,15 @@ def test_a_robot_cannot_speak_for_another(fleet: Path, node: _Node, tally: Tally
         s.close()  # type: ignore[no-untyped-call]
     dropped = node.t.stats()["dropped"]
     for kind, (topic, _key, _) in attacks.items():
-        reached = [1 for t, msg in node.got if t == topic and (t == "amend" or msg.sender != "R2")]
+        reached = [
+            1 for t, msg in node.got if t == topic and (t == "operator" or msg.sender != "R2")
+        ]
         denied = not reached and node.arrived(topic) == (topic in ("pose", "status"))
         tally.record(f"R2 spoof: {kind}", denied)
         assert denied, kind
     # only R2's own pose and the mismatched arrival reached the transport
     assert node.arrived("pose") == 1
-    assert node.arrived("state") == node.arrived("assign") == node.arrived("amend") == 0
+    assert node.arrived("state") == node.arrived("assign") == node.arrived("operator") == 0
     assert node.arrived("status") == 1 and dropped.get("wire:key", 0) == 1
     tally.record("R2 spoof: R1's arrival on R2's key", True)
     assert "delete" not in dropped
@@ -233,7 +235,8 @@ def test_a_robot_cannot_answer_for_another(fleet: Path, node: _Node, tally: Tall
 
 
 def test_operator_and_observer_rights(fleet: Path, node: _Node, tally: Tally) -> None:
-    """An operator may publish amendments under its own key and nothing a robot publishes;
+    """An operator may publish requests (amend, fail) under its own key and nothing a robot
+    publishes;
     an observer publishes nothing; neither may hold a robot's token."""
     op = _open(raw_config(node.ep, tls_files(fleet, OPERATOR, "operator")))
     ob = _open(raw_config(node.ep, tls_files(fleet, OBSERVER, "observer")))
@@ -245,8 +248,9 @@ def test_operator_and_observer_rights(fleet: Path, node: _Node, tally: Tally) ->
             s.put(node.key("R1", "pose"), _body(_pose("R1")))
             s.put(node.key(who, "state"), _body(MissionState(who, 2.0, leader=who)))
             s.liveliness().declare_token(f"grammps/{m}/alive/R1")
-        ob.put(node.key(OBSERVER, "amend"), _body(NodeEvent(OBSERVER, 2.0, event="amend")))
-        op.put(node.key(OPERATOR, "amend"), _body(NodeEvent(OPERATOR, 2.0, event="amend")))
+        req = {"request": 1, "action": "fail", "robot": "R1"}
+        ob.put(node.key(OBSERVER, "operator"), _body(OperatorRequest(OBSERVER, 2.0, **req)))
+        op.put(node.key(OPERATOR, "operator"), _body(OperatorRequest(OPERATOR, 2.0, **req)))
         assert pump([node.t], lambda: bool(node.got), 5.0)
         time.sleep(0.5)
         node.t.deliver()
@@ -254,8 +258,8 @@ def test_operator_and_observer_rights(fleet: Path, node: _Node, tally: Tally) ->
         op.close()  # type: ignore[no-untyped-call]
         ob.close()  # type: ignore[no-untyped-call]
     got = [(t, msg.sender) for t, msg in node.got]
-    tally.record("observer: amendment", ("amend", OBSERVER) not in got)
-    assert got == [("amend", OPERATOR)]
+    tally.record("observer: operator request", ("operator", OBSERVER) not in got)
+    assert got == [("operator", OPERATOR)]
     assert node.arrived("pose") == node.arrived("state") == 0
     assert node.t.alive() == frozenset()
     for who in (OPERATOR, OBSERVER):

@@ -77,8 +77,8 @@ ROBOT_TOPICS: Final = (
     "events",
     "report",
 )
-#: topics an operator publishes (mission amendments)
-OPERATOR_TOPICS: Final = ("amend",)
+#: topics an operator publishes (its requests to the leader: amend the mission, fail a robot)
+OPERATOR_TOPICS: Final = ("operator",)
 #: the observer certificate a run's recorder uses (``grammps run --distributed --secure``)
 OBSERVER: Final = "recorder"
 
