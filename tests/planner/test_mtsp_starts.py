@@ -17,6 +17,7 @@ from grammps.planner.mtsp import (
     _problem,
     _starts,
     solve_mtsp,
+    solve_mtsp_closed,
 )
 from grammps.planner.stop import MaxIterations
 
@@ -130,3 +131,20 @@ def test_several_starts_are_reproducible_under_a_counting_stop() -> None:
     a = solve_mtsp(pb.S, pb.D, **kw)
     b = solve_mtsp(pb.S, pb.D, **kw)
     assert a.routes == b.routes and a.iterations == b.iterations == 400
+
+
+def test_a_best_a_hair_above_the_bound_is_polished_to_it_and_ends_the_search() -> None:
+    # a far city decides the makespan (there and back) and a city just off the way to it: the
+    # energy's travel tie-break keeps that city on the far route, a hair above the bound; the
+    # makespan-only polish moves it and meets the bound, which ends the search at once (it
+    # ran its whole budget before)
+    for seed in (11, 12):
+        rng = np.random.default_rng(seed)
+        pts = rng.random((31, 2)) * 100
+        far = np.array([-300.0, 0.0])
+        pts = np.vstack([pts, [far, (pts[0] + far) / 2 + [0.0, 0.5]]])
+        D = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
+        prm = SearchParams(patience=0)
+        sol = solve_mtsp_closed(D, 4, method="ils", time_limit=4.0, params=prm)
+        assert sol.optimal and sol.makespan == pytest.approx(2 * D[0, 31], rel=1e-12)
+        assert sol.seconds < 2.0

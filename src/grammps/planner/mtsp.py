@@ -94,6 +94,10 @@ BOUND_GOALS = 400
 #: order).
 BOUND_TOL = 1e-12
 
+#: A min-max heuristic whose best comes within this share of the lower bound checks whether
+#: its makespan-only polish meets the bound (and then stops).
+NEAR_BOUND = 1e-3
+
 
 @dataclass(frozen=True)
 class SearchParams:
@@ -974,6 +978,23 @@ def _heuristic(
     def temp(p: float) -> float:
         return temperature(T0, T1, p)
 
+    fp = P[K.P_FP]
+    polish = pb.metric.beta == 0 and fp[K.F_EB] > 0
+
+    def polished(rt_: Any, ln_: Any) -> Any:
+        # a copy of the routes after a local search on the makespan alone (see below)
+        S2 = kern.make_state(m, n)
+        kern.load_routes(P, S2, rt_, ln_, True)
+        q2, qin2, qs2 = np.zeros(n, np.int64), np.zeros(n, np.uint8), np.zeros(2, np.int64)
+        eb = fp[K.F_EB]
+        fp[K.F_EB] = fp[K.F_EA] * 1e-9
+        for u in range(n):
+            kern.push(u, q2, qin2, qs2)
+        kern.local_search(P, S2, q2, qin2, qs2, buf1, buf2, posb, big_moves)
+        fp[K.F_EB] = eb
+        kern.refresh(P, S2)
+        return S2
+
     def progress(it: int, el: float) -> float:
         p = 0.0
         if max_it:
@@ -994,7 +1015,17 @@ def _heuristic(
     goal = target * _search_scale(_max_finite(pb.S, pb.D, pb.tail, pb.tail_idle))
     goal *= 1.0 + BOUND_TOL
     improved_at = 0.0  # seconds into the search when the best (of any start) last improved
+    checked = math.nan  # the last best whose polish was checked against the bound
     while n > 1:
+        if polish and vals[K.V_BEST] != checked and vals[K.V_BEST] <= goal * (1 + NEAR_BOUND):
+            # within a hair of the lower bound: the energy's tie-break may be all that keeps
+            # the best above it, and a plan at the bound ends the search
+            checked = float(vals[K.V_BEST])
+            S2 = polished(rtb, lnb)
+            if kern.metric_value(P, S2) <= goal:
+                rtb, lnb = S2[K.S_RT].copy(), S2[K.S_LN].copy()
+                vals[K.V_BEST] = float(kern.metric_value(P, S2))
+                vals[K.V_BEST_ENERGY] = float(kern.energy(P, S2))
         el = time.perf_counter() - t_begin
         if max_it is not None and it >= max_it:
             break
@@ -1069,8 +1100,7 @@ def _heuristic(
         v, e = kern.metric_value(P, S), kern.energy(P, S)
         if not kern.better(v, e, vals[K.V_BEST], vals[K.V_BEST_ENERGY], 1e-12):
             kern.load_routes(P, S, rtb, lnb, True)
-    fp = P[K.P_FP]
-    if pb.metric.beta == 0 and fp[K.F_EB] > 0 and n > 1:
+    if polish and n > 1:
         # a pure makespan: the energy's share of the travel can keep a route a hair longer
         # than needed to save travel elsewhere; a last local search on the makespan alone
         # (the travel at 1e-9 of its weight) takes those moves
