@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 import zenoh
-from _secure_fleet import raw_config
+from _secure_fleet import Tally, raw_config
 
 from grammps.cli.node_cmd import load_scenario
 from grammps.errors import InputError
@@ -46,6 +46,11 @@ def _team(name: str, secure: Path | None, topology: str = "full", **kw: Any) -> 
     return run_team(load_scenario(name, fast=True), params, timeout=150.0, **kw)
 
 
+def s_term(result: RunResult) -> int:
+    """The final mission state's term."""
+    return int(result.summary.to_dict()["distributed"]["term"])
+
+
 def _check(name: str, result: RunResult, codes: dict[str, int | None], team: Team) -> None:
     want = _in_process(name)
     logs = {r: team.log(r)[-2000:] for r in codes}
@@ -59,7 +64,7 @@ def _check(name: str, result: RunResult, codes: dict[str, int | None], team: Tea
 
 
 def test_secure_two_cars_reaches_the_plain_goals_and_outsiders_are_kept_out(
-    tmp_path: Path, foreign: Path
+    tmp_path: Path, foreign: Path, tally: Tally
 ) -> None:
     """Certificates issued into a new fleet directory; an outsider with another authority's
     R1 certificate connects to every node and sends a finished mission state and arrivals
@@ -86,6 +91,9 @@ def test_secure_two_cars_reaches_the_plain_goals_and_outsiders_are_kept_out(
         linked = [bool(list(s.info.peers_zid())) for s in sessions]
         for s in sessions:
             s.close()  # type: ignore[no-untyped-call]
+    for was_linked in linked:
+        tally.record("team: an outsider (another authority's R1) at a node", not was_linked)
+    tally.record(f"team: {sent['n']} forged states and arrivals", s_term(result) < 10**6)
     _check("two-cars", result, codes, team)
     assert sent["n"] > 10 and linked and not any(linked)
     assert sorted(p.name for p in (fleet / "robots").glob("*.pem")) == ["R1.pem", "R2.pem"]
