@@ -82,8 +82,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--serve",
         metavar="[HOST:]PORT",
         help="run at real time (times --time-scale) and serve the operator's console at "
-        "http://HOST:PORT/ (HOST default 127.0.0.1; PORT 0 picks a free port)",
+        "http://HOST:PORT/ (HOST default 127.0.0.1; PORT 0 picks a free port; beyond "
+        "loopback only over HTTPS: --tls-cert and --tls-key, with a login token)",
     )
+    from grammps.cli.console_cmd import add_page_arguments
+
+    add_page_arguments(parser)
 
 
 # -- --distributed: one `grammps node` process per robot over Zenoh (grammps.node.launch) --------
@@ -429,10 +433,24 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             "--topology goes with --distributed; --time-scale with --distributed or --serve"
         )
+    page_options = [
+        o
+        for o, v in (
+            ("--tls-cert", getattr(args, "tls_cert", None)),
+            ("--tls-key", getattr(args, "tls_key", None)),
+            ("--token", getattr(args, "token", False) or None),
+        )
+        if v is not None
+    ]
+    if page_options and serve is None:
+        raise InputError(f"{page_options[0]} goes with --serve")
+    page: tuple[Any, str | None] = (None, None)
     if serve is not None:
+        from grammps.cli.console_cmd import page_security
         from grammps.console.server import parse_address
 
         address = parse_address(serve)
+        page = page_security(args, address)
         scale = 1.0 if args.time_scale is None else args.time_scale
         if not (math.isfinite(scale) and scale > 0):
             raise InputError(f"--time-scale {args.time_scale:g}: must be a positive number")
@@ -460,7 +478,7 @@ def run(args: argparse.Namespace) -> int:
     staging = None if args.no_files else prepare_output(out)
     try:
         if serve is not None:
-            return _run_served(args, scenario, out, staging, address, scale)
+            return _run_served(args, scenario, out, staging, address, scale, page)
         return _run(args, scenario, out, staging)
     finally:
         if staging is not None:
@@ -510,21 +528,27 @@ def _run_served(
     staging: Path | None,
     address: tuple[str, int],
     scale: float,
+    page: tuple[Any, str | None] = (None, None),
 ) -> int:
     """``--serve``: the simulation paced at ``scale`` x real time in this thread, the console
-    served from others (``docs/console.md``)."""
+    served from others (``docs/console.md``); ``page``: its TLS context and login token."""
     from grammps.console import ConsoleServer, InProcessSource
 
     err = _StderrConsole()
     sim = Simulation(scenario, record_frames=not args.no_files)
     source = InProcessSource(sim, time_scale=scale)
-    server = ConsoleServer(source, *address)  # InputError (exit 2) when it cannot listen
+    # InputError (exit 2) when it cannot listen
+    server = ConsoleServer(source, *address, tls=page[0], token=page[1])
     try:
         say = partial(err.print, markup=False, highlight=False, soft_wrap=True)
         warm_kernels(lambda: say(f"{scenario.name}: {COMPILING}"))
         source.prepare()  # the first plan: the page has a whole state from its first look
         server.start()
-        say(f"{scenario.name}: the console is at {server.url} (time scale {scale:g}; Ctrl-C ends)")
+        # the one place the login token is shown: the address to open
+        say(
+            f"{scenario.name}: the console is at {server.login_url} (time scale {scale:g}; "
+            "Ctrl-C ends)"
+        )
         result = source.run()
         outcome = "completed" if result.completed else "not completed"
         say(f"{scenario.name}: the run is over ({outcome}); serving {SERVE_LINGER:g} s more")

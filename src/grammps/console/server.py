@@ -13,20 +13,32 @@ Routes (``docs/console.md`` has the bodies):
   the run's events), ``end`` (the run is over);
 * ``POST /api/amend`` ``{"mission": TEXT, "goals": [{"name", "position": [x, y]}]}``;
 * ``POST /api/pause``, ``POST /api/resume``, ``POST /api/fail`` ``{"robot": NAME}``.
+
+Beyond loopback the page is served only over HTTPS (:func:`serving_security`: a certificate
+and key, wrapped with the standard library's :mod:`ssl`) and every request needs the login
+token made at start (``Authorization: Bearer TOKEN``, or ``?token=TOKEN`` for the page and the
+event stream); a request without it is answered 401 JSON. On loopback neither is needed unless
+asked for.
 """
 
 from __future__ import annotations
 
 import errno
+import hmac
+import ipaddress
 import json
 import math
+import secrets
 import socket
+import ssl
+import sys
 import threading
 import time
 from collections.abc import Callable, Mapping
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 from typing import Any
+from urllib.parse import parse_qs
 
 from grammps.console.source import CommandError, LiveSource, Point, encode
 from grammps.errors import InputError
@@ -36,8 +48,12 @@ __all__ = [
     "MAX_MISSION",
     "MAX_NEW_GOALS",
     "ConsoleServer",
+    "is_loopback",
+    "new_token",
     "parse_address",
     "read_goals",
+    "serving_security",
+    "tls_context",
 ]
 
 #: the largest request body taken (bytes)
@@ -78,6 +94,116 @@ def parse_address(text: str) -> tuple[str, int]:
     if len(host) > 253 or any(c.isspace() or c in "/?#@" for c in host) or "\0" in host:
         raise InputError(f"{where}: the host is not a host name or address")
     return host, int(port)
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` is this machine only: a loopback address (``127.0.0.0/8``, ``::1``)
+    or ``localhost``. Any other name, and the wildcard ``0.0.0.0``/``::``, is not.
+
+    >>> is_loopback("127.0.0.1"), is_loopback("::1"), is_loopback("0.0.0.0"), is_loopback("a")
+    (True, True, False, False)
+    """
+    if host.lower().rstrip(".") == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _resolves_to_loopback(host: str) -> bool:
+    """Whether every address ``host`` names is a loopback one. A name that does not resolve
+    counts as loopback here: listening there fails next, with its own message."""
+    if is_loopback(host):
+        return True
+    try:
+        ipaddress.ip_address(host)
+    except ValueError:
+        pass
+    else:
+        return False
+    try:
+        infos = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)
+    except (OSError, UnicodeError):
+        return True
+    addrs = {str(i[4][0]) for i in infos}
+    return bool(addrs) and all(is_loopback(a.split("%", 1)[0]) for a in addrs)
+
+
+def new_token() -> str:
+    """A fresh login token (256 random bits, URL-safe)."""
+    return secrets.token_urlsafe(32)
+
+
+def tls_context(
+    certificate: str, key: str, *, where: str = "--tls-cert/--tls-key"
+) -> ssl.SSLContext:
+    """A server's TLS context from a PEM certificate (chain) and its key.
+
+    Raises
+    ------
+    InputError
+        A file is missing or unreadable, or the key does not match the certificate.
+    """
+    for p, what in ((certificate, "certificate"), (key, "key")):
+        try:
+            with open(p, "rb"):
+                pass
+        except OSError as exc:
+            raise InputError(
+                f"{where}: cannot read the {what} {p} ({exc.strerror or exc})"
+            ) from None
+    ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+    ctx.minimum_version = ssl.TLSVersion.TLSv1_2
+    try:
+        ctx.load_cert_chain(certificate, key)
+    except (ssl.SSLError, OSError) as exc:
+        raise InputError(
+            f"{where}: {certificate} and {key} are not a PEM certificate and its key "
+            f"({getattr(exc, 'reason', None) or exc})"
+        ) from None
+    return ctx
+
+
+def serving_security(
+    host: str,
+    port: int,
+    *,
+    certificate: str | None = None,
+    key: str | None = None,
+    token: bool = False,
+    hint: str = "--tls-cert FILE --tls-key FILE",
+) -> tuple[ssl.SSLContext | None, str | None]:
+    """The TLS context and login token for serving at ``host`` (checked before the run).
+
+    A ``host`` that is not loopback (:func:`is_loopback`) needs a certificate and key: it is
+    served over HTTPS with a login token. On loopback: HTTPS when a certificate is given, a
+    token only when ``token`` asks for one.
+
+    Returns
+    -------
+    (context or None, token or None)
+
+    Raises
+    ------
+    InputError
+        Beyond loopback without a certificate; a certificate without its key (or the reverse);
+        files that cannot be used.
+    """
+    shown = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+    shown = shown if len(shown) <= 80 else shown[:40] + "…" + shown[-30:]
+    if (certificate is None) != (key is None):
+        raise InputError("--tls-cert and --tls-key go together: give both files")
+    loopback = _resolves_to_loopback(host)
+    if certificate is None or key is None:
+        if not loopback:
+            raise InputError(
+                f"--serve {shown}: the console is served beyond loopback (127.0.0.1) only "
+                f"over HTTPS with a login token; give {hint}, or serve on 127.0.0.1"
+            )
+        return None, (new_token() if token else None)
+    ctx = tls_context(certificate, key)
+    return ctx, (new_token() if token or not loopback else None)
 
 
 def read_goals(data: object) -> dict[str, Point]:
@@ -122,11 +248,28 @@ class _Server(ThreadingHTTPServer):
     daemon_threads = True
     allow_reuse_address = False  # a port in use is an error, not shared
 
-    def __init__(self, address: tuple[str, int], console: ConsoleServer) -> None:
+    def __init__(
+        self,
+        address: tuple[str, int],
+        console: ConsoleServer,
+        tls: ssl.SSLContext | None = None,
+    ) -> None:
         if ":" in address[0]:
             self.address_family = socket.AF_INET6
         self.console = console
         super().__init__(address, _Handler)
+        if tls is not None:
+            # the handshake is made in the request's thread (_Handler.handle), so that a
+            # slow or hostile client cannot hold up the accepting thread
+            self.socket = tls.wrap_socket(
+                self.socket, server_side=True, do_handshake_on_connect=False
+            )
+
+    def handle_error(self, request: Any, client_address: Any) -> None:
+        """A client that goes away or fails the TLS handshake is no error of the console."""
+        if isinstance(sys.exc_info()[1], OSError):
+            return
+        super().handle_error(request, client_address)
 
 
 class ConsoleServer:
@@ -138,17 +281,34 @@ class ConsoleServer:
         The mission.
     host, port
         Where to listen (port 0: a free one; :attr:`url` says which).
+    tls
+        Serve HTTPS with this context (:func:`serving_security`); required beyond loopback.
+    token
+        The login token every request must carry (``Authorization: Bearer TOKEN`` or
+        ``?token=TOKEN``); required beyond loopback. It is never logged: only
+        :attr:`login_url` holds it.
 
     Raises
     ------
     InputError
-        The address cannot be used (port in use, unknown host, no permission).
+        The address cannot be used (port in use, unknown host, no permission), or it is not
+        loopback and ``tls`` or ``token`` is missing.
     """
 
-    def __init__(self, source: LiveSource, host: str = "127.0.0.1", port: int = 0) -> None:
+    def __init__(
+        self,
+        source: LiveSource,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        *,
+        tls: ssl.SSLContext | None = None,
+        token: str | None = None,
+    ) -> None:
         self.source = source
+        self.tls = tls is not None
+        self._token = token.encode() if token else None
         try:
-            self._httpd = _Server((host, port), self)
+            self._httpd = _Server((host, port), self, tls)
         except OSError as exc:
             shown = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
             shown = shown if len(shown) <= 80 else shown[:40] + "…" + shown[-30:]
@@ -161,6 +321,15 @@ class ConsoleServer:
             else:
                 why = exc.strerror or str(exc)
             raise InputError(f"--serve {shown}: cannot listen there: {why}") from None
+        bound = str(self._httpd.server_address[0]).split("%", 1)[0]
+        if not is_loopback(bound) and (tls is None or not token):
+            self._httpd.server_close()
+            shown = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+            shown = shown if len(shown) <= 80 else shown[:40] + "…" + shown[-30:]
+            raise InputError(
+                f"--serve {shown}: the console is served beyond loopback (127.0.0.1) only "
+                "over HTTPS with a login token"
+            )
         self._thread: threading.Thread | None = None
         self._stopping = threading.Event()
         self._cpu_lock = threading.Lock()
@@ -178,9 +347,42 @@ class ConsoleServer:
 
     @property
     def url(self) -> str:
-        """The page's address."""
+        """The page's address (without the token)."""
         host, port = self.address
-        return f"http://[{host}]:{port}/" if ":" in host else f"http://{host}:{port}/"
+        scheme = "https" if self.tls else "http"
+        return f"{scheme}://[{host}]:{port}/" if ":" in host else f"{scheme}://{host}:{port}/"
+
+    @property
+    def login_url(self) -> str:
+        """The page's address with the login token (``?token=...``) when one is needed: the
+        one line to print at start, and nowhere else."""
+        if self._token is None:
+            return self.url
+        return f"{self.url}?token={self._token.decode()}"
+
+    @property
+    def needs_token(self) -> bool:
+        """Whether requests must carry the login token."""
+        return self._token is not None
+
+    def authorized(self, header: str | None, query: str) -> bool:
+        """Whether a request carries the token: ``Authorization: Bearer TOKEN`` or the query
+        parameter ``token`` (compared in constant time)."""
+        if self._token is None:
+            return True
+        given: list[str] = []
+        if header:
+            scheme, _, value = header.strip().partition(" ")
+            if scheme.lower() == "bearer":
+                given.append(value.strip())
+        given += parse_qs(query, keep_blank_values=True).get("token", [])
+        ok = False
+        for g in given[:4]:
+            try:
+                ok |= hmac.compare_digest(g.encode(), self._token)
+            except UnicodeEncodeError:
+                continue
+        return ok
 
     def start(self) -> None:
         """Serve in a background thread."""
@@ -266,9 +468,11 @@ class _Handler(BaseHTTPRequestHandler):
     def handle(self) -> None:
         c0 = time.thread_time()
         try:
+            if isinstance(self.connection, ssl.SSLSocket):
+                self.connection.do_handshake()  # under the handler's time-out
             super().handle()
-        except (ConnectionError, TimeoutError):
-            pass  # the client went away; nothing to answer
+        except (ConnectionError, TimeoutError, ssl.SSLError):
+            pass  # the client went away, or is no TLS client; nothing to answer
         finally:
             self.server.console.add_cpu(time.thread_time() - c0)
 
@@ -279,6 +483,7 @@ class _Handler(BaseHTTPRequestHandler):
         self.send_header("Content-Type", ctype)
         self.send_header("Content-Length", str(len(body)))
         self.send_header("Cache-Control", "no-store")
+        self.send_header("Referrer-Policy", "no-referrer")
         self.end_headers()
         if self.command != "HEAD":
             self.wfile.write(body)
@@ -288,6 +493,24 @@ class _Handler(BaseHTTPRequestHandler):
 
     def _error(self, status: int, message: str) -> None:
         self._json(status, {"error": message})
+
+    def _unauthorized(self) -> None:
+        body = encode(
+            {
+                "error": "401 this console needs its login token: open the address with "
+                "?token=... printed when it started, or send Authorization: Bearer TOKEN"
+            }
+        ).encode()
+        self.close_connection = True
+        self.send_response(401)
+        self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(body)))
+        self.send_header("WWW-Authenticate", 'Bearer realm="grammps-console"')
+        self.send_header("Cache-Control", "no-store")
+        self.send_header("Connection", "close")
+        self.end_headers()
+        if self.command != "HEAD":
+            self.wfile.write(body)
 
     # -- GET -------------------------------------------------------------------------------
 
@@ -301,8 +524,13 @@ class _Handler(BaseHTTPRequestHandler):
         self._guarded(self._get)
 
     def _guarded(self, act: Callable[[], None]) -> None:
-        """Run ``act``; an error nobody foresaw is a 500 JSON answer, not a traceback."""
+        """Run ``act`` if the request carries the login token (else 401); an error nobody
+        foresaw is a 500 JSON answer, not a traceback."""
         try:
+            query = self.path.partition("?")[2]
+            if not self.server.console.authorized(self.headers.get("Authorization"), query):
+                self._unauthorized()
+                return
             act()
         except (ConnectionError, TimeoutError):
             raise  # the client went away (handle() ends quietly)
@@ -418,7 +646,7 @@ class _Handler(BaseHTTPRequestHandler):
             self._json(status, reply)
 
     def do_PUT(self) -> None:
-        self._error(405, "the console takes GET and POST")
+        self._guarded(lambda: self._error(405, "the console takes GET and POST"))
 
     do_DELETE = do_PATCH = do_PUT
 
