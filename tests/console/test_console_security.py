@@ -7,10 +7,13 @@ from __future__ import annotations
 
 import http.client
 import json
+import os
 import re
+import shutil
 import ssl
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -368,3 +371,58 @@ def test_console_cli_secure_options(fleet: Path, capsys: pytest.CaptureFixture[s
         assert main([*base, *extra]) == 2, extra
         err = capsys.readouterr().err
         assert needle in err and "Traceback" not in err, (extra, err)
+
+
+# -- the page sends the token ---------------------------------------------------------------------
+
+
+def test_the_page_keeps_the_token_and_sends_it(fleet: Path) -> None:
+    """Headless Chromium opens the login address: the stream (``?token=``) and the API calls
+    (Bearer) get through, a reload keeps working, a command from the page is applied; without
+    the token even the page is refused."""
+    chromium, driver = Path("/usr/bin/chromium"), Path("/usr/bin/chromedriver")
+    if not (chromium.exists() and driver.exists()) and not os.environ.get("CI"):
+        pytest.skip("no Chromium (apt-get install -y chromium chromium-driver)")
+    webdriver = pytest.importorskip("selenium.webdriver")
+    service = pytest.importorskip("selenium.webdriver.chrome.service")
+    sim = Simulation(fast_scenario(), record_frames=False)
+    source = InProcessSource(sim, time_scale=5.0, paused=True)
+    _, token = serving_security("127.0.0.1", 0, token=True)
+    server = ConsoleServer(source, "127.0.0.1", 0, token=token)
+    server.start()
+    run = threading.Thread(target=source.run, daemon=True)
+    run.start()
+    profile = tempfile.mkdtemp(prefix="grammps-chromium-")
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = str(chromium)
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--no-first-run"):
+        opts.add_argument(flag)
+    opts.add_argument(f"--user-data-dir={profile}")
+    drv = webdriver.Chrome(service=service.Service(str(driver)), options=opts)
+
+    def updates_past(n: int) -> bool:
+        end = time.monotonic() + 20
+        while time.monotonic() < end:
+            if int(drv.execute_script("return window.grammps.updates();") or 0) > n:
+                return True
+            time.sleep(0.05)
+        return False
+
+    try:
+        drv.get(server.url)  # without the token: the page itself is refused
+        assert "401" in drv.page_source and "token" in drv.page_source
+        drv.get(server.login_url)
+        assert updates_past(2), drv.page_source[:500]
+        drv.refresh()  # the address keeps the token
+        assert updates_past(2)
+        drv.execute_async_script(
+            "const done = arguments[arguments.length - 1];"
+            "post('/api/resume').then((r) => done(r.status));"
+        )
+        assert _until(lambda: not source.snapshot()["paused"], 10)
+    finally:
+        drv.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+        source.stop()
+        run.join(timeout=20)
+        server.stop()
