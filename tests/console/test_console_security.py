@@ -21,6 +21,7 @@ from typing import Any
 
 import pytest
 from _live import fast_scenario
+from cryptography.hazmat.primitives import serialization
 
 from grammps.cli import main
 from grammps.cli.node_cmd import load_scenario
@@ -79,9 +80,25 @@ def test_serving_beyond_loopback_without_tls_is_exit_2(
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
-def test_page_options_are_checked(fleet: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_page_options_are_checked(
+    fleet: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     cert, key = tls_files(fleet, OPERATOR, "operator").certificate, str(fleet / "ca.key")
+    own = serialization.load_pem_private_key(
+        Path(tls_files(fleet, OPERATOR, "operator").key).read_bytes(), None
+    )
+    locked = tmp_path / "locked.key"  # the operator's key, encrypted: never a prompt
+    locked.write_bytes(
+        own.private_bytes(
+            serialization.Encoding.PEM,
+            serialization.PrivateFormat.PKCS8,
+            serialization.BestAvailableEncryption(b"secret"),
+        )
+    )
     cases = [
+        (["--serve", "0", "--tls-cert", cert, "--tls-key", str(locked)], "is encrypted"),
+        (["--serve", "0", "--tls-cert", str(tmp_path), "--tls-key", key], "cannot read"),
+        (["--serve", "0.0.0.0:0", "--token"], "beyond loopback"),
         (["--tls-cert", cert], "--tls-cert goes with --serve"),
         (["--serve", "0", "--tls-cert", cert], "--tls-cert and --tls-key go together"),
         (["--serve", "0", "--tls-cert", cert, "--tls-key", key], "not a PEM certificate"),

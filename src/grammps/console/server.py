@@ -155,9 +155,21 @@ def tls_context(
             ) from None
     ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
     ctx.minimum_version = ssl.TLSVersion.TLSv1_2
+    encrypted: list[bool] = []
+
+    def no_passphrase() -> bytes:
+        # never OpenSSL's own prompt on the terminal: an encrypted key is bad input
+        encrypted.append(True)
+        return b""
+
     try:
-        ctx.load_cert_chain(certificate, key)
+        ctx.load_cert_chain(certificate, key, password=no_passphrase)
     except (ssl.SSLError, OSError) as exc:
+        if encrypted:
+            raise InputError(
+                f"{where}: the key {key} is encrypted; give an unencrypted key (the console "
+                "asks for no pass phrase)"
+            ) from None
         raise InputError(
             f"{where}: {certificate} and {key} are not a PEM certificate and its key "
             f"({getattr(exc, 'reason', None) or exc})"
