@@ -443,3 +443,45 @@ def test_the_page_keeps_the_token_and_sends_it(fleet: Path) -> None:
         source.stop()
         run.join(timeout=20)
         server.stop()
+
+
+def test_a_console_of_another_authority_says_it_has_no_link(fleet: Path, tmp_path: Path) -> None:
+    """An operator certificate of another authority: the session opens (a peer's does) but no
+    node links to it; after 10 s one line on stderr says so, and the node heard nothing."""
+    from grammps.intercom.zenoh_transport import TransportError, ZenohTransport
+
+    other = tmp_path / "other"
+    init_authority(other)
+    issue(other, OPERATOR, "operator")
+    acl = access_control_json("m1", ["R1", "R2"], operators=[OPERATOR])
+    node = None
+    for port in range(47000 + os.getpid() % 1000, 49000, 7):
+        ep = f"tls/127.0.0.1:{port}"
+        t = ZenohTransport(
+            ZenohParams("m1", listen=(ep,), tls=tls_files(fleet, "R1"), access_control=acl)
+        )
+        try:
+            t.setup()
+        except TransportError:
+            continue
+        node = t
+        break
+    assert node is not None
+    cmd = [*GRAMMPS, "console", "--scenario", "two-cars", "--mission", "m1", "--connect", ep]
+    cmd += ["--secure", str(other), "--name", OPERATOR, "--serve", "127.0.0.1:0"]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines: list[str] = []
+    assert p.stderr is not None
+    err = p.stderr
+    reader = threading.Thread(target=lambda: lines.extend(iter(err.readline, "")), daemon=True)
+    reader.start()
+    try:
+        assert _until(lambda: any("no node linked after 10 s" in ln for ln in lines), 25), lines
+        assert not node.peers()
+    finally:
+        p.terminate()
+        p.wait(timeout=10)
+        reader.join(timeout=5)
+        node.shutdown()
+    note = next(ln for ln in lines if "no node linked" in ln)
+    assert "another authority" in note and "Traceback" not in "".join(lines)
