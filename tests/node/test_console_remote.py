@@ -96,3 +96,19 @@ def test_an_observer_amends_and_fails_a_robot_through_the_leader() -> None:
         server.stop()
         source.stop()
         team.stop()
+
+
+@pytest.mark.parametrize(
+    ("name", "why"), [("a b", "is not a name"), ("R1", "is a robot"), ("x" * 70, "at most")]
+)
+def test_a_bad_operator_name_is_bad_input(name: str, why: str) -> None:
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "grammps", "console", "--connect", "tcp/127.0.0.1:1",
+         "--scenario", "two-cars", "--name", name, "--serve", "0"],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert why in proc.stderr and "Traceback" not in proc.stderr

@@ -34,7 +34,7 @@ import numpy as np
 from grammps.console.source import CommandError, Point, encode
 from grammps.errors import InputError
 from grammps.intercom.messages import OperatorRequest
-from grammps.intercom.wire import check_name
+from grammps.intercom.wire import WireError, check_name
 from grammps.intercom.zenoh_transport import ZenohParams
 from grammps.mission.ast import goals_of
 from grammps.mission.parser import parse_mission
@@ -73,9 +73,14 @@ class RemoteSource:
         update_rate: float = 20.0,
         command_timeout: float = 10.0,
     ) -> None:
-        check_name(operator, "operator name")
+        try:
+            check_name(operator, "name")
+        except WireError as exc:
+            raise InputError(f"--name {operator[:80]!r}: {exc.detail}") from None
         if operator in scenario.robot_names:
-            raise InputError(f"--name {operator!r} is a robot of {scenario.name}; an operator")
+            raise InputError(
+                f"--name {operator!r} is a robot of {scenario.name}; give the operator's own name"
+            )
         self.scenario = scenario
         self.operator = operator
         self.update_period = 1.0 / update_rate
