@@ -8,6 +8,7 @@ import pytest
 from grammps.errors import InputError
 from grammps.planner import mtsp as mtsp_module
 from grammps.planner.mtsp import (
+    START_ITERATIONS,
     STARTS,
     SearchParams,
     _crossover,
@@ -73,6 +74,12 @@ def test_several_starts_only_for_a_min_max_search_with_a_budget() -> None:
     prm = SearchParams()
     assert _starts(prm, pb, "ils", 1.0, None) == STARTS > 1
     assert _starts(SearchParams(max_iterations=100), pb, "ils", None, None) == STARTS
+    # a short budget: fewer starts, each with START_ITERATIONS * n iterations at least
+    per = START_ITERATIONS * 20
+    assert _starts(prm, pb, "ils", 1.0, None, 10 * per) == STARTS
+    assert _starts(prm, pb, "ils", 1.0, None, 2 * per + 1) == 2
+    assert _starts(prm, pb, "ils", 1.0, None, per - 1) == 1
+    assert _starts(SearchParams(starts=3), pb, "ils", 1.0, None, 1) == 3  # as asked
     assert _starts(prm, pb, "ils", None, None) == 1  # no budget: the patience decides
     assert _starts(prm, pb, "ils", 1.0, [[0], [], []]) == 1  # a warm start is kept
     assert _starts(prm, pb, "anneal", 1.0, None) == 1
@@ -127,10 +134,11 @@ def test_several_starts_return_the_best_of_them() -> None:
 def test_several_starts_are_reproducible_under_a_counting_stop() -> None:
     rng = np.random.default_rng(4)
     pb = closed_problem(rng, 4, 30)
-    kw = {"tail": pb.tail, "method": "ils", "seed": 3, "stop": MaxIterations(400)}
+    cap = STARTS * START_ITERATIONS * 30  # room for every start
+    kw = {"tail": pb.tail, "method": "ils", "seed": 3, "stop": MaxIterations(cap)}
     a = solve_mtsp(pb.S, pb.D, **kw)
     b = solve_mtsp(pb.S, pb.D, **kw)
-    assert a.routes == b.routes and a.iterations == b.iterations == 400
+    assert a.routes == b.routes and a.iterations == b.iterations == cap
 
 
 def test_a_best_a_hair_above_the_bound_is_polished_to_it_and_ends_the_search() -> None:

@@ -59,6 +59,7 @@ __all__ = [
     "ILS_SUM_WEIGHT",
     "MAX_EXACT_MTSP",
     "STARTS",
+    "START_ITERATIONS",
     "EndTable",
     "Method",
     "SearchParams",
@@ -82,6 +83,10 @@ ILS_SUM_WEIGHT = 0.01
 #: Starts that share the budget of a min-max search with several robots (see
 #: :class:`SearchParams`).
 STARTS = 4
+
+#: Fewest iterations per goal an automatic start gets (fewer starts when the budget is short:
+#: on mtsp150 a start settles in about 15-20 iterations per goal).
+START_ITERATIONS = 15
 
 #: Largest number of goals the exact MTSP search accepts (memory: ``m * 2**n`` tables).
 MAX_EXACT_MTSP = 18
@@ -136,9 +141,11 @@ class SearchParams:
     starts
         Independent starts that share the budget (the time limit or the iteration cap) in
         equal parts, each annealed over its own part; the best of them is returned. ``None``:
-        :data:`STARTS` for a pure min-max ILS with several robots, a budget and no warm start,
-        else 1. The search's patience ends the whole search (as with one start); for a
-        stopping rule, a start that improves its own best is progress.
+        :data:`STARTS` for a pure min-max ILS with several robots, a budget and no warm start
+        (fewer when the budget holds less than :data:`START_ITERATIONS` ``* n`` iterations per
+        start: by the clock, judged from the time per iteration after the first ones), else
+        1. The search's patience ends the whole search (as with one start); for a stopping
+        rule, a start that improves its own best is progress.
     crossovers
         How many of the last starts begin from a crossover of the two best finished starts
         (route-based: robot by robot, alternating parents, the route that keeps the most goals
@@ -887,14 +894,24 @@ def _starts(
     method: str,
     time_limit: float | None,
     warm_start: Sequence[Sequence[int]] | None,
+    iterations: float | None = None,
 ) -> int:
-    """How many independent starts share the heuristic's budget (see :data:`STARTS`)."""
+    """How many independent starts share the heuristic's budget (see :data:`STARTS`).
+
+    ``iterations``: the budget in iterations, if known (the cap, or the time limit over the
+    measured time per iteration); each automatic start gets at least
+    :data:`START_ITERATIONS` ``* n`` of them.
+    """
     if params.starts is not None:
         return params.starts
     budget = time_limit is not None or params.max_iterations is not None
-    if method == "ils" and pb.m > 1 and pb.metric.beta == 0 and warm_start is None and budget:
+    if not (method == "ils" and pb.m > 1 and pb.metric.beta == 0 and warm_start is None):
+        return 1
+    if not budget:
+        return 1
+    if iterations is None:
         return STARTS
-    return 1
+    return max(1, min(STARTS, int(iterations // (START_ITERATIONS * max(pb.n, 1)))))
 
 
 def _heuristic(
@@ -971,7 +988,12 @@ def _heuristic(
     # first from the construction (or the warm start), the next ones from a new randomized
     # construction or, once two starts have ended, from a crossover of the two best. The best
     # of all is polished and returned.
-    starts = _starts(params, pb, method, time_limit, warm_start) if n > 1 else 1
+    starts = _starts(params, pb, method, time_limit, warm_start, max_it) if n > 1 else 1
+    # by the clock, the automatic number of starts waits for a measure of the time per
+    # iteration (one start until then)
+    undecided = starts > 1 and max_it is None and params.starts is None
+    if undecided:
+        starts = 1
     pool: list[tuple[float, float, Any, Any]] = []  # (value, energy, routes, lengths) per start
     start = 0
 
@@ -1043,6 +1065,11 @@ def _heuristic(
             stalled_iterations=int(vals[K.V_STALL]),
         ):
             break
+        if undecided and per_it > 0 and it >= 20:
+            assert time_limit is not None
+            est = it + max(time_limit - el, 0.0) / per_it
+            starts = _starts(params, pb, method, time_limit, warm_start, est)
+            undecided = False
         if starts > 1 and start < starts - 1 and progress(it, el) * starts >= start + 1:
             # the next start: this one's best joins the pool
             pool.append((float(vals[K.V_BEST]), float(vals[K.V_BEST_ENERGY]), rtb, lnb))
