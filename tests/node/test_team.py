@@ -54,6 +54,7 @@ def test_a_scheduled_amendment_is_applied_by_the_leader() -> None:
     result = _check_same_goals("walled-amendment", "full")
     (a,) = result.summary.to_dict()["amendments"]
     assert a["goals"] == ["G5"] and a["mission"] == "(R1 | R2)(G5)"
+    assert a["operator"] is None  # scheduled in the scenario, not sent by an operator
     assert "G5" in result.goals
 
 

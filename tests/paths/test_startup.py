@@ -36,15 +36,17 @@ def test_docstring_examples() -> None:
 
 def test_the_kernels_release_the_interpreter_lock() -> None:
     """A node's transport stamps and queues messages on Zenoh's thread, which needs the lock:
-    the path planners' and the simulator's kernels must not hold it while they run
-    (``nogil``)."""
+    the path planners', the mission planner's and the simulator's kernels must not hold it
+    while they run (``nogil``)."""
     from numba.core.registry import CPUDispatcher
 
     from grammps.paths import _dijkstra, _kernels
+    from grammps.planner import _kernels as planner_kernels
+    from grammps.planner import _whole_kernels
     from grammps.sim import _kernels as sim_kernels
 
     found = 0
-    for mod in (_kernels, _dijkstra, sim_kernels):
+    for mod in (_kernels, _dijkstra, sim_kernels, planner_kernels, _whole_kernels):
         for name in dir(mod):
             f = getattr(mod, name)
             if isinstance(f, CPUDispatcher):

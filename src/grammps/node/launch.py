@@ -435,6 +435,7 @@ class Recorder:
                     "time": float(e.get("time", 0.0)),
                     "mission": str(e.get("mission", "")),
                     "before": e.get("before"),
+                    "operator": e.get("operator"),
                     "goals": sorted(
                         str(g["name"])
                         for g in e.get("goals") or []

@@ -161,13 +161,15 @@ __all__ = [
 
 
 def jit(f: _F) -> _F:
-    """``numba.njit(cache=True)``, typed for mypy."""
-    return cast(_F, njit(cache=True)(f))
+    """``numba.njit(cache=True, nogil=True)``, typed for mypy (``nogil``: a search releases the
+    interpreter lock, so a node's transport thread takes messages in while its leader plans)."""
+    return cast(_F, njit(cache=True, nogil=True)(f))
 
 
 def hot(f: _F) -> _F:
-    """``numba.njit(cache=True)`` without the reference-counting runtime (no allocation)."""
-    return cast(_F, njit(cache=True, _nrt=False)(f))  # type: ignore[call-overload]
+    """``numba.njit(cache=True, nogil=True)`` without the reference-counting runtime (no
+    allocation)."""
+    return cast(_F, njit(cache=True, nogil=True, _nrt=False)(f))  # type: ignore[call-overload]
 
 
 _U13 = np.uint64(13)
