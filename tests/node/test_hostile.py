@@ -161,3 +161,53 @@ def test_two_missions_on_one_network_do_not_see_each_other() -> None:
         node = s["distributed"]["nodes"]["R1"]
         assert node["dropped"].get("duplicate", 0) == 0
         assert node["refused"] == {}
+
+
+class _Replayer:
+    """Records the mission's first states and arrivals off the network (a raw session: what a
+    radio eavesdropper or a stolen robot could capture), and sends them all again, twice, once
+    the mission is well under way."""
+
+    def __init__(self) -> None:
+        self.session: zenoh.Session | None = None
+        self.subs: list[Any] = []
+        self.captured: list[tuple[str, bytes]] = []
+        self.replayed = 0
+
+    def __call__(self, t: Team, rec: Recorder) -> None:
+        if self.session is None:
+            self.session = _session(list(t.endpoints.values()))
+            for topic in ("state", "status"):
+                self.subs.append(
+                    self.session.declare_subscriber(
+                        f"grammps/{t.mission}/from/*/{topic}", self._capture
+                    )
+                )
+            return
+        if self.replayed == 0 and rec.state is not None and len(rec.state.visits) >= 3:
+            old = [(k, b) for k, b in self.captured if b"mission_state" in b][:5]
+            old += [(k, b) for k, b in self.captured if b"goal_arrival" in b][:5]
+            for _ in range(2):
+                for key, body in old:
+                    self.session.put(key, body)
+                    self.replayed += 1
+
+    def _capture(self, sample: zenoh.Sample) -> None:
+        if len(self.captured) < 400:
+            self.captured.append((str(sample.key_expr), sample.payload.to_bytes()))
+
+
+def test_replayed_states_and_arrivals_change_nothing() -> None:
+    replay = _Replayer()
+    try:
+        result, codes, t = team("two-cars", on_tick=replay)
+    finally:
+        if replay.session is not None:
+            replay.session.close()  # type: ignore[no-untyped-call]
+    assert replay.replayed >= 10, replay.replayed  # old states and old arrivals, twice each
+    check_same_goals("two-cars", result, codes, t)  # every visit once, the same goals
+    s = result.summary.to_dict()
+    assert s["distributed"]["term"] == 1 and s["leader_changes"] == []
+    # each replayed body was dropped as a repeat (seq seen before) by every node
+    for node in s["distributed"]["nodes"].values():
+        assert node["dropped"].get("duplicate", 0) >= 10, node["dropped"]
