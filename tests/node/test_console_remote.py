@@ -82,14 +82,17 @@ def test_an_observer_amends_and_fails_a_robot_through_the_leader() -> None:
         code, body = _post(server.url + "api/fail", {"robot": "R2"})
         assert code == 200, body
         assert _until(lambda: source.snapshot()["failed"] == ["R2"], 10)
-        with pytest.raises(CommandError):
+        with pytest.raises(CommandError) as again:
             source.fail("R2")
+        # refused by the leader, unless the mission ended first (R1 alone had one goal left)
+        leader_refused = str(again.value) != "the mission is over"
         with pytest.raises(CommandError):
             source.pause()  # no pause in a distributed mission
         assert _until(lambda: source.finished, 90), source.snapshot()["status"]
         snap = source.snapshot()
         assert snap["status"] == "complete" and snap["goals"]["G9"]["state"] == "reached"
-        assert {"amended", "failed_by_operator", "request_refused"} <= set(_kinds(source))
+        assert {"amended", "failed_by_operator"} <= set(_kinds(source))
+        assert ("request_refused" in _kinds(source)) == leader_refused
         events = [json.loads(e) for e in source.events(0)[1]]
         assert all(e.get("operator") == "ops" for e in events if e["event"] == "amended")
     finally:

@@ -65,6 +65,11 @@ def _garbage(mission: str, rng: random.Random) -> list[tuple[str, bytes]]:
     out.append((st, encode(GoalArrival("R2", 1.0, robot="R2", goal="G99"), seq=51)))
     # R1's arrival under R2's key (a forged sender)
     out.append((st, encode(GoalArrival("R1", 1.0, robot="R1", goal="G1"), seq=52)))
+    # a member that is not the leader claims the lead with a later term, and the end
+    forged = MissionState(
+        "R2", 1.0, term=99, revision=1, leader="R2", status="complete", end_time=1.0
+    )
+    out.append((f"{root}/from/R2/state", encode(forged, seq=53)))
     return out
 
 
@@ -105,6 +110,7 @@ def test_garbage_changes_nothing_and_stops_no_node() -> None:
         for code in ("wire:msgpack", "wire:version", "wire:size", "wire:envelope", "wire:key"):
             assert dropped.get(code, 0) > 0, dropped
         assert node["refused"].get("unknown", 0) > 0, node["refused"]
+    assert s["distributed"]["nodes"]["R1"]["refused"].get("not-leader", 0) > 0
     # the leader planned on R2's tables for the goals R2 hosts (the placement), not only on
     # its own planners
     costs = s["distributed"]["nodes"]["R1"]["costs"]

@@ -43,7 +43,7 @@ from grammps.intercom.messages import (
 )
 from grammps.intercom.zenoh_transport import TransportError, ZenohParams, ZenohTransport
 from grammps.node.bus import NodeBus
-from grammps.node.mission import MissionContext, newer
+from grammps.node.mission import MissionContext, newer, state_publishers
 from grammps.node.runtime import warm_kernels
 from grammps.sim.loop import start_map
 from grammps.sim.result import Frame, RobotRecord, RunResult, RunSummary, WorldRecord
@@ -285,6 +285,8 @@ class Recorder:
         self.bus.subscribe("state", self._on_state)
         self.bus.subscribe("events", self._on_event)
         self.bus.subscribe("report", self._on_report)
+        # who is alive (no token of its own): a state is taken from the leader only
+        self.transport.watch_alive(lambda robot: None, lambda robot: None)
 
     def setup(self) -> None:
         """Open the session (again after a failed attempt)."""
@@ -314,6 +316,10 @@ class Recorder:
 
     def _on_state(self, m: Message) -> None:
         assert isinstance(m, MissionState)
+        if self.state is not None and m.sender not in state_publishers(
+            self.ctx.order, self.transport.alive(), self.state
+        ):
+            return  # not the leader: a member's forged state (the first one is taken as is)
         if newer(m, self.state):
             self.state = m
             self.states.append(m)

@@ -33,7 +33,7 @@ from grammps.sim.base import BaseStation
 from grammps.sim.loop import goal_positions, robot_speeds, start_positions
 from grammps.sim.scenario import SimParams, SimRobotSpec, SimScenario
 
-__all__ = ["Leader", "MissionContext", "leader_of", "newer", "quorum"]
+__all__ = ["Leader", "MissionContext", "leader_of", "newer", "quorum", "state_publishers"]
 
 
 def leader_of(order: Sequence[str], alive: Iterable[str], failed: Iterable[str]) -> str | None:
@@ -66,6 +66,35 @@ def quorum(order: Sequence[str], alive: Iterable[str], failed: Iterable[str]) ->
     members = [r for r in order if r not in set(failed)]
     seen = len(set(alive) & set(members))
     return seen >= 1 and (len(members) <= 2 or 2 * seen > len(members))
+
+
+def state_publishers(
+    order: Sequence[str],
+    alive: Iterable[str],
+    current: MissionState | None,
+    lost: Iterable[str] = (),
+) -> set[str]:
+    """Whose mission states are taken: the one elected from the robots ``alive`` (those the
+    ``current`` state names failed left out) and the ``current`` state's leader, while it is
+    not failed or ``lost`` (they differ while a new leader's first state is on its way). Any
+    other member's state is refused, whatever term it claims.
+
+    >>> st = MissionState("R1", 0.0, term=1, leader="R1", status="running")
+    >>> sorted(state_publishers(["R1", "R2"], {"R1", "R2"}, st))
+    ['R1']
+    >>> sorted(state_publishers(["R1", "R2"], {"R2"}, st))
+    ['R1', 'R2']
+    >>> sorted(state_publishers(["R1", "R2"], {"R2"}, st, lost={"R1"}))
+    ['R2']
+    """
+    failed = set(current.failed) if current is not None else set()
+    out = set()
+    elected = leader_of(order, alive, failed)
+    if elected is not None:
+        out.add(elected)
+    if current is not None and current.leader not in set(lost) | failed:
+        out.add(current.leader)
+    return out
 
 
 def newer(state: MissionState, than: MissionState | None) -> bool:

@@ -58,7 +58,14 @@ from grammps.intercom.transport import InProcessTransport, Transport
 from grammps.intercom.zenoh_transport import ZenohParams, ZenohTransport
 from grammps.node.bus import Link, NodeBus
 from grammps.node.hosting import PlannerHost
-from grammps.node.mission import Leader, MissionContext, leader_of, newer, quorum
+from grammps.node.mission import (
+    Leader,
+    MissionContext,
+    leader_of,
+    newer,
+    quorum,
+    state_publishers,
+)
 from grammps.sim.loop import StartMap, body_in_obstacle, goal_positions, rects_gap, start_map
 from grammps.sim.parts import default_vehicle, navigator_factory
 from grammps.sim.robot import Robot, RobotState, Sensor
@@ -270,16 +277,10 @@ class Node:
         return True
 
     def _leaders(self) -> set[str]:
-        """Whom assignments are taken from: the mission state's leader and the one this node
-        would elect (they differ while a new leader's first state is on its way)."""
-        failed = set(self.state.failed) if self.state is not None else set()
-        out = set()
-        elected = leader_of(self.ctx.order, self.transport.alive() | {self.name}, failed)
-        if elected is not None:
-            out.add(elected)
-        if self.state is not None and self.state.leader not in self.lost | failed:
-            out.add(self.state.leader)
-        return out
+        """Whom assignments and mission states are taken from: the mission state's leader and
+        the one this node would elect (:func:`~grammps.node.mission.state_publishers`)."""
+        alive = self.transport.alive() | {self.name}
+        return state_publishers(self.ctx.order, alive, self.state, self.lost)
 
     def _published(self, topic: str, m: Message) -> None:
         if isinstance(m, GoalArrival):
@@ -350,6 +351,18 @@ class Node:
     def _on_state(self, m: Message) -> None:
         assert isinstance(m, MissionState)
         if not newer(m, self.state):
+            return
+        own = m.sender == self.name
+        stranger = self.state is not None and m.sender not in self._leaders()
+        if (own and self.leader is None) or (not own and stranger):
+            # a member that is not the leader (a stolen robot's certificate may claim any
+            # term), or this node's own name while it does not lead: the state's leader or
+            # the one this node elects publish states, nobody else. A new leader's first
+            # state waits here until its predecessor's token has gone for this node too (its
+            # states repeat every state_period). A node's first state is taken from any
+            # member (it knows no leader yet).
+            self.bus.refused["not-leader"] += 1
+            _log.warning("ignored a mission state from %s: not the leader", m.sender)
             return
         if self.leader is not None and m.sender != self.name and m.term >= self.leader.term:
             self._resign(f"{m.sender} leads term {m.term}")
