@@ -20,7 +20,6 @@ snapshots; the server threads read snapshots under :attr:`RemoteSource.lock` and
 
 from __future__ import annotations
 
-import base64
 import itertools
 import math
 import queue
@@ -29,9 +28,7 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
-from grammps.console.source import CommandError, Point, encode
+from grammps.console.source import CommandError, Point, PublishedState, encode, map_body
 from grammps.errors import InputError
 from grammps.intercom.messages import OperatorRequest
 from grammps.intercom.wire import WireError, check_name
@@ -47,7 +44,7 @@ __all__ = ["RemoteSource"]
 _ANSWERS = ("amended", "amendment_refused", "failed_by_operator", "request_refused")
 
 
-class RemoteSource:
+class RemoteSource(PublishedState):
     """A distributed mission, observed over Zenoh (a :class:`~grammps.console.source.LiveSource`).
 
     Parameters
@@ -146,37 +143,7 @@ class RemoteSource:
                 next_snap = max(next_snap + self.update_period, now)
                 self._take_snapshot()
 
-    # -- the LiveSource protocol (any thread) --------------------------------------------------
-
-    def snapshot(self) -> Mapping[str, Any]:
-        """The latest snapshot."""
-        with self.lock:
-            return self._snapshot
-
-    def known_map(self) -> Mapping[str, Any]:
-        """The latest known map."""
-        with self.lock:
-            return self._map
-
-    def wait(self, version: int, timeout: float) -> int:
-        """Wait for a snapshot newer than ``version``."""
-        with self._changed:
-            self._changed.wait_for(
-                lambda: self._snapshot["version"] > version or self._finished, timeout
-            )
-            return int(self._snapshot["version"])
-
-    def events(self, after: int) -> tuple[int, list[str]]:
-        """The encoded events from ``after`` on."""
-        with self.lock:
-            after = max(0, after)
-            return len(self._events), self._events[after:]
-
-    @property
-    def finished(self) -> bool:
-        """Whether the mission is over."""
-        with self.lock:
-            return self._finished
+    # -- the LiveSource protocol (any thread; the read side: PublishedState) -----------------
 
     def amend(self, mission: str, goals: Mapping[str, Point]) -> Mapping[str, Any]:
         """Check the amendment here, send it to the leader and wait for its answer; the new
@@ -322,7 +289,7 @@ class RemoteSource:
         map_version = int(shared.updates)
         new_map = None
         if map_version != int(self._map.get("version", -1)):
-            new_map = self._map_body(map_version)
+            new_map = map_body(shared, map_version)
         world = rec.known.world
         rows, cols = world.shape
         status = "waiting for the mission" if s is None else s.status
@@ -398,21 +365,6 @@ class RemoteSource:
                 named = set(goals)
             self._in_mission_text, self._in_mission_goals = text, named
         return self._in_mission_goals
-
-    def _map_body(self, version: int) -> dict[str, Any]:
-        shared = self.rec.shared
-        cells = np.asarray(shared.raw) != 0
-        rows, cols = cells.shape
-        bits = base64.b64encode(np.packbits(cells, axis=None).tobytes()).decode("ascii")
-        return {
-            "version": version,
-            "rows": int(rows),
-            "cols": int(cols),
-            "origin": [float(shared.origin[0]), float(shared.origin[1])],
-            "resolution": float(shared.resolution),
-            "encoding": "packbits-base64",
-            "obstacles": bits,
-        }
 
 
 def _num(x: float | None) -> float | None:

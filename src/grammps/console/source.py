@@ -37,7 +37,9 @@ __all__ = [
     "InProcessSource",
     "LiveSource",
     "Point",
+    "PublishedState",
     "encode",
+    "map_body",
 ]
 
 Point = tuple[float, float]
@@ -148,7 +150,66 @@ def _num(x: float) -> float | None:
     return round(float(x), 3) if math.isfinite(x) else None
 
 
-class InProcessSource:
+class PublishedState:
+    """The read side of a :class:`LiveSource`: the latest snapshot, known map and encoded
+    events, published under :attr:`lock` by the one thread that makes them (a subclass sets
+    ``_snapshot``, ``_map``, ``_events`` and ``_finished`` under ``_changed``)."""
+
+    lock: threading.Lock
+    _changed: threading.Condition
+    _snapshot: dict[str, Any]
+    _map: dict[str, Any]
+    _events: list[str]
+    _finished: bool
+
+    def snapshot(self) -> Mapping[str, Any]:
+        """The latest snapshot."""
+        with self.lock:
+            return self._snapshot
+
+    def known_map(self) -> Mapping[str, Any]:
+        """The latest known map."""
+        with self.lock:
+            return self._map
+
+    def wait(self, version: int, timeout: float) -> int:
+        """Wait for a snapshot newer than ``version``."""
+        with self._changed:
+            self._changed.wait_for(
+                lambda: self._snapshot["version"] > version or self._finished, timeout
+            )
+            return int(self._snapshot["version"])
+
+    def events(self, after: int) -> tuple[int, list[str]]:
+        """The encoded events from ``after`` on."""
+        with self.lock:
+            after = max(0, after)
+            return len(self._events), self._events[after:]
+
+    @property
+    def finished(self) -> bool:
+        """Whether the run is over."""
+        with self.lock:
+            return self._finished
+
+
+def map_body(shared: Any, version: int) -> dict[str, Any]:
+    """The ``GET /api/map`` body of a shared map (its obstacle cells packed, base64)."""
+    cells = np.asarray(shared.raw) != 0
+    rows, cols = cells.shape
+    bits = base64.b64encode(np.packbits(cells, axis=None).tobytes()).decode("ascii")
+    return {
+        "version": version,
+        "rows": int(rows),
+        "cols": int(cols),
+        "origin": [float(shared.origin[0]), float(shared.origin[1])],
+        "resolution": float(shared.resolution),
+        "encoding": "packbits-base64",
+        "obstacles": bits,
+    }
+
+
+class InProcessSource(PublishedState):
     """The console's view of an in-process :class:`~grammps.sim.loop.Simulation`.
 
     Parameters
@@ -222,37 +283,7 @@ class InProcessSource:
         self.snapshot_cpu = 0.0
         self.snapshots = 0
 
-    # -- the LiveSource protocol (any thread) ------------------------------------------------
-
-    def snapshot(self) -> Mapping[str, Any]:
-        """The latest snapshot."""
-        with self.lock:
-            return self._snapshot
-
-    def known_map(self) -> Mapping[str, Any]:
-        """The latest known map."""
-        with self.lock:
-            return self._map
-
-    def wait(self, version: int, timeout: float) -> int:
-        """Wait for a snapshot newer than ``version``."""
-        with self._changed:
-            self._changed.wait_for(
-                lambda: self._snapshot["version"] > version or self._finished, timeout
-            )
-            return int(self._snapshot["version"])
-
-    def events(self, after: int) -> tuple[int, list[str]]:
-        """The encoded events from ``after`` on."""
-        with self.lock:
-            after = max(0, after)
-            return len(self._events), self._events[after:]
-
-    @property
-    def finished(self) -> bool:
-        """Whether the run is over."""
-        with self.lock:
-            return self._finished
+    # -- the LiveSource protocol (any thread; the read side: PublishedState) -----------------
 
     def amend(self, mission: str, goals: Mapping[str, Point]) -> Mapping[str, Any]:
         """Queue the amendment for the sim thread and wait for its answer."""
@@ -518,7 +549,7 @@ class InProcessSource:
         if int(shared.updates) != map_version and (now >= self._map_due or whole):
             self._map_due = now + self.map_period
             map_version = int(shared.updates)
-            new_map = self._map_body(map_version)
+            new_map = map_body(self.sim.base.shared, map_version)
         ox, oy, w, h = _world_extent(sim)
         snap = {
             "time": _num(sim.time),
@@ -587,21 +618,6 @@ class InProcessSource:
                 entry["reached_at"] = reached[g]["time"]
             out[g] = entry
         return out
-
-    def _map_body(self, version: int) -> dict[str, Any]:
-        shared = self.sim.base.shared
-        cells = np.asarray(shared.raw) != 0
-        rows, cols = cells.shape
-        bits = base64.b64encode(np.packbits(cells, axis=None).tobytes()).decode("ascii")
-        return {
-            "version": version,
-            "rows": int(rows),
-            "cols": int(cols),
-            "origin": [float(shared.origin[0]), float(shared.origin[1])],
-            "resolution": float(shared.resolution),
-            "encoding": "packbits-base64",
-            "obstacles": bits,
-        }
 
 
 def _world_extent(sim: Simulation) -> tuple[float, float, float, float]:
