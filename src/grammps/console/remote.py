@@ -28,7 +28,14 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
-from grammps.console.source import CommandError, Point, PublishedState, encode, map_body
+from grammps.console.source import (
+    CommandError,
+    Point,
+    PublishedState,
+    encode,
+    goal_states,
+    map_body,
+)
 from grammps.errors import InputError
 from grammps.intercom.messages import OperatorRequest
 from grammps.intercom.wire import WireError, check_name
@@ -314,14 +321,7 @@ class RemoteSource(PublishedState):
             "amendments": sum(1 for e in rec.events if e.get("event") == "amended"),
             "leader": s.leader if s is not None else None,
         }
-        with self._changed:
-            snap["version"] = int(self._snapshot["version"]) + 1
-            snap["events"] = len(self._events)
-            self._snapshot = snap
-            if new_map is not None:
-                self._map = new_map
-            self._finished = finished
-            self._changed.notify_all()
+        self._publish(snap, new_map, finished)
 
     def _goal_states(self) -> dict[str, Any]:
         s = self.rec.state
@@ -330,26 +330,14 @@ class RemoteSource(PublishedState):
             goals.update({g: (float(x[0]), float(x[1])) for g, x in s.added_goals.items()})
         planned = {g for rt in (s.plan.values() if s else ()) for g in rt}
         planned |= {g for g in (s.assigned.values() if s else ()) if g is not None}
-        unreachable = set(s.unreachable) if s else set()
-        reached = {str(v[1]): v for v in (s.visits if s else [])}
-        out: dict[str, Any] = {}
-        for g, (x, y) in goals.items():
-            if g in unreachable:
-                state = "unreachable"
-            elif g in planned:
-                state = "pending"
-            elif g in reached:
-                state = "reached"
-            elif s is None or s.status == "running":
-                state = "pending" if g in self._in_mission(s) else "dropped"
-            else:
-                state = "dropped"
-            entry: dict[str, Any] = {"position": [_num(x), _num(y)], "state": state}
-            if g in reached:
-                entry["reached_by"] = str(reached[g][0])
-                entry["reached_at"] = float(reached[g][2])
-            out[g] = entry
-        return out
+        running = s is None or s.status == "running"
+        return goal_states(
+            goals,
+            unreachable=set(s.unreachable) if s else set(),
+            planned=planned,
+            reached={str(v[1]): (str(v[0]), float(v[2])) for v in (s.visits if s else [])},
+            in_mission=self._in_mission(s) if running else set(),
+        )
 
     def _in_mission(self, s: Any) -> set[str]:
         """The goals the remaining mission names (the scenario's mission before any state)."""

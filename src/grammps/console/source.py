@@ -39,6 +39,7 @@ __all__ = [
     "Point",
     "PublishedState",
     "encode",
+    "goal_states",
     "map_body",
 ]
 
@@ -191,6 +192,51 @@ class PublishedState:
         """Whether the run is over."""
         with self.lock:
             return self._finished
+
+    def _publish(
+        self, snap: dict[str, Any], new_map: dict[str, Any] | None, finished: bool | None = None
+    ) -> None:
+        """Make ``snap`` the latest snapshot (the next version; ``new_map`` the known map when
+        it changed; ``finished`` when the source says so) and wake the waiting readers."""
+        with self._changed:
+            snap["version"] = int(self._snapshot["version"]) + 1
+            snap["events"] = len(self._events)
+            self._snapshot = snap
+            if new_map is not None:
+                self._map = new_map
+            if finished is not None:
+                self._finished = finished
+            self._changed.notify_all()
+
+
+def goal_states(
+    goals: Mapping[str, Point],
+    *,
+    unreachable: set[str],
+    planned: set[str],
+    reached: Mapping[str, tuple[str, float]],
+    in_mission: set[str],
+) -> dict[str, Any]:
+    """Each goal's position and state for the page: ``unreachable``, ``pending`` (planned, or
+    still in the mission), ``reached`` (by whom, when: ``reached`` maps a goal to its last
+    visit), else ``dropped`` (by an amendment)."""
+    out: dict[str, Any] = {}
+    for g, (x, y) in goals.items():
+        if g in unreachable:
+            state = "unreachable"
+        elif g in planned:
+            state = "pending"
+        elif g in reached:
+            state = "reached"
+        elif g in in_mission:
+            state = "pending"
+        else:
+            state = "dropped"
+        entry: dict[str, Any] = {"position": [_num(x), _num(y)], "state": state}
+        if g in reached:
+            entry["reached_by"], entry["reached_at"] = reached[g]
+        out[g] = entry
+    return out
 
 
 def map_body(shared: Any, version: int) -> dict[str, Any]:
@@ -567,13 +613,7 @@ class InProcessSource(PublishedState):
             "failed": sorted(base.failed),
             "amendments": len(base.amendments),
         }
-        with self._changed:
-            snap["version"] = int(self._snapshot["version"]) + 1
-            snap["events"] = len(self._events)
-            self._snapshot = snap
-            if new_map is not None:
-                self._map = new_map
-            self._changed.notify_all()
+        self._publish(snap, new_map)
         self.snapshots += 1
         self.snapshot_cpu += time.thread_time() - c0
 
@@ -595,29 +635,17 @@ class InProcessSource(PublishedState):
         assert base.planner is not None
         planned = {g for route in plan["routes"].values() for g in route}
         planned |= {g for g in base.assigned.values() if g is not None}
-        unreachable = set(plan["unreachable"])
-        in_mission = set(base.planner.plannable.goals)
-        reached: dict[str, dict[str, Any]] = {}
-        for rec in base.reached:
-            reached[str(rec["goal"])] = rec
-        out: dict[str, Any] = {}
-        for g, (x, y) in base.goals.items():
-            if g in unreachable:
-                state = "unreachable"
-            elif g in planned:
-                state = "pending"
-            elif g in reached:
-                state = "reached"
-            elif g in in_mission:
-                state = "pending"
-            else:
-                state = "dropped"
-            entry: dict[str, Any] = {"position": [_num(x), _num(y)], "state": state}
-            if g in reached:
-                entry["reached_by"] = reached[g]["robot"]
-                entry["reached_at"] = reached[g]["time"]
-            out[g] = entry
-        return out
+        reached = {
+            str(rec["goal"]): (str(rec["robot"]), float(rec["time"]))  # type: ignore[arg-type]
+            for rec in base.reached
+        }
+        return goal_states(
+            base.goals,
+            unreachable=set(plan["unreachable"]),
+            planned=planned,
+            reached=reached,
+            in_mission=set(base.planner.plannable.goals),
+        )
 
 
 def _world_extent(sim: Simulation) -> tuple[float, float, float, float]:

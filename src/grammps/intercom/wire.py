@@ -893,21 +893,13 @@ def parse_key(key: str) -> ParsedKey:
         if len(rest) != 2:
             raise WireError("key", f"{_show(key)}: an alive key is alive/<robot>")
         return ParsedKey(mission, "alive", robot=check_name(rest[1]))
-    if rest[0] == "history":
+    kind = {"history": "history", "from": "topic"}.get(rest[0])
+    if kind is not None:  # <history|from>/<sender>/<topic>
         if len(rest) < 3:
-            raise WireError("key", f"{_show(key)}: a history key is history/<sender>/<topic>")
+            raise WireError("key", f"{_show(key)}: a {kind} key is {rest[0]}/<sender>/<topic>")
         return ParsedKey(
             mission,
-            "history",
-            topic=check_topic("/".join(rest[2:])),
-            robot=check_name(rest[1], "sender"),
-        )
-    if rest[0] == "from":
-        if len(rest) < 3:
-            raise WireError("key", f"{_show(key)}: a topic key is from/<sender>/<topic>")
-        return ParsedKey(
-            mission,
-            "topic",
+            kind,
             topic=check_topic("/".join(rest[2:])),
             robot=check_name(rest[1], "sender"),
         )
