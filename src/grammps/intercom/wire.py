@@ -70,6 +70,7 @@ __all__ = [
     "MAX_BODY_BYTES",
     "MAX_NAME_LEN",
     "MAX_SEQ",
+    "MAX_STR",
     "MAX_TEXT",
     "SCHEMA_VERSION",
     "TOPIC_TYPES",
@@ -124,7 +125,7 @@ MAX_CELL: Final = 2**31 - 1
 #: votes may exceed [-1, 1] by this much (rounding)
 VOTE_SLACK: Final = 1e-9
 #: longest string of most fields (names are shorter still: :data:`MAX_NAME_LEN`)
-_MAX_STR: Final = 256
+MAX_STR: Final = 256
 #: longest string of all: a mission's text in the mission state
 MAX_TEXT: Final = 1 << 16
 #: deepest nesting of free-form data (event fields, statistics)
@@ -330,7 +331,7 @@ def _name_map(value: _Check) -> _Check:
 
 _PLAIN_INT: Final = _int(-(2**63), 2**64 - 1)
 _PLAIN_FLOAT: Final = _float(-1e300, 1e300)
-_PLAIN_STR: Final = _text(_MAX_STR)
+_PLAIN_STR: Final = _text(MAX_STR)
 
 
 def _plain_data(v: Any, where: str, depth: int = 0) -> Any:

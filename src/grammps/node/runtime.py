@@ -55,6 +55,7 @@ from grammps.intercom.messages import (
     RobotStatus,
 )
 from grammps.intercom.transport import InProcessTransport, Transport
+from grammps.intercom.wire import MAX_STR
 from grammps.intercom.zenoh_transport import ZenohParams, ZenohTransport
 from grammps.node.bus import Link, NodeBus
 from grammps.node.hosting import PlannerHost
@@ -750,15 +751,12 @@ class Node:
         self.bus.publish("report", self.report(status))
 
 
-#: the longest string an event may carry on the wire (bytes; :mod:`grammps.intercom.wire`)
-EVENT_TEXT_BYTES = 256
-
-
 def _fit(v: Any) -> Any:
-    """Event data with every string cut to what the wire takes (a long mission text in an
-    ``amended`` event ends in ``...``; the mission state carries it whole)."""
-    if isinstance(v, str) and len(v.encode()) > EVENT_TEXT_BYTES:
-        return v.encode()[: EVENT_TEXT_BYTES - 3].decode(errors="ignore") + "..."
+    """Event data with every string cut to what the wire takes (:data:`~grammps.intercom.wire.
+    MAX_STR` bytes: a long mission text in an ``amended`` event ends in ``...``; the mission
+    state carries it whole)."""
+    if isinstance(v, str) and len(v.encode()) > MAX_STR:
+        return v.encode()[: MAX_STR - 3].decode(errors="ignore") + "..."
     if isinstance(v, list):
         return [_fit(x) for x in v]
     if isinstance(v, dict):
