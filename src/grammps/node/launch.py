@@ -47,7 +47,7 @@ from grammps.node.mission import MissionContext, newer, state_publishers
 from grammps.node.runtime import warm_kernels
 from grammps.sim.loop import start_map
 from grammps.sim.result import Frame, RobotRecord, RunResult, RunSummary, WorldRecord
-from grammps.sim.scenario import ObstacleEvent, SimScenario
+from grammps.sim.scenario import ObstacleEvent, SimScenario, resolve_scenario
 
 __all__ = ["TOPOLOGIES", "Recorder", "Team", "TeamParams", "free_ports", "links", "run_team"]
 
@@ -187,7 +187,11 @@ class Team:
         return cmd
 
     def start(self) -> None:
-        """Start every node (but the skipped ones)."""
+        """Start every node (but the skipped ones), after loading the kernels here: on a cold
+        cache the nodes then load what this process compiled instead of each compiling the
+        same at once, past the start-up wait (:func:`~grammps.node.runtime.warm_kernels`;
+        a fraction of a second when the cache is warm)."""
+        warm_kernels(SimScenario.load(resolve_scenario(self.params.scenario)))
         env = dict(os.environ)
         env.setdefault("PYTHONUNBUFFERED", "1")
         for r in self.order:
