@@ -69,10 +69,12 @@ def test_an_observer_amends_and_fails_a_robot_through_the_leader() -> None:
         assert code == 400 and "^" in body["error"], body
         with pytest.raises(InputError, match="R7"):
             source.amend("R7(G1)", {})
-        # a valid amendment: only a new goal is left, and the plan goes there
+        # a valid amendment: only a new goal is left, and the plan goes there. G9 is far from
+        # both cars (R1 starts at (20, 17), R2 at (62, 44)): the mission must still be running
+        # when the operator fails R2 below
         code, body = _post(
             server.url + "api/amend",
-            {"mission": "(R1 | R2)(G9)", "goals": [{"name": "G9", "position": [20.0, 20.0]}]},
+            {"mission": "(R1 | R2)(G9)", "goals": [{"name": "G9", "position": [74.0, 6.0]}]},
         )
         assert code == 200, body
         assert "G9" in source.snapshot()["goals"]
