@@ -2,8 +2,10 @@
 
 Runs ``five-omni`` (``--fast``) as a team (``grammps.node.launch.run_team``) and prints:
 
-* ``clean``: per node, message latency p50/p99 over every topic it received (ms, sender's
-  stamp to arrival), messages and bytes sent per second, drops; and the map-change bytes every
+* ``clean``: per node, message latency p50/p99/p99.9/max over every message it received in
+  the whole run, all topics together (ms, sender's stamp to arrival), messages and bytes
+  sent per second, drops; then per topic the worst node's p99 (over the topic's last 2,048
+  samples); and the map-change bytes every
   node sent against sending each raw perception window (one byte a fine cell of the sensor's
   square window, per look);
 * ``kill``: a robot SIGKILLed after three visits: wall seconds from the kill to the token's
@@ -22,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import signal
-import statistics
 import time
 from typing import Any
 
@@ -79,15 +80,19 @@ def main() -> None:
             f"{SCENARIO}, 5 nodes, full topology, time scale {args.scale:g}: completed "
             f"{s['completed']}, {len(s['goals_reached'])} goals, mission {s['mission_time']} s"
         )
-        print(f"{'node':5} {'p50 ms':>8} {'p99 ms':>8} {'msg/s':>7} {'bytes/s':>9} drops")
+        print(
+            f"{'node':5} {'msgs':>6} {'p50 ms':>7} {'p99 ms':>7} {'p99.9':>7} {'max ms':>7} "
+            f"{'msg/s':>6} {'bytes/s':>8} drops"
+        )
         for r, n in nodes.items():
-            lat = n["latency_ms"]
-            p50 = statistics.median(v["p50"] for v in lat.values() if v["p50"] is not None)
-            p99 = max(v["p99"] for v in lat.values() if v["p99"] is not None)
+            a = n["latency_all_ms"]  # every message the node received, the whole run
             print(
-                f"{r:5} {p50:8.2f} {p99:8.2f} {n['sent_per_s']:7.1f} "
-                f"{n['sent_bytes_per_s']:9.0f} {n['dropped']}"
+                f"{r:5} {a['count']:6d} {a['p50']:7.2f} {a['p99']:7.2f} {a['p999']:7.2f} "
+                f"{a['max']:7.2f} {n['sent_per_s']:6.1f} {n['sent_bytes_per_s']:8.0f} "
+                f"{n['dropped']}"
             )
+        worst = max(n["latency_all_ms"]["p99"] for n in nodes.values())
+        print(f"p99 over all messages, worst node: {worst:.2f} ms (goal <= 5 ms)")
         for topic in ("pose", "map", "status", "assign", "state", "votes"):
             vals = [
                 v["p99"]
@@ -95,7 +100,7 @@ def main() -> None:
                 for t, v in n["latency_ms"].items()
                 if t.split("/")[0] == topic and v["p99"] is not None
             ]
-            if vals:
+            if vals:  # over the last latency_window samples of the topic
                 print(f"{topic:7} p99 (worst node): {max(vals):8.2f} ms")
         sent_map = raw = 0
         for r in nodes:

@@ -25,6 +25,7 @@ from grammps.intercom.messages import (
     NodeEvent,
     NodeReport,
     OperatorRequest,
+    Part,
     PathCosts,
     Pose,
     RobotStatus,
@@ -196,6 +197,16 @@ def _message_strategies() -> dict[str, st.SearchStrategy[Message]]:
             **_aside(),
         ),
         "goal_arrival": st.builds(GoalArrival, names, times, robot=names, goal=names),
+        "part": st.integers(2, 70).flatmap(
+            lambda n: st.builds(
+                Part,
+                names,
+                times,
+                index=st.integers(0, n - 1),
+                count=st.just(n),
+                data=st.binary(min_size=1, max_size=64),
+            )
+        ),
         "operator_request": st.builds(
             OperatorRequest,
             names,

@@ -101,7 +101,9 @@ class Net:
 def net() -> Iterator[Net]:
     hub, ep = _listening()
     peer = _connected(ep)
-    raw = zenoh.open(zenoh_config(ZenohParams(MISSION, connect=(ep,))))
+    # another program on Zenoh's ordinary links (its link to the hub falls back to them), free
+    # to put anything on the mission's keys, a body of any size included
+    raw = zenoh.open(zenoh_config(ZenohParams(MISSION, connect=(ep,), low_latency=False)))
     try:
         yield Net(hub, peer, ep, raw)
     finally:

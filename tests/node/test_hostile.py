@@ -179,6 +179,7 @@ class _Replayer:
         self.subs: list[Any] = []
         self.captured: list[tuple[str, bytes]] = []
         self.replayed = 0
+        self.kinds: dict[str, int] = {}  # bodies replayed per type (each sent twice)
 
     def __call__(self, t: Team, rec: Recorder) -> None:
         if self.session is None:
@@ -191,8 +192,11 @@ class _Replayer:
                 )
             return
         if self.replayed == 0 and rec.state is not None and len(rec.state.visits) >= 3:
-            old = [(k, b) for k, b in self.captured if b"mission_state" in b][:5]
-            old += [(k, b) for k, b in self.captured if b"goal_arrival" in b][:5]
+            old: list[tuple[str, bytes]] = []
+            for kind in (b"mission_state", b"goal_arrival"):
+                some = [(k, b) for k, b in self.captured if kind in b][:5]
+                self.kinds[kind.decode()] = len(some)
+                old += some
             for _ in range(2):
                 for key, body in old:
                     self.session.put(key, body)
@@ -210,10 +214,13 @@ def test_replayed_states_and_arrivals_change_nothing() -> None:
     finally:
         if replay.session is not None:
             replay.session.close()  # type: ignore[no-untyped-call]
-    assert replay.replayed >= 10, replay.replayed  # old states and old arrivals, twice each
+    # old states and old arrivals (as many as were captured by the third visit: an arrival
+    # is repeated until acknowledged, so at least one body a visit), twice each
+    assert replay.kinds["mission_state"] >= 3 and replay.kinds["goal_arrival"] >= 3, replay.kinds
+    assert replay.replayed == 2 * sum(replay.kinds.values())
     check_same_goals("two-cars", result, codes, t)  # every visit once, the same goals
     s = result.summary.to_dict()
     assert s["distributed"]["term"] == 1 and s["leader_changes"] == []
     # each replayed body was dropped as a repeat (seq seen before) by every node
     for node in s["distributed"]["nodes"].values():
-        assert node["dropped"].get("duplicate", 0) >= 10, node["dropped"]
+        assert node["dropped"].get("duplicate", 0) >= replay.replayed // 2, node["dropped"]

@@ -328,9 +328,10 @@ class RemoteSource(PublishedState):
         goals = dict(self.rec.ctx.goals)
         if s is not None:
             goals.update({g: (float(x[0]), float(x[1])) for g, x in s.added_goals.items()})
-        planned = {g for rt in (s.plan.values() if s else ()) for g in rt}
-        planned |= {g for g in (s.assigned.values() if s else ()) if g is not None}
         running = s is None or s.status == "running"
+        planned = {g for rt in (s.plan.values() if s else ()) for g in rt}
+        if running:  # the final state leaves a robot's last goal assigned: it is reached
+            planned |= {g for g in (s.assigned.values() if s else ()) if g is not None}
         return goal_states(
             goals,
             unreachable=set(s.unreachable) if s else set(),

@@ -634,7 +634,8 @@ class InProcessSource(PublishedState):
         base = self.sim.base
         assert base.planner is not None
         planned = {g for route in plan["routes"].values() for g in route}
-        planned |= {g for g in base.assigned.values() if g is not None}
+        if self.sim.status is SimStatus.RUNNING:  # at the end a robot's last goal stays assigned
+            planned |= {g for g in base.assigned.values() if g is not None}
         reached = {
             str(rec["goal"]): (str(rec["robot"]), float(rec["time"]))  # type: ignore[arg-type]
             for rec in base.reached

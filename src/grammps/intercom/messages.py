@@ -15,6 +15,9 @@ Topics (see :mod:`grammps.intercom.transport`):
 ``events``                :class:`NodeEvent` (every node: its part of the run log)
 ``report``                :class:`NodeReport` (every node, once, when it ends)
 ========================  ==================================================================
+
+On any topic a body too large for one Zenoh sample travels as :class:`Part` messages, which
+the Zenoh transport joins again before anything else sees them.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ __all__ = [
     "NodeEvent",
     "NodeReport",
     "OperatorRequest",
+    "Part",
     "PathCosts",
     "Pose",
     "RobotStatus",
@@ -302,6 +306,23 @@ class OperatorRequest(Message):
     mission: str = ""
     goals: dict[str, list[float]] = field(default_factory=dict)
     robot: str | None = None
+
+
+@dataclass(frozen=True)
+class Part(Message):
+    """Piece ``index`` of ``count`` of a body too large for one Zenoh sample (any topic).
+
+    A link in Zenoh's low-latency mode carries a sample only whole, in one batch (about
+    48 KB); the transport cuts a larger body into parts of at most
+    :attr:`~grammps.intercom.zenoh_transport.ZenohParams.part_bytes` and joins them again on
+    arrival. A part's envelope (``seq``, ``run``, ``stamp``, ``time``) is the whole body's;
+    ``data`` is its slice of the whole body's bytes, in order.
+    """
+
+    type_name: ClassVar[str] = "part"
+    index: int = 0
+    count: int = 0
+    data: bytes = b""
 
 
 @dataclass(frozen=True)

@@ -58,6 +58,7 @@ from grammps.intercom.messages import (
     NodeEvent,
     NodeReport,
     OperatorRequest,
+    Part,
     PathCosts,
     Pose,
     RobotStatus,
@@ -69,6 +70,8 @@ __all__ = [
     "KEY_ROOT",
     "MAX_BODY_BYTES",
     "MAX_NAME_LEN",
+    "MAX_PARTS",
+    "MAX_PART_BYTES",
     "MAX_SEQ",
     "MAX_STR",
     "MAX_TEXT",
@@ -382,6 +385,22 @@ _RUN: Final = _int(0, MAX_SEQ)
 _Schema = tuple[tuple[str, _Check], ...]
 
 
+#: the most parts one body is cut into, and the largest part's data (bytes)
+MAX_PARTS: Final = 65536
+MAX_PART_BYTES: Final = 1 << 20
+
+
+def _data(v: Any, where: str) -> bytes:
+    if not isinstance(v, bytes) or not 0 < len(v) <= MAX_PART_BYTES:
+        raise _bad(where, f"1 to {MAX_PART_BYTES:,} bytes (msgpack bin)", v)
+    return v
+
+
+def _part_index(fields: dict[str, Any]) -> None:
+    if fields["index"] >= fields["count"]:
+        raise WireError("schema", f"part {fields['index']} of {fields['count']}")
+
+
 def _same_length(a: str, b: str) -> Callable[[dict[str, Any]], None]:
     def check(fields: dict[str, Any]) -> None:
         if len(fields[a]) != len(fields[b]):
@@ -433,6 +452,10 @@ _SCHEMAS: Final[dict[str, tuple[type[Message], _Schema]]] = {
         ),
     ),
     GoalArrival.type_name: (GoalArrival, (("robot", _name), ("goal", _name))),
+    Part.type_name: (
+        Part,
+        (("index", _int(0, MAX_PARTS - 1)), ("count", _int(2, MAX_PARTS)), ("data", _data)),
+    ),
     RobotStatus.type_name: (RobotStatus, (("robot", _name), ("state", _choice("ok", "failed")))),
     MissionState.type_name: (
         MissionState,
@@ -550,6 +573,7 @@ _CROSS: Final[dict[str, Callable[[dict[str, Any]], None]]] = {
     MapUpdate.type_name: _same_length("cells", "obstacle"),
     MissionState.type_name: _same_length("failed", "failed_times"),
     PathCosts.type_name: _cost_rows,
+    Part.type_name: _part_index,
 }
 
 #: topic -> wire types allowed on it; ``votes`` stands for every ``votes/<robot>`` (where the
@@ -703,7 +727,7 @@ def decode(body: bytes | bytearray | memoryview, *, max_bytes: int = MAX_BODY_BY
             use_list=True,
             strict_map_key=True,
             max_str_len=MAX_TEXT,
-            max_bin_len=0,
+            max_bin_len=MAX_PART_BYTES,  # a part's data; no other field takes bytes
             max_ext_len=0,
             max_map_len=_MAX_MAP,
             max_array_len=MAX_LIST,

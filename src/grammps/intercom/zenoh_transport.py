@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import heapq
 import logging
+import math
 import re
 import threading
 import time
@@ -44,10 +45,11 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any, Final
 
+import msgpack  # type: ignore[import-untyped]
 import zenoh
 
 from grammps.errors import InputError
-from grammps.intercom.messages import Message
+from grammps.intercom.messages import Message, Part
 from grammps.intercom.transport import Handler
 from grammps.intercom.wire import (
     MAX_BODY_BYTES,
@@ -75,6 +77,7 @@ __all__ = [
     "KEEP_ALIVES_PER_LEASE",
     "LATEST_TOPICS",
     "LINK_LEASE_FRACTION",
+    "PART_LIMIT",
     "AliveCallback",
     "TlsFiles",
     "TransportConfigError",
@@ -93,6 +96,9 @@ LATEST_TOPICS: Final = ("pose", "votes")
 LINK_LEASE_FRACTION: Final = 0.85
 #: keep-alives a session sends per Zenoh link lease
 KEEP_ALIVES_PER_LEASE: Final = 4
+#: the largest :attr:`ZenohParams.part_bytes`: a low-latency link carries a sample of about
+#: 48 KB at most (one batch), key and envelope included
+PART_LIMIT: Final = 40 << 10
 #: a liveliness callback: called with the robot's name
 AliveCallback = Callable[[str], None]
 
@@ -175,6 +181,19 @@ class ZenohParams:
         Distinct (sender, topic) streams followed; messages of further ones are dropped.
     latency_window
         Latency samples kept per topic for the statistics.
+    low_latency
+        Zenoh's low-latency links (``transport/unicast/lowlatency``, with ``qos`` off): a
+        sample is written to the socket by the thread that publishes it, with no queue and no
+        batching thread in between (on loopback under the five-robot scenario this halves the
+        p99 latency). Such a link carries a sample only whole, in one batch: bodies larger
+        than ``part_bytes`` are sent as :class:`~grammps.intercom.messages.Part` messages and
+        joined again on arrival. A link to a session without it (an external robot on Zenoh's
+        defaults) falls back to Zenoh's ordinary links, and parts still arrive whole.
+    part_bytes
+        The largest body sent as one sample; larger ones go in parts of this size.
+    max_assemblies
+        Bodies being joined from parts at once; the oldest is dropped beyond
+        (``part-evicted``).
     tls
         With TLS files, every link is TLS with mutual authentication (``enable_mtls``):
         every endpoint must be ``tls/...``, and a session without a certificate of the same
@@ -205,6 +224,9 @@ class ZenohParams:
     max_reply_bytes: int = 8 << 20
     max_streams: int = 4096
     latency_window: int = 2048
+    low_latency: bool = True
+    part_bytes: int = 32 << 10
+    max_assemblies: int = 64
     tls: TlsFiles | None = None
     access_control: str = ""
 
@@ -239,6 +261,8 @@ class ZenohParams:
             ("max_reply_bytes", 1, 1 << 34),
             ("max_streams", 1, 1 << 20),
             ("latency_window", 1, 1 << 20),
+            ("part_bytes", 1024, PART_LIMIT),
+            ("max_assemblies", 1, 1 << 16),
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
@@ -252,6 +276,8 @@ class ZenohParams:
                 check_topic(t)
             except WireError as exc:
                 raise bad(f"latest_topics: {exc.detail}") from None
+        if not isinstance(self.low_latency, bool):
+            raise bad(f"low_latency must be true or false, got {self.low_latency!r}")
         if self.tls is not None:
             plain = [e for e in (*self.listen, *self.connect) if not e.startswith("tls/")]
             if plain:
@@ -275,10 +301,11 @@ def zenoh_config(params: ZenohParams) -> zenoh.Config:
     Sets ``mode``, ``listen/endpoints``, ``connect/endpoints``,
     ``scouting/multicast/enabled = false``, ``scouting/gossip/enabled = false``,
     ``transport/link/tx/lease`` (:func:`link_lease_ms`) and ``transport/link/tx/keep_alive``
-    (:data:`KEEP_ALIVES_PER_LEASE`); with :attr:`ZenohParams.tls`, ``transport/link/tls``
-    (the authority, the certificate and key to listen and to connect with, ``enable_mtls``,
-    ``verify_name_on_connect = false``); with :attr:`ZenohParams.access_control`,
-    ``access_control``.
+    (:data:`KEEP_ALIVES_PER_LEASE`); with :attr:`ZenohParams.low_latency`,
+    ``transport/unicast/lowlatency = true`` and ``transport/unicast/qos/enabled = false``;
+    with :attr:`ZenohParams.tls`, ``transport/link/tls`` (the authority, the certificate and
+    key to listen and to connect with, ``enable_mtls``, ``verify_name_on_connect = false``);
+    with :attr:`ZenohParams.access_control`, ``access_control``.
     """
     import json
 
@@ -290,6 +317,9 @@ def zenoh_config(params: ZenohParams) -> zenoh.Config:
     cfg.insert_json5("connect/endpoints", json.dumps(list(params.connect)))
     cfg.insert_json5("transport/link/tx/lease", str(link_lease_ms(params.lease_ms)))
     cfg.insert_json5("transport/link/tx/keep_alive", str(KEEP_ALIVES_PER_LEASE))
+    if params.low_latency:
+        cfg.insert_json5("transport/unicast/lowlatency", "true")
+        cfg.insert_json5("transport/unicast/qos/enabled", "false")
     if params.tls is not None:
         tls = params.tls
         cfg.insert_json5(
@@ -352,6 +382,23 @@ class _History:
     bodies: OrderedDict[int, bytes] = field(default_factory=OrderedDict)
 
 
+#: the whole session's latency histogram: bins of 10 µs up to 0.5 s (the last bin holds
+#: everything later); a percentile read from it is exact to one bin
+LATENCY_BIN: Final = 1e-5
+LATENCY_BINS: Final = 50_000
+
+
+def _hist_percentile(hist: list[int], count: int, q: float) -> float:
+    """The upper edge (seconds) of the bin holding the ``q`` quantile of ``count`` samples."""
+    rank = max(1, math.ceil(q * count))
+    seen = 0
+    for i, n in enumerate(hist):
+        seen += n
+        if seen >= rank:
+            return (i + 1) * LATENCY_BIN
+    return LATENCY_BINS * LATENCY_BIN
+
+
 def _percentile(sorted_values: list[float], q: float) -> float:
     if not sorted_values:
         return float("nan")
@@ -411,6 +458,11 @@ class ZenohTransport:
         self._received: dict[str, list[int]] = defaultdict(lambda: [0, 0])
         self._drops: dict[str, int] = defaultdict(int)
         self._latency: dict[str, deque[float]] = {}
+        # parts of bodies being joined, oldest first (under _lock)
+        self._assemblies: OrderedDict[tuple[str, str, int, int], dict[int, Part]] = OrderedDict()
+        self._lat_hist = [0] * LATENCY_BINS  # every arrival of the session, all topics
+        self._lat_count = 0
+        self._lat_max = 0.0
         self._counts: dict[str, int] = defaultdict(int)
         self.sent = 0
         self.delivered = 0
@@ -484,6 +536,8 @@ class ZenohTransport:
             self._latest.clear()
             self._events.clear()
         self._backlog.clear()
+        with self._lock:
+            self._assemblies.clear()
         self._holding.clear()
         self._gappy.clear()
         self._streams.clear()
@@ -517,6 +571,7 @@ class ZenohTransport:
                 stamp=time.time(),
                 max_bytes=self.params.max_body_bytes,
             )
+            samples = self._cut(body)
         except WireError as exc:
             _log.error(
                 "not sending a %s from %s on %s: %s",
@@ -541,14 +596,43 @@ class ZenohTransport:
                     zenoh.CongestionControl.DROP if latest else zenoh.CongestionControl.BLOCK
                 ),
                 reliability=zenoh.Reliability.RELIABLE,
+                # this session's own subscribers get the body below, not through Zenoh: a
+                # local delivery inside put() would take the interpreter lock on the way out
+                allowed_destination=zenoh.Locality.REMOTE,
             )
             self._publishers[key] = pub
-        pub.put(body)  # not under the lock: local subscribers are called back right here
+        for sample in samples:
+            pub.put(sample)
+        if topic in self._subs:
+            # as if it had arrived (checked, numbered, queued), but not a latency sample: it
+            # never crossed a link
+            self._arrive(topic, body, recovered=False, keyed=message.sender, own=True)
         with self._lock:
             s = self._sent[topic]
             s[0] += 1
-            s[1] += len(body)
+            s[1] += sum(len(b) for b in samples)
         self.sent += 1
+
+    def _cut(self, body: bytes) -> list[bytes]:
+        """``body`` as the samples that carry it: itself, or its parts when it is larger than
+        :attr:`ZenohParams.part_bytes` (each a :class:`Part` with the whole body's
+        envelope)."""
+        size = self.params.part_bytes
+        if len(body) <= size:
+            return [body]
+        head = msgpack.unpackb(body)  # a body this session encoded: no checks needed
+        count = -(-len(body) // size)
+        return [
+            encode(
+                Part(head["sender"], head["time"], index=i, count=count,
+                     data=body[i * size : (i + 1) * size]),
+                seq=head["seq"],
+                run=head.get("run", 0),
+                stamp=head.get("stamp"),
+                max_bytes=size + 1024,
+            )
+            for i in range(count)
+        ]  # fmt: skip
 
     def subscribe(self, topic: str, handler: Handler) -> None:
         """Call ``handler`` (inside :meth:`deliver`) with every message later received on
@@ -592,22 +676,35 @@ class ZenohTransport:
         sender: str = "",
         arrived: float | None = None,
         keyed: str = "",
+        own: bool = False,
+        part_of: Envelope | None = None,
     ) -> None:
         """Check ``body`` and queue it (any thread); ``arrived``: when it reached this
-        process (UNIX seconds; default now); ``keyed``: the sender its key names."""
+        process (UNIX seconds; default now); ``keyed``: the sender its key names; ``own``: a
+        publication of this session (no latency sample); ``part_of``: a body joined from
+        parts, and the envelope they came in (counted as received part by part)."""
         env: Envelope | None = None
         try:
             env = decode(body, max_bytes=self.params.max_body_bytes)
-            check_topic_message(topic, env.message)
             if sender and env.sender != sender:
                 raise WireError("schema", f"a reply for {sender}'s history came from {env.sender}")
             if keyed and env.sender != keyed:
                 raise WireError("key", f"a message under {keyed}'s key names {env.sender}")
+            if part_of is not None and (
+                isinstance(env.message, Part)
+                or (env.sender, env.seq, env.run) != (part_of.sender, part_of.seq, part_of.run)
+            ):
+                raise WireError("part", "the parts joined into another body than they named")
+            if isinstance(env.message, Part):
+                self._join(topic, env, len(body), recovered, sender, arrived, keyed)
+                return
+            check_topic_message(topic, env.message)
         except WireError as exc:
             with self._lock:
-                r = self._received[topic]
-                r[0] += 1
-                r[1] += len(body)
+                if part_of is None:
+                    r = self._received[topic]
+                    r[0] += 1
+                    r[1] += len(body)
                 self._drops[f"wire:{exc.code}"] += 1
             _log.warning(
                 "dropped a message from %s on %s: %s",
@@ -618,14 +715,20 @@ class ZenohTransport:
             return
         now = time.time() if arrived is None else arrived
         with self._lock:
-            r = self._received[topic]
-            r[0] += 1
-            r[1] += len(body)
-            if env.stamp is not None and not recovered:  # a reply: stamped at its first send
+            if part_of is None:
+                r = self._received[topic]
+                r[0] += 1
+                r[1] += len(body)
+            # not a reply (stamped at its first sending) nor this session's own body
+            if env.stamp is not None and not recovered and not own:
                 lat = self._latency.get(topic)
                 if lat is None:
                     lat = self._latency[topic] = deque(maxlen=self.params.latency_window)
-                lat.append(now - env.stamp)
+                d = now - env.stamp
+                lat.append(d)
+                self._lat_hist[min(max(int(d / LATENCY_BIN), 0), LATENCY_BINS - 1)] += 1
+                self._lat_count += 1
+                self._lat_max = max(self._lat_max, d)
             self._order += 1
             item = _Item(self._order, topic, env, body, recovered)
             if self._is_latest(topic):
@@ -646,6 +749,55 @@ class ZenohTransport:
             else:
                 self._reliable.append(item)
         self._ready.set()
+
+    def _join(
+        self,
+        topic: str,
+        env: Envelope,
+        size: int,
+        recovered: bool,
+        sender: str,
+        arrived: float | None,
+        keyed: str,
+    ) -> None:
+        """Keep part ``env`` (any thread); when its body is whole, check and queue that."""
+        part = env.message
+        assert isinstance(part, Part)
+        key = (env.sender, topic, env.run, env.seq)
+        whole: bytes | None = None
+        with self._lock:
+            r = self._received[topic]
+            r[0] += 1
+            r[1] += size
+            parts = self._assemblies.get(key)
+            if parts is None:
+                while len(self._assemblies) >= self.params.max_assemblies:
+                    self._assemblies.popitem(last=False)
+                    self._drops["part-evicted"] += 1
+                parts = self._assemblies[key] = {}
+            first = next(iter(parts.values()), None)
+            held = sum(len(p.data) for p in parts.values())
+            if (first is not None and first.count != part.count) or (
+                held + len(part.data) > self.params.max_body_bytes
+            ):
+                del self._assemblies[key]
+                self._drops["wire:part"] += 1
+                _log.warning(
+                    "dropped the parts of %s's body %d on %s: they do not add up",
+                    env.sender,
+                    env.seq,
+                    topic_pattern(self.params.mission, topic),
+                )
+                return
+            parts[part.index] = part
+            if len(parts) == part.count:
+                del self._assemblies[key]
+                whole = b"".join(parts[i].data for i in range(part.count))
+        if whole is not None:
+            self._arrive(
+                topic, whole, recovered=recovered, sender=sender, arrived=arrived,
+                keyed=keyed, part_of=env,
+            )  # fmt: skip
 
     def _on_query(self, query: zenoh.Query) -> None:
         """Answer a re-request from the history (a zenoh thread)."""
@@ -680,7 +832,8 @@ class ZenohTransport:
                         bodies.append(b)
             self._counts["answered"] += len(bodies)
         for b in bodies:
-            query.reply(query.key_expr, b)
+            for sample in self._cut(b):
+                query.reply(query.key_expr, sample)
 
     def _remember(self, key: tuple[str, str], run: int, seq: int, body: bytes) -> None:
         """Keep a reliable body for re-requests (under the lock)."""
@@ -984,9 +1137,11 @@ class ZenohTransport:
         ``old-run``, ``overflow``, ``streams``, ``closed``, ``send:<code>``, ``bad-query``,
         ``bad-reply``, ``bad-token``, ``delete``); ``latency``: per topic, seconds from the
         sender's stamp to arrival (``count``, ``mean``, ``p50``, ``p99``, ``max`` over the last
-        samples); ``recovery``: ``requests`` sent, ``answered`` (bodies sent in replies),
-        ``recovered`` (delivered from replies), ``late``, ``released`` (gaps that timed out),
-        ``given_up`` (seqs), ``restarts``; ``queued``, ``held``, ``missing``: now.
+        samples); ``latency_all``: the same over every arrival of the session, all topics
+        together (``count``, ``p50``, ``p99``, ``p999``, ``max``; percentiles to
+        :data:`LATENCY_BIN`); ``recovery``: ``requests`` sent, ``answered`` (bodies sent in
+        replies), ``recovered`` (delivered from replies), ``late``, ``released`` (gaps that
+        timed out), ``given_up`` (seqs), ``restarts``; ``queued``, ``held``, ``missing``: now.
         """
         with self._lock:
             latency = {}
@@ -1010,6 +1165,19 @@ class ZenohTransport:
                 "delivered": self.delivered,
                 "dropped": dict(self._drops),
                 "latency": latency,
+                "latency_all": {
+                    "count": self._lat_count,
+                    "p50": _hist_percentile(self._lat_hist, self._lat_count, 0.5)
+                    if self._lat_count
+                    else None,
+                    "p99": _hist_percentile(self._lat_hist, self._lat_count, 0.99)
+                    if self._lat_count
+                    else None,
+                    "p999": _hist_percentile(self._lat_hist, self._lat_count, 0.999)
+                    if self._lat_count
+                    else None,
+                    "max": self._lat_max if self._lat_count else None,
+                },
                 "recovery": {
                     k: self._counts.get(k, 0)
                     for k in (

@@ -552,6 +552,10 @@ def _node_summary(stats: dict[str, Any], exit_status: int) -> dict[str, Any]:
             for t, v in lat.items()
         },
         "latency_worst_ms": worst,
+        "latency_all_ms": {
+            k: (None if v is None else (v if k == "count" else round(1000 * v, 3)))
+            for k, v in stats.get("latency_all", {}).items()
+        },
         "dropped": dict(stats.get("dropped", {})),
         "refused": dict(stats.get("refused", {})),
         "recovery": dict(stats.get("recovery", {})),

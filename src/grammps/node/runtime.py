@@ -175,7 +175,12 @@ class Node:
         self.arcs: dict[str, ArcSet] = {}
         self.lost: set[str] = set()
         self.pending_arrivals: list[GoalArrival] = []
-        self.sim_time = 0.0
+        #: this node's share of a step: the robots step (and their path planners run) at
+        #: mission times ``phase + k * period``, each node at its own ``index / n`` of the
+        #: period; nodes on one clock grid would all perceive, plan and publish at the same
+        #: instant, and their messages would queue behind each other's bursts of work
+        self.phase = self.ctx.order.index(self.name) / len(self.ctx.order)
+        self.sim_time = self.phase * self.ctx.params.dt
         self.exit_status: int | None = None
         self.safety = _Safety()
         self._started_robot = False
@@ -186,7 +191,7 @@ class Node:
         self._next_arcs = 0.0
         self._next_path = 0.0
         self._next_mission = 0.0
-        self._next_host = 0.0
+        self._next_host = self.phase * self._host_period()
         self.host: PlannerHost | None = None
         self._ended_at: float | None = None
         self._event_seq = 0
@@ -605,7 +610,8 @@ class Node:
                 self._note(
                     {"event": "lag", "robot": self.name, "behind": round(t - self.sim_time, 3)}
                 )
-            self.sim_time = round(t - dt, 9)
+            # on this node's grid: the last step at or before t - dt
+            self.sim_time = round(t - dt - (t - dt - self.phase * dt) % dt, 9)
         steps = 0
         while self.sim_time + dt <= t + 1e-9 and steps < 8:
             steps += 1
@@ -681,6 +687,10 @@ class Node:
         force = self.clock() >= self._next_state
         self._publish_state(t, force=force)
 
+    def _host_period(self) -> float:
+        p = self.ctx.params
+        return max(p.path_period, p.mission_period / 2)
+
     def _host_cycle(self, t: float) -> None:
         """The hosted path planners' cycle (every half mission period, the mission planner's
         pace; at once when the placement gives this node other goals): their tables go out on
@@ -690,8 +700,7 @@ class Node:
             return
         if t + 1e-9 < self._next_host and not host.moved(st):
             return
-        p = self.ctx.params
-        self._next_host = max(self._next_host + max(p.path_period, p.mission_period / 2), t)
+        self._next_host = max(self._next_host + self._host_period(), t)
         if self._failed_self or self.cut_off or self.robot.state is RobotState.FAILED:
             return  # the placement gives its goals to the others
         positions = {r: (p.x, p.y) for r, p in self._poses().items()}

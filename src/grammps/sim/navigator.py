@@ -615,7 +615,7 @@ class ArcNavigator:
             d = d + self.params.aside_turn_weight * veh.turn_radius * np.abs(
                 _wrap(bearing - end[:, 2])
             )
-        out = d - d.min()
+        out = np.asarray(d - d.min(), dtype=np.float64)
         return out
 
 
