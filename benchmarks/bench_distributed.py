@@ -11,7 +11,8 @@ Runs ``five-omni`` (``--fast``) as a team (``grammps.node.launch.run_team``) and
 * ``kill``: a robot SIGKILLed after three visits: wall seconds from the kill to the token's
   drop reaching the leader's process (``robot_lost``'s ``detected``, stamped on Zenoh's
   thread), and to the ``robot_lost`` event going out (after the re-plan);
-* ``hang``: a robot SIGSTOPped (lease ``--lease-ms``): the same from the stop;
+* ``hang``: a robot SIGSTOPped (lease ``--lease-ms``) and resumed 3 s later: the same from
+  the stop;
 * ``leader``: the leader SIGKILLed: seconds from the kill to the new leader's first plan (its
   assignments go out with it).
 
@@ -47,8 +48,10 @@ class _Signal:
             if rec.state is not None and len(rec.state.visits) >= self.after:
                 self.at = time.time()
                 team.signal(self.robot, self.sig)
-        elif self.sig == signal.SIGSTOP and rec.over() and not self.resumed:
-            self.resumed = True  # the mission ended: let the stopped node end too
+        elif self.sig == signal.SIGSTOP and not self.resumed and time.time() - self.at >= 3.0:
+            # three leases on: it rejoins the mission (resumed only after the others had
+            # ended, it would drive on alone until max_time, as a robot cut off does)
+            self.resumed = True
             team.signal(self.robot, signal.SIGCONT)
 
 

@@ -86,7 +86,9 @@ class _Attacker:
             self.session = _session(list(t.endpoints.values()))
             time.sleep(0.3)
         for key, body in _garbage(t.mission, self.rng):
-            self.session.put(key, body)
+            # BLOCK: under load Zenoh's default (DROP) would lose the attacker's own puts
+            # before they reach anyone, and the drops the test counts with them
+            self.session.put(key, body, congestion_control=zenoh.CongestionControl.BLOCK)
             self.sent += 1
 
 

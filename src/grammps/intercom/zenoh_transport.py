@@ -46,6 +46,8 @@ from dataclasses import dataclass, field
 from typing import Any, Final
 
 import msgpack  # type: ignore[import-untyped]
+import numpy as np
+import numpy.typing as npt
 import zenoh
 
 from grammps.errors import InputError
@@ -388,15 +390,14 @@ LATENCY_BIN: Final = 1e-5
 LATENCY_BINS: Final = 50_000
 
 
-def _hist_percentile(hist: list[int], count: int, q: float) -> float:
-    """The upper edge (seconds) of the bin holding the ``q`` quantile of ``count`` samples."""
-    rank = max(1, math.ceil(q * count))
-    seen = 0
-    for i, n in enumerate(hist):
-        seen += n
-        if seen >= rank:
-            return (i + 1) * LATENCY_BIN
-    return LATENCY_BINS * LATENCY_BIN
+def _hist_percentiles(
+    hist: npt.NDArray[np.int64], count: int, qs: tuple[float, ...]
+) -> list[float]:
+    """The upper edges (seconds) of the bins holding the quantiles ``qs`` of ``count``
+    samples (one pass, numpy: the histogram has :data:`LATENCY_BINS` bins)."""
+    cum = np.cumsum(hist)
+    ranks = [max(1, math.ceil(q * count)) for q in qs]
+    return [float(i + 1) * LATENCY_BIN for i in np.searchsorted(cum, ranks).tolist()]
 
 
 def _percentile(sorted_values: list[float], q: float) -> float:
@@ -458,9 +459,13 @@ class ZenohTransport:
         self._received: dict[str, list[int]] = defaultdict(lambda: [0, 0])
         self._drops: dict[str, int] = defaultdict(int)
         self._latency: dict[str, deque[float]] = {}
+        # bodies as Zenoh's threads took them in: (topic, body, arrival, key's sender)
+        self._raw: list[tuple[str, bytes, float, str]] = []
+        self._absorbing = threading.Lock()  # one _absorb() at a time, in order
         # parts of bodies being joined, oldest first (under _lock)
         self._assemblies: OrderedDict[tuple[str, str, int, int], dict[int, Part]] = OrderedDict()
-        self._lat_hist = [0] * LATENCY_BINS  # every arrival of the session, all topics
+        # every arrival of the session, all topics
+        self._lat_hist = np.zeros(LATENCY_BINS, dtype=np.int64)
         self._lat_count = 0
         self._lat_max = 0.0
         self._counts: dict[str, int] = defaultdict(int)
@@ -538,6 +543,7 @@ class ZenohTransport:
         self._backlog.clear()
         with self._lock:
             self._assemblies.clear()
+            self._raw.clear()
         self._holding.clear()
         self._gappy.clear()
         self._streams.clear()
@@ -665,7 +671,26 @@ class ZenohTransport:
         # pattern matched everything else)
         parts = str(sample.key_expr).split("/", 4)
         sender = parts[3] if len(parts) == 5 and parts[2] == "from" else "?"
-        self._arrive(topic, sample.payload.to_bytes(), recovered=False, arrived=now, keyed=sender)
+        body = sample.payload.to_bytes()
+        # only queued here: the checks run in deliver() (or stats()), off Zenoh's thread, so
+        # that the next sample of a burst is taken in (and stamped) without waiting for them
+        with self._lock:
+            if len(self._raw) >= self.params.reliable_capacity:
+                r = self._received[topic]
+                r[0] += 1
+                r[1] += len(body)
+                self._drops["overflow"] += 1
+                return
+            self._raw.append((topic, body, now, sender))
+        self._ready.set()
+
+    def _absorb(self) -> None:
+        """Check and queue what Zenoh's threads took in (in arrival order)."""
+        with self._absorbing:
+            with self._lock:
+                raw, self._raw = self._raw, []
+            for topic, body, now, sender in raw:
+                self._arrive(topic, body, recovered=False, arrived=now, keyed=sender)
 
     def _arrive(
         self,
@@ -861,6 +886,7 @@ class ZenohTransport:
         return self._ready.wait(timeout)
 
     def _drain(self) -> list[_Item]:
+        self._absorb()
         with self._lock:
             self._ready.clear()
             queues: list[Iterable[_Item]] = [self._reliable, self._events]
@@ -1128,6 +1154,14 @@ class ZenohTransport:
 
     # ------------------------------------------------------------------ statistics
 
+    def _latency_all(self) -> dict[str, Any]:
+        """``stats()['latency_all']`` (under the lock)."""
+        if not self._lat_count:
+            return {"count": 0, "p50": None, "p99": None, "p999": None, "max": None}
+        p50, p99, p999 = _hist_percentiles(self._lat_hist, self._lat_count, (0.5, 0.99, 0.999))
+        return {"count": self._lat_count, "p50": p50, "p99": p99, "p999": p999,
+                "max": self._lat_max}  # fmt: skip
+
     def stats(self) -> dict[str, Any]:
         """Counters (plain data):
 
@@ -1143,6 +1177,7 @@ class ZenohTransport:
         replies), ``recovered`` (delivered from replies), ``late``, ``released`` (gaps that
         timed out), ``given_up`` (seqs), ``restarts``; ``queued``, ``held``, ``missing``: now.
         """
+        self._absorb()  # what Zenoh took in counts as arrived
         with self._lock:
             latency = {}
             for topic, samples in self._latency.items():
@@ -1165,19 +1200,7 @@ class ZenohTransport:
                 "delivered": self.delivered,
                 "dropped": dict(self._drops),
                 "latency": latency,
-                "latency_all": {
-                    "count": self._lat_count,
-                    "p50": _hist_percentile(self._lat_hist, self._lat_count, 0.5)
-                    if self._lat_count
-                    else None,
-                    "p99": _hist_percentile(self._lat_hist, self._lat_count, 0.99)
-                    if self._lat_count
-                    else None,
-                    "p999": _hist_percentile(self._lat_hist, self._lat_count, 0.999)
-                    if self._lat_count
-                    else None,
-                    "max": self._lat_max if self._lat_count else None,
-                },
+                "latency_all": self._latency_all(),
                 "recovery": {
                     k: self._counts.get(k, 0)
                     for k in (
