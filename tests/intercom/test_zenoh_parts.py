@@ -5,14 +5,14 @@ wait bounded."""
 from __future__ import annotations
 
 import json
-import socket
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import msgpack
 import pytest
 import zenoh
+from _zenoh_net import free_port, pump
 
 from grammps.intercom.messages import GoalArrival, MapUpdate, Message, Part
 from grammps.intercom.wire import encode, topic_key
@@ -28,24 +28,6 @@ MISSION = "test-parts"
 FAST = {"reorder_timeout": 0.3, "request_interval": 0.05, "request_attempts": 3}
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _pump(*ts: ZenohTransport, until: Callable[[], bool], timeout: float = 5.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while True:
-        for t in ts:
-            t.deliver()
-        if until():
-            return True
-        if time.monotonic() > deadline:
-            return False
-        ts[0].wait(0.01)
-
-
 @dataclass
 class Pair:
     hub: ZenohTransport
@@ -55,7 +37,7 @@ class Pair:
 
 @pytest.fixture(scope="module")
 def pair() -> Iterator[Pair]:
-    ep = f"tcp/127.0.0.1:{_free_port()}"
+    ep = f"tcp/127.0.0.1:{free_port()}"
     hub = ZenohTransport(ZenohParams(MISSION, listen=(ep,), max_assemblies=4, **FAST))  # type: ignore[arg-type]
     hub.setup()
     peer = ZenohTransport(ZenohParams(MISSION, connect=(ep,), **FAST))  # type: ignore[arg-type]
@@ -83,8 +65,8 @@ def _through(src: ZenohTransport, dst: ZenohTransport, topic: str, got: list[Mes
     """Probe ``topic`` until ``dst`` hears ``src`` (sender ``R_probe``)."""
     for i in range(300):
         src.publish(topic, GoalArrival("R_probe", float(i), robot="R_probe", goal="probe"))
-        if _pump(dst, src, until=lambda: any(m.sender == "R_probe" for m in got), timeout=0.02):
-            _pump(dst, src, until=lambda: False, timeout=0.1)
+        if pump(dst, src, until=lambda: any(m.sender == "R_probe" for m in got), timeout=0.02):
+            pump(dst, src, until=lambda: False, timeout=0.1)
             return
     raise AssertionError(f"{topic!r} never got through")
 
@@ -92,7 +74,7 @@ def _through(src: ZenohTransport, dst: ZenohTransport, topic: str, got: list[Mes
 def test_a_low_latency_link_loses_a_sample_larger_than_a_batch() -> None:
     """Why parts exist: Zenoh's low-latency links carry no sample over one batch (~48 KB); the
     link then carries nothing more either, so a transport must never put one."""
-    ep = f"tcp/127.0.0.1:{_free_port()}"
+    ep = f"tcp/127.0.0.1:{free_port()}"
     a = zenoh.open(zenoh_config(ZenohParams(MISSION, listen=(ep,))))
     b = zenoh.open(zenoh_config(ZenohParams(MISSION, connect=(ep,))))
     sizes: list[int] = []
@@ -128,8 +110,8 @@ def test_a_large_body_arrives_whole_and_once(pair: Pair) -> None:
     size = len(encode(big, seq=1))
     assert size > 2 * pair.peer.params.part_bytes
     pair.peer.publish("bigmap", big)
-    assert _pump(pair.hub, until=lambda: any(m.sender == "R_big" for m in got))
-    _pump(pair.hub, until=lambda: False, timeout=0.1)
+    assert pump(pair.hub, until=lambda: any(m.sender == "R_big" for m in got))
+    pump(pair.hub, until=lambda: False, timeout=0.1)
     assert [m for m in got if m.sender == "R_big"] == [big]
     parts = -(-size // pair.peer.params.part_bytes)
     assert _received(pair.hub, "bigmap") - before == parts  # counted as they came: in parts
@@ -149,9 +131,9 @@ def test_a_large_body_missed_is_asked_for_and_comes_in_parts(pair: Pair) -> None
         pair.hub.publish("lostbig", m)
         sent.append(m)
         i += 1
-        _pump(pair.peer, until=lambda: bool(got), timeout=0.05)
-    assert _pump(pair.peer, until=lambda: len(got) >= len(sent))
-    _pump(pair.peer, until=lambda: False, timeout=0.1)
+        pump(pair.peer, until=lambda: bool(got), timeout=0.05)
+    assert pump(pair.peer, until=lambda: len(got) >= len(sent))
+    pump(pair.peer, until=lambda: False, timeout=0.1)
     # every one once, the big one from the hub's history (first, unless its gap was released
     # before its parts came: a loaded machine)
     assert len(got) == len(sent) and all(got.count(m) == 1 for m in sent)
@@ -184,7 +166,7 @@ def test_parts_that_do_not_add_up_are_dropped(pair: Pair) -> None:
     while _received(pair.hub, "forgedparts") == 0:
         assert time.monotonic() < deadline
         pair.raw.put(key, b"\xc1probe")
-        _pump(pair.hub, until=lambda: False, timeout=0.02)
+        pump(pair.hub, until=lambda: False, timeout=0.02)
     good = encode(GoalArrival("R_forge", 1.0, robot="R_forge", goal="G1"), seq=1)
     bad_part, bad_join = _dropped(pair.hub, "wire:part"), _dropped(pair.hub, "wire:part")
     # two parts of one body disagreeing on how many there are
@@ -193,25 +175,25 @@ def test_parts_that_do_not_add_up_are_dropped(pair: Pair) -> None:
     raw0["count"] = raw0["count"] + 1
     pair.raw.put(key, p[1])
     pair.raw.put(key, msgpack.packb(raw0, use_bin_type=True))
-    assert _pump(pair.hub, until=lambda: _dropped(pair.hub, "wire:part") > bad_part)
+    assert pump(pair.hub, until=lambda: _dropped(pair.hub, "wire:part") > bad_part)
     # parts that join into a body of another seq than they named
     other = encode(GoalArrival("R_forge", 1.0, robot="R_forge", goal="G2"), seq=7)
     for q in _parts(other, 16):
         raw_q = msgpack.unpackb(q)
         raw_q["seq"] = 8
         pair.raw.put(key, msgpack.packb(raw_q, use_bin_type=True))
-    assert _pump(pair.hub, until=lambda: _dropped(pair.hub, "wire:part") > bad_join + 1)
+    assert pump(pair.hub, until=lambda: _dropped(pair.hub, "wire:part") > bad_join + 1)
     # a part in a part: the joined body may not be a part again
     inner = _parts(good, 16)[0]
     for q in _parts(inner, 16):
         pair.raw.put(key, q)
-    assert _pump(pair.hub, until=lambda: _dropped(pair.hub, "wire:part") > bad_join + 2)
-    _pump(pair.hub, until=lambda: False, timeout=0.1)
+    assert pump(pair.hub, until=lambda: _dropped(pair.hub, "wire:part") > bad_join + 2)
+    pump(pair.hub, until=lambda: False, timeout=0.1)
     assert [m for m in got if m.sender == "R_forge"] == []
     # and the same sender's honest parts still get through
     for q in _parts(encode(GoalArrival("R_forge", 2.0, robot="R_forge", goal="G3"), seq=9), 16):
         pair.raw.put(key, q)
-    assert _pump(pair.hub, until=lambda: [m.sender for m in got] == ["R_forge"])
+    assert pump(pair.hub, until=lambda: [m.sender for m in got] == ["R_forge"])
 
 
 def test_unfinished_bodies_are_evicted_oldest_first(pair: Pair) -> None:
@@ -222,13 +204,13 @@ def test_unfinished_bodies_are_evicted_oldest_first(pair: Pair) -> None:
     while _received(pair.hub, "unfinished") == 0:
         assert time.monotonic() < deadline
         pair.raw.put(key, b"\xc1probe")
-        _pump(pair.hub, until=lambda: False, timeout=0.02)
+        pump(pair.hub, until=lambda: False, timeout=0.02)
     before = _dropped(pair.hub, "part-evicted")
     cap = pair.hub.params.max_assemblies
     for seq in range(1, cap + 3):  # the first part of each: none is ever whole
         body = encode(GoalArrival("R_half", 1.0, robot="R_half", goal="G"), seq=seq)
         pair.raw.put(key, _parts(body, 16)[0])
-    assert _pump(pair.hub, until=lambda: _dropped(pair.hub, "part-evicted") - before >= 2)
+    assert pump(pair.hub, until=lambda: _dropped(pair.hub, "part-evicted") - before >= 2)
     assert got == []
 
 

@@ -12,17 +12,18 @@ import json
 import logging
 import math
 import signal
-import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
 import msgpack
 import pytest
 import zenoh
+from _zenoh_net import free_port as _free_port
+from _zenoh_net import pump, settle
 
 from grammps.errors import InputError
 from grammps.intercom.messages import GoalArrival, MapUpdate, Message, Pose
@@ -46,12 +47,6 @@ FAST = {
 }
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def _listening(mission: str = MISSION) -> tuple[ZenohTransport, str]:
     """A transport listening on a free port (retried: another process may take the port)."""
     for _ in range(10):
@@ -69,24 +64,6 @@ def _connected(ep: str, mission: str = MISSION, **kw: object) -> ZenohTransport:
     t = ZenohTransport(ZenohParams(mission, connect=(ep,), **{**FAST, **kw}))  # type: ignore[arg-type]
     t.setup()
     return t
-
-
-def pump(*ts: ZenohTransport, until: Callable[[], bool], timeout: float = 5.0) -> bool:
-    """Deliver on every transport until ``until()`` holds (or ``timeout`` seconds)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        for t in ts:
-            t.deliver()
-        if until():
-            return True
-        if time.monotonic() > deadline:
-            return False
-        ts[0].wait(0.01)
-
-
-def settle(*ts: ZenohTransport, seconds: float = 0.3) -> None:
-    """Deliver for ``seconds`` (to show that nothing more comes)."""
-    pump(*ts, until=lambda: False, timeout=seconds)
 
 
 @dataclass
