@@ -384,6 +384,15 @@ class _History:
     bodies: OrderedDict[int, bytes] = field(default_factory=OrderedDict)
 
 
+@dataclass
+class _Assembly:
+    """The parts of one body so far: how many it has, their bytes held, by index."""
+
+    count: int
+    held: int = 0
+    parts: dict[int, Part] = field(default_factory=dict)
+
+
 #: the whole session's latency histogram: bins of 10 µs up to 0.5 s (the last bin holds
 #: everything later); a percentile read from it is exact to one bin
 LATENCY_BIN: Final = 1e-5
@@ -463,7 +472,7 @@ class ZenohTransport:
         self._raw: list[tuple[str, bytes, float, str]] = []
         self._absorbing = threading.Lock()  # one _absorb() at a time, in order
         # parts of bodies being joined, oldest first (under _lock)
-        self._assemblies: OrderedDict[tuple[str, str, int, int], dict[int, Part]] = OrderedDict()
+        self._assemblies: OrderedDict[tuple[str, str, int, int], _Assembly] = OrderedDict()
         # every arrival of the session, all topics
         self._lat_hist = np.zeros(LATENCY_BINS, dtype=np.int64)
         self._lat_count = 0
@@ -794,17 +803,16 @@ class ZenohTransport:
             r = self._received[topic]
             r[0] += 1
             r[1] += size
-            parts = self._assemblies.get(key)
-            if parts is None:
+            entry = self._assemblies.get(key)
+            if entry is None:
                 while len(self._assemblies) >= self.params.max_assemblies:
                     self._assemblies.popitem(last=False)
                     self._drops["part-evicted"] += 1
-                parts = self._assemblies[key] = {}
-            first = next(iter(parts.values()), None)
-            held = sum(len(p.data) for p in parts.values())
-            if (first is not None and first.count != part.count) or (
-                held + len(part.data) > self.params.max_body_bytes
-            ):
+                entry = self._assemblies[key] = _Assembly(part.count)
+            parts = entry.parts
+            old = parts.get(part.index)
+            entry.held += len(part.data) - (len(old.data) if old is not None else 0)
+            if entry.count != part.count or entry.held > self.params.max_body_bytes:
                 del self._assemblies[key]
                 self._drops["wire:part"] += 1
                 _log.warning(
