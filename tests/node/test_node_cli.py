@@ -62,6 +62,13 @@ def test_bad_config(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     assert "bogus" in err
 
 
+def test_a_bad_low_latency_setting(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    cfg = tmp_path / "node.yaml"
+    cfg.write_text("low_latency: sometimes\n")
+    err = _refused(["node", "one-car", "--robot", "R1", "--config", str(cfg)], capsys)
+    assert "low_latency" in err
+
+
 def test_time_scale_out_of_range(capsys: pytest.CaptureFixture[str]) -> None:
     _refused(["node", "one-car", "--robot", "R1", "--time-scale", "0"], capsys)
     _refused(["run", "one-car", "--distributed", "--time-scale", "-1", "--no-files"], capsys)

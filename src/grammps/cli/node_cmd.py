@@ -6,10 +6,11 @@ shares its pose and map changes, keeps the shared map and the latest mission sta
 the mission planner and path planners while it is the leader (the first robot, in the
 scenario's order, whose process is alive). Endpoints are explicit (``tcp/127.0.0.1:7447``);
 scouting is off. ``--config FILE`` (YAML or JSON) may give ``listen``, ``connect``,
-``mission``, ``mode``, ``lease_ms``, ``time_scale``, ``startup_timeout`` and ``secure``;
-options on the command line win. ``--secure DIR`` (a fleet directory, :mod:`grammps.security`):
-TLS links with mutual authentication, and the access control generated from the scenario (this
-robot may publish only under its own keys).
+``mission``, ``mode``, ``lease_ms``, ``time_scale``, ``startup_timeout``, ``secure`` and
+``low_latency`` (Zenoh's low-latency links, default true; false: Zenoh's ordinary, queued and
+batched links); options on the command line win. ``--secure DIR`` (a fleet directory,
+:mod:`grammps.security`): TLS links with mutual authentication, and the access control
+generated from the scenario (this robot may publish only under its own keys).
 
 Exit status: 0 the mission was completed, 1 it ended incomplete, 2 bad input. SIGTERM and SIGINT
 leave the network cleanly (status 1: the mission did not end here).
@@ -33,7 +34,17 @@ from grammps.sim.scenario import SimScenario, resolve_scenario
 __all__ = ["add_arguments", "load_scenario", "mission_id_for", "run"]
 
 _CONFIG_KEYS = frozenset(
-    {"listen", "connect", "mission", "mode", "lease_ms", "time_scale", "startup_timeout", "secure"}
+    {
+        "listen",
+        "connect",
+        "mission",
+        "mode",
+        "lease_ms",
+        "time_scale",
+        "startup_timeout",
+        "secure",
+        "low_latency",
+    }
 )
 
 
@@ -182,6 +193,7 @@ def run(args: argparse.Namespace) -> int:
             connect=tuple(_pick(args, cfg, "connect", []) or ()),
             mode=mode,
             lease_ms=_pick(args, cfg, "lease_ms", 2000),
+            low_latency=cfg.get("low_latency", True),
             **_secure(secure, args.robot, scenario, mission, mode),
         )
         params = NodeParams(
