@@ -175,10 +175,10 @@ class Node:
         self.arcs: dict[str, ArcSet] = {}
         self.lost: set[str] = set()
         self.pending_arrivals: list[GoalArrival] = []
-        #: this node's share of a step: the robots step (and their path planners run) at
-        #: mission times ``phase + k * period``, each node at its own ``index / n`` of the
-        #: period; nodes on one clock grid would all perceive, plan and publish at the same
-        #: instant, and their messages would queue behind each other's bursts of work
+        #: this node's share of a step, ``index / n`` in the scenario's robot order: its robot
+        #: steps at mission times ``(k + phase) * dt`` and its hosted path planners run at
+        #: ``(k + phase)`` of their period; nodes on one clock grid would all perceive, plan and
+        #: publish at the same instant, and their messages would queue behind each other's work
         self.phase = self.ctx.order.index(self.name) / len(self.ctx.order)
         self.sim_time = self.phase * self.ctx.params.dt
         self.exit_status: int | None = None
