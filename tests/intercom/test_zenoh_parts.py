@@ -12,15 +12,16 @@ from dataclasses import dataclass
 import msgpack
 import pytest
 import zenoh
-from _zenoh_net import free_port, pump
+from _zenoh_net import free_port, link, publish_until_heard, pump, received
 
-from grammps.intercom.messages import GoalArrival, MapUpdate, Message, Part
+from grammps.intercom.messages import GoalArrival, MapUpdate, Message
 from grammps.intercom.wire import encode, topic_key
 from grammps.intercom.zenoh_transport import (
     PART_LIMIT,
     TransportConfigError,
     ZenohParams,
     ZenohTransport,
+    cut_body,
     zenoh_config,
 )
 
@@ -57,20 +58,6 @@ def _big(sender: str, n: int = 30_000) -> MapUpdate:
     return MapUpdate(sender, 1.0, cells=cells, obstacle=[i % 3 == 0 for i in range(n)])
 
 
-def _received(t: ZenohTransport, topic: str) -> int:
-    return int(t.stats()["received"].get(topic, {}).get("messages", 0))
-
-
-def _through(src: ZenohTransport, dst: ZenohTransport, topic: str, got: list[Message]) -> None:
-    """Probe ``topic`` until ``dst`` hears ``src`` (sender ``R_probe``)."""
-    for i in range(300):
-        src.publish(topic, GoalArrival("R_probe", float(i), robot="R_probe", goal="probe"))
-        if pump(dst, src, until=lambda: any(m.sender == "R_probe" for m in got), timeout=0.02):
-            pump(dst, src, until=lambda: False, timeout=0.1)
-            return
-    raise AssertionError(f"{topic!r} never got through")
-
-
 def test_a_low_latency_link_loses_a_sample_larger_than_a_batch() -> None:
     """Why parts exist: Zenoh's low-latency links carry no sample over one batch (~48 KB); the
     link then carries nothing more either, so a transport must never put one."""
@@ -104,8 +91,8 @@ def test_a_low_latency_link_loses_a_sample_larger_than_a_batch() -> None:
 def test_a_large_body_arrives_whole_and_once(pair: Pair) -> None:
     got: list[Message] = []
     pair.hub.subscribe("bigmap", got.append)
-    _through(pair.peer, pair.hub, "bigmap", got)
-    before = _received(pair.hub, "bigmap")
+    link(pair.peer, pair.hub, "bigmap")
+    before = received(pair.hub.stats(), "bigmap")
     big = _big("R_big")
     size = len(encode(big, seq=1))
     assert size > 2 * pair.peer.params.part_bytes
@@ -114,43 +101,22 @@ def test_a_large_body_arrives_whole_and_once(pair: Pair) -> None:
     pump(pair.hub, until=lambda: False, timeout=0.1)
     assert [m for m in got if m.sender == "R_big"] == [big]
     parts = -(-size // pair.peer.params.part_bytes)
-    assert _received(pair.hub, "bigmap") - before == parts  # counted as they came: in parts
+    assert received(pair.hub.stats(), "bigmap") - before == parts  # counted as they came: in parts
     assert pair.hub.stats()["latency"]["bigmap"]["count"] >= 1  # the whole is one sample
 
 
-def test_a_large_body_missed_is_asked_for_and_comes_in_parts(pair: Pair) -> None:
+def test_a_large_body_missed_is_asked_for_and_comes_incut_body(pair: Pair) -> None:
     early = _big("R_lost", 9_000)
     pair.hub.publish("lostbig", early)  # nobody hears it: the peer is not subscribed yet
     got: list[Message] = []
     pair.peer.subscribe("lostbig", got.append)
-    sent: list[Message] = [early]
-    deadline = time.monotonic() + 5
-    i = 0
-    while not any(isinstance(m, GoalArrival) for m in got) and time.monotonic() < deadline:
-        m = GoalArrival("R_lost", float(i), robot="R_lost", goal=f"G{i}")
-        pair.hub.publish("lostbig", m)
-        sent.append(m)
-        i += 1
-        pump(pair.peer, until=lambda: bool(got), timeout=0.05)
+    sent = [early, *publish_until_heard(pair.hub, pair.peer, "lostbig", got, "R_lost")]
     assert pump(pair.peer, until=lambda: len(got) >= len(sent))
     pump(pair.peer, until=lambda: False, timeout=0.1)
     # every one once, the big one from the hub's history (first, unless its gap was released
     # before its parts came: a loaded machine)
     assert len(got) == len(sent) and all(got.count(m) == 1 for m in sent)
     assert pair.peer.stats()["recovery"]["recovered"] >= 1
-
-
-def _parts(body: bytes, size: int) -> list[bytes]:
-    head = msgpack.unpackb(body)
-    n = -(-len(body) // size)
-    return [
-        encode(
-            Part(head["sender"], head["time"], index=i, count=n,
-                 data=body[i * size : (i + 1) * size]),
-            seq=head["seq"],
-        )
-        for i in range(n)
-    ]  # fmt: skip
 
 
 def _dropped(t: ZenohTransport, reason: str) -> int:
@@ -163,14 +129,14 @@ def test_parts_that_do_not_add_up_are_dropped(pair: Pair) -> None:
     key = topic_key(MISSION, "forgedparts", "R_forge")
     # until the hub's subscription is through
     deadline = time.monotonic() + 5
-    while _received(pair.hub, "forgedparts") == 0:
+    while received(pair.hub.stats(), "forgedparts") == 0:
         assert time.monotonic() < deadline
         pair.raw.put(key, b"\xc1probe")
         pump(pair.hub, until=lambda: False, timeout=0.02)
     good = encode(GoalArrival("R_forge", 1.0, robot="R_forge", goal="G1"), seq=1)
     bad_part, bad_join = _dropped(pair.hub, "wire:part"), _dropped(pair.hub, "wire:part")
     # two parts of one body disagreeing on how many there are
-    p = _parts(good, 16)
+    p = cut_body(good, 16)
     raw0 = msgpack.unpackb(p[0])
     raw0["count"] = raw0["count"] + 1
     pair.raw.put(key, p[1])
@@ -178,20 +144,20 @@ def test_parts_that_do_not_add_up_are_dropped(pair: Pair) -> None:
     assert pump(pair.hub, until=lambda: _dropped(pair.hub, "wire:part") > bad_part)
     # parts that join into a body of another seq than they named
     other = encode(GoalArrival("R_forge", 1.0, robot="R_forge", goal="G2"), seq=7)
-    for q in _parts(other, 16):
+    for q in cut_body(other, 16):
         raw_q = msgpack.unpackb(q)
         raw_q["seq"] = 8
         pair.raw.put(key, msgpack.packb(raw_q, use_bin_type=True))
     assert pump(pair.hub, until=lambda: _dropped(pair.hub, "wire:part") > bad_join + 1)
     # a part in a part: the joined body may not be a part again
-    inner = _parts(good, 16)[0]
-    for q in _parts(inner, 16):
+    inner = cut_body(good, 16)[0]
+    for q in cut_body(inner, 16):
         pair.raw.put(key, q)
     assert pump(pair.hub, until=lambda: _dropped(pair.hub, "wire:part") > bad_join + 2)
     pump(pair.hub, until=lambda: False, timeout=0.1)
     assert [m for m in got if m.sender == "R_forge"] == []
     # and the same sender's honest parts still get through
-    for q in _parts(encode(GoalArrival("R_forge", 2.0, robot="R_forge", goal="G3"), seq=9), 16):
+    for q in cut_body(encode(GoalArrival("R_forge", 2.0, robot="R_forge", goal="G3"), seq=9), 16):
         pair.raw.put(key, q)
     assert pump(pair.hub, until=lambda: [m.sender for m in got] == ["R_forge"])
 
@@ -201,7 +167,7 @@ def test_unfinished_bodies_are_evicted_oldest_first(pair: Pair) -> None:
     got: list[Message] = []
     pair.hub.subscribe("unfinished", got.append)
     deadline = time.monotonic() + 5
-    while _received(pair.hub, "unfinished") == 0:
+    while received(pair.hub.stats(), "unfinished") == 0:
         assert time.monotonic() < deadline
         pair.raw.put(key, b"\xc1probe")
         pump(pair.hub, until=lambda: False, timeout=0.02)
@@ -209,7 +175,7 @@ def test_unfinished_bodies_are_evicted_oldest_first(pair: Pair) -> None:
     cap = pair.hub.params.max_assemblies
     for seq in range(1, cap + 3):  # the first part of each: none is ever whole
         body = encode(GoalArrival("R_half", 1.0, robot="R_half", goal="G"), seq=seq)
-        pair.raw.put(key, _parts(body, 16)[0])
+        pair.raw.put(key, cut_body(body, 16)[0])
     assert pump(pair.hub, until=lambda: _dropped(pair.hub, "part-evicted") - before >= 2)
     assert got == []
 

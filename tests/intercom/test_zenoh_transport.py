@@ -23,7 +23,7 @@ import msgpack
 import pytest
 import zenoh
 from _zenoh_net import free_port as _free_port
-from _zenoh_net import pump, settle
+from _zenoh_net import link, publish_until_heard, pump, received, settle
 
 from grammps.errors import InputError
 from grammps.intercom.messages import GoalArrival, MapUpdate, Message, Pose
@@ -93,22 +93,6 @@ def _arrivals(sender: str, n: int, start: int = 0) -> list[GoalArrival]:
     return [GoalArrival(sender, float(i), robot=sender, goal=f"G{i}") for i in range(start, n)]
 
 
-def link(
-    src: ZenohTransport, dst: ZenohTransport, topic: str, probe: Message | None = None
-) -> None:
-    """Publish probes (sender ``R_probe``) on ``topic`` until ``dst``'s subscription is through
-    (a publication made before would reach nobody)."""
-    heard: list[Message] = []
-    dst.subscribe(topic, heard.append)
-    for i in range(300):
-        m = probe or GoalArrival("R_probe", float(i), robot="R_probe", goal="probe")
-        src.publish(topic, m)
-        if pump(dst, src, until=lambda: bool(heard), timeout=0.02):
-            settle(dst, src, seconds=0.05)  # probes still on their way
-            return
-    raise AssertionError(f"the subscription to {topic!r} never got through")
-
-
 class RawPublisher:
     """Raw Zenoh puts on ``topic``, each under the key of the sender its body names (the body's
     ``sender`` when it decodes, else ``R_raw``), as a hostile or foreign program would."""
@@ -137,14 +121,14 @@ def raw_publisher(net: Net, topic: str) -> RawPublisher:
     the hub counts one: a publisher's matching status does not say so here)."""
     pub = RawPublisher(net.raw, topic)
     deadline = time.monotonic() + 5
-    while _n(net.hub.stats(), topic) == 0:
+    while received(net.hub.stats(), topic) == 0:
         assert time.monotonic() < deadline, f"the hub never heard on {topic!r}"
         pub.put(b"\xc1probe")
         time.sleep(0.01)
     while True:  # until the probes still on their way are in
-        n = _n(net.hub.stats(), topic)
+        n = received(net.hub.stats(), topic)
         settle(net.hub, seconds=0.1)
-        if _n(net.hub.stats(), topic) == n:
+        if received(net.hub.stats(), topic) == n:
             return pub
 
 
@@ -207,7 +191,7 @@ def test_latest_wins_on_pose_topics(net: Net) -> None:
         net.hub.publish("pose", Pose("R_lat", float(i), x=float(i)))
 
     def all_arrived() -> bool:
-        return _n(net.peer.stats(), "pose") - _n(before, "pose") >= 100
+        return received(net.peer.stats(), "pose") - received(before, "pose") >= 100
 
     deadline = time.monotonic() + 5
     while not all_arrived() and time.monotonic() < deadline:  # arrive, but do not deliver
@@ -221,12 +205,6 @@ def test_latest_wins_on_pose_topics(net: Net) -> None:
         "latest-wins", 0
     )
     assert dropped == 100 - cap
-
-
-def _n(stats: dict[str, object], topic: str) -> int:
-    received = stats["received"]
-    assert isinstance(received, dict)
-    return int(received.get(topic, {}).get("messages", 0))
 
 
 def test_a_stale_pose_is_dropped(net: Net) -> None:
@@ -380,15 +358,8 @@ def test_missing_messages_are_asked_for_and_delivered_in_order(net: Net) -> None
     got: list[Message] = []
     net.peer.subscribe("late", got.append)
     before = net.peer.stats()["recovery"]
-    sent = list(early)
-    i = len(sent)
-    deadline = time.monotonic() + 5
-    while not got and time.monotonic() < deadline:  # until the subscription is through
-        m = GoalArrival("R_q", float(i), robot="R_q", goal=f"G{i}")
-        net.hub.publish("late", m)
-        sent.append(m)
-        i += 1
-        pump(net.peer, until=lambda: bool(got), timeout=0.05)
+    # until the subscription is through
+    sent = [*early, *publish_until_heard(net.hub, net.peer, "late", got, "R_q", len(early))]
     assert pump(net.peer, until=lambda: len(got) >= len(sent))
     settle(net.peer, seconds=0.1)
     assert got == sent  # 1..5 came from the hub's history, before the later ones

@@ -86,6 +86,7 @@ __all__ = [
     "TransportError",
     "ZenohParams",
     "ZenohTransport",
+    "cut_body",
     "link_lease_ms",
     "zenoh_config",
 ]
@@ -409,6 +410,27 @@ def _hist_percentiles(
     return [float(i + 1) * LATENCY_BIN for i in np.searchsorted(cum, ranks).tolist()]
 
 
+def cut_body(body: bytes, size: int) -> list[bytes]:
+    """``body`` as the samples that carry it: itself when at most ``size`` bytes, else its
+    parts of ``size`` bytes (each a :class:`~grammps.intercom.messages.Part` with the whole
+    body's envelope: sender, time, seq, run, stamp). ``body`` is one :func:`encode` made."""
+    if len(body) <= size:
+        return [body]
+    head = msgpack.unpackb(body)  # a body encode() made: no checks needed
+    count = -(-len(body) // size)
+    return [
+        encode(
+            Part(head["sender"], head["time"], index=i, count=count,
+                 data=body[i * size : (i + 1) * size]),
+            seq=head["seq"],
+            run=head.get("run", 0),
+            stamp=head.get("stamp"),
+            max_bytes=size + 1024,
+        )
+        for i in range(count)
+    ]  # fmt: skip
+
+
 def _percentile(sorted_values: list[float], q: float) -> float:
     if not sorted_values:
         return float("nan")
@@ -629,25 +651,9 @@ class ZenohTransport:
         self.sent += 1
 
     def _cut(self, body: bytes) -> list[bytes]:
-        """``body`` as the samples that carry it: itself, or its parts when it is larger than
-        :attr:`ZenohParams.part_bytes` (each a :class:`Part` with the whole body's
-        envelope)."""
-        size = self.params.part_bytes
-        if len(body) <= size:
-            return [body]
-        head = msgpack.unpackb(body)  # a body this session encoded: no checks needed
-        count = -(-len(body) // size)
-        return [
-            encode(
-                Part(head["sender"], head["time"], index=i, count=count,
-                     data=body[i * size : (i + 1) * size]),
-                seq=head["seq"],
-                run=head.get("run", 0),
-                stamp=head.get("stamp"),
-                max_bytes=size + 1024,
-            )
-            for i in range(count)
-        ]  # fmt: skip
+        """``body`` as the samples that carry it (:func:`cut_body` at
+        :attr:`ZenohParams.part_bytes`)."""
+        return cut_body(body, self.params.part_bytes)
 
     def subscribe(self, topic: str, handler: Handler) -> None:
         """Call ``handler`` (inside :meth:`deliver`) with every message later received on
