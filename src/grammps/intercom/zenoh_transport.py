@@ -691,13 +691,17 @@ class ZenohTransport:
         # that the next sample of a burst is taken in (and stamped) without waiting for them
         with self._lock:
             if len(self._raw) >= self.params.reliable_capacity:
-                r = self._received[topic]
-                r[0] += 1
-                r[1] += len(body)
+                self._count_received(topic, len(body))
                 self._drops["overflow"] += 1
                 return
             self._raw.append((topic, body, now, sender))
         self._ready.set()
+
+    def _count_received(self, topic: str, size: int) -> None:
+        """One body of ``size`` bytes arrived on ``topic`` (under the lock)."""
+        r = self._received[topic]
+        r[0] += 1
+        r[1] += size
 
     def _absorb(self) -> None:
         """Check and queue what Zenoh's threads took in (in arrival order)."""
@@ -742,9 +746,7 @@ class ZenohTransport:
         except WireError as exc:
             with self._lock:
                 if part_of is None:
-                    r = self._received[topic]
-                    r[0] += 1
-                    r[1] += len(body)
+                    self._count_received(topic, len(body))
                 self._drops[f"wire:{exc.code}"] += 1
             _log.warning(
                 "dropped a message from %s on %s: %s",
@@ -756,9 +758,7 @@ class ZenohTransport:
         now = time.time() if arrived is None else arrived
         with self._lock:
             if part_of is None:
-                r = self._received[topic]
-                r[0] += 1
-                r[1] += len(body)
+                self._count_received(topic, len(body))
             # not a reply (stamped at its first sending) nor this session's own body
             if env.stamp is not None and not recovered and not own:
                 lat = self._latency.get(topic)
@@ -806,9 +806,7 @@ class ZenohTransport:
         key = (env.sender, topic, env.run, env.seq)
         whole: bytes | None = None
         with self._lock:
-            r = self._received[topic]
-            r[0] += 1
-            r[1] += size
+            self._count_received(topic, size)
             entry = self._assemblies.get(key)
             if entry is None:
                 while len(self._assemblies) >= self.params.max_assemblies:
