@@ -193,7 +193,18 @@ class _Replayer:
                     )
                 )
             return
-        if self.replayed == 0 and rec.state is not None and len(rec.state.visits) >= 3:
+        captured = {
+            kind: sum(kind in b for _, b in self.captured)
+            for kind in (b"mission_state", b"goal_arrival")
+        }
+        # well under way, with something of each kind to replay (the raw session's
+        # subscriptions may get through only after the first visits on a loaded machine)
+        if (
+            self.replayed == 0
+            and rec.state is not None
+            and len(rec.state.visits) >= 3
+            and min(captured.values()) >= 3
+        ):
             old: list[tuple[str, bytes]] = []
             for kind in (b"mission_state", b"goal_arrival"):
                 some = [(k, b) for k, b in self.captured if kind in b][:5]
