@@ -132,7 +132,10 @@ def test_prepare_team(tmp_path: Path) -> None:
     [
         ("none", [], "no such fleet directory"),
         ("fleet", ["--robot", "R2"], "no robots/R2.pem"),
-        ("fleet", ["--listen", "tcp/127.0.0.1:1"], "tls/"),
+        ("both", ["--listen", "tcp/127.0.0.1:1"], "tls/"),
+        # R1's own files are there, R2's public certificate is not: R2's signatures could
+        # not be checked
+        ("fleet", [], "every robot's certificate"),
         ("foreign-R1", [], "not issued by the fleet authority"),
     ],
 )
@@ -143,6 +146,8 @@ def test_node_secure_bad_input(
     if setup != "none":
         init_authority(d)
         issue(d, "R1")
+    if setup == "both":
+        issue(d, "R2")
     if setup == "foreign-R1":
         other = tmp_path / "other"
         init_authority(other)

@@ -180,7 +180,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _secure(args: argparse.Namespace, robots: Sequence[str], mission: str) -> dict[str, Any]:
-    """``ZenohParams``' ``tls`` and ``access_control`` for ``--secure DIR`` (none without);
+    """``ZenohParams``' ``tls``, ``access_control`` and ``auth`` for ``--secure DIR`` (none
+    without);
     without it, ``tls/`` endpoints are refused at once (such a session could never link)."""
     if args.secure is None:
         tls_eps = [e for e in args.connect if e.startswith("tls/")]
@@ -191,25 +192,17 @@ def _secure(args: argparse.Namespace, robots: Sequence[str], mission: str) -> di
                 "DIR/operators/NAME.pem and .key), without it the console cannot link"
             )
         return {}
-    from grammps.security.acl import access_control_json, fleet_roles, tls_files
+    from grammps.security.acl import secure_transport
 
     if args.name in robots:
         raise InputError(
             f"--name {args.name!r} is a robot of the scenario; the console needs an operator's "
             "name and certificate"
         )
-    tls = tls_files(args.secure, args.name, "operator")
-    operators, observers = fleet_roles(args.secure)
-    if args.name not in operators:
-        operators.append(args.name)
-    acl = access_control_json(
-        mission,
-        list(robots),
-        operators=operators,
-        observers=observers,
+    return secure_transport(
+        args.secure, args.name, "operator", mission, list(robots),
         forwarding=args.mode == "client",
-    )
-    return {"tls": tls, "access_control": acl}
+    )  # fmt: skip
 
 
 def _no_link_note(args: argparse.Namespace, secure: bool) -> str:

@@ -149,25 +149,20 @@ def _pick(args: argparse.Namespace, cfg: dict[str, Any], name: str, default: Any
 def _secure(
     directory: Any, robot: str, scenario: SimScenario, mission: str, mode: str
 ) -> dict[str, Any]:
-    """``ZenohParams``' ``tls`` and ``access_control`` for ``--secure DIR`` (none without)."""
+    """``ZenohParams``' ``tls``, ``access_control`` and ``auth`` for ``--secure DIR`` (none
+    without)."""
     if directory is None:
         return {}
-    from grammps.security.acl import access_control_json, fleet_roles, tls_files
+    from grammps.security.acl import secure_transport
 
     if not isinstance(directory, str):
         raise InputError(f"--secure must be a fleet directory, not {directory!r}")
     if robot not in scenario.robot_names:
         raise InputError(f"--robot {robot}: not a robot of {scenario.name}")
-    tls = tls_files(directory, robot, "robot")
-    operators, observers = fleet_roles(directory)
-    acl = access_control_json(
-        mission,
-        list(scenario.robot_names),
-        operators=operators,
-        observers=observers,
+    return secure_transport(
+        directory, robot, "robot", mission, list(scenario.robot_names),
         forwarding=mode == "router",
-    )
-    return {"tls": tls, "access_control": acl}
+    )  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:

@@ -137,7 +137,17 @@ _MAX_MAP: Final = 64
 _MAX_TOPIC_CHUNKS: Final = 4
 
 #: what :attr:`WireError.code` can be
-WIRE_ERROR_CODES: Final = ("size", "msgpack", "envelope", "version", "type", "schema", "key")
+WIRE_ERROR_CODES: Final = (
+    "size",
+    "msgpack",
+    "envelope",
+    "version",
+    "type",
+    "schema",
+    "key",
+    "part",
+    "auth",
+)
 
 _NAME_RE: Final = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _MISSION_RE: Final = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]*\Z")

@@ -51,6 +51,7 @@ import numpy.typing as npt
 import zenoh
 
 from grammps.errors import InputError
+from grammps.intercom.auth import Authenticity, signed_bytes
 from grammps.intercom.messages import Message, Part
 from grammps.intercom.transport import Handler
 from grammps.intercom.wire import (
@@ -206,6 +207,12 @@ class ZenohParams:
         Zenoh's ``access_control`` section as JSON text (``""``: none), e.g. from
         :func:`grammps.security.acl.access_control_json`; it needs ``tls`` (it matches
         certificate common names).
+    auth
+        End-to-end authenticity (:mod:`grammps.intercom.auth`): every sample sent is signed
+        as :attr:`~grammps.intercom.auth.Authenticity.name` (a message under another sender
+        is not sent: ``send:auth``), and every sample received is checked against the key of
+        the member its key names before it is unpacked (dropped as ``auth:unsigned``,
+        ``auth:signer`` or ``auth:signature``). None: nothing is signed or checked.
     """
 
     mission: str
@@ -232,6 +239,7 @@ class ZenohParams:
     max_assemblies: int = 64
     tls: TlsFiles | None = None
     access_control: str = ""
+    auth: Authenticity | None = None
 
     def __post_init__(self) -> None:
         def bad(text: str) -> TransportConfigError:
@@ -359,6 +367,9 @@ class _Item:
     event: str = ""  # "appear" / "disappear" for liveliness
     robot: str = ""
     wall: float = 0.0  # when a liveliness event arrived (UNIX seconds)
+    arrived: float = 0.0  # when the body reached this process (UNIX seconds)
+    own: bool = False  # this session's own publication (no latency sample)
+    signature: bytes | None = None  # what the body came with (kept for re-requests)
 
     def __lt__(self, other: _Item) -> bool:
         return self.order < other.order
@@ -382,7 +393,9 @@ class _Stream:
 @dataclass
 class _History:
     run: int
-    bodies: OrderedDict[int, bytes] = field(default_factory=OrderedDict)
+    #: seq -> (body, the signature it arrived with: None for this session's own or one
+    #: joined from parts)
+    bodies: OrderedDict[int, tuple[bytes, bytes | None]] = field(default_factory=OrderedDict)
 
 
 @dataclass
@@ -490,8 +503,9 @@ class ZenohTransport:
         self._received: dict[str, list[int]] = defaultdict(lambda: [0, 0])
         self._drops: dict[str, int] = defaultdict(int)
         self._latency: dict[str, deque[float]] = {}
-        # bodies as Zenoh's threads took them in: (topic, body, arrival, key's sender)
-        self._raw: list[tuple[str, bytes, float, str]] = []
+        # bodies as Zenoh's threads took them in: (topic, body, arrival, key's sender,
+        # signature)
+        self._raw: list[tuple[str, bytes, float, str, bytes | None]] = []
         self._absorbing = threading.Lock()  # one _absorb() at a time, in order
         # parts of bodies being joined, oldest first (under _lock)
         self._assemblies: OrderedDict[tuple[str, str, int, int], _Assembly] = OrderedDict()
@@ -609,6 +623,7 @@ class ZenohTransport:
                 max_bytes=self.params.max_body_bytes,
             )
             samples = self._cut(body)
+            signatures = self._sign(message.sender, topic, samples)
         except WireError as exc:
             _log.error(
                 "not sending a %s from %s on %s: %s",
@@ -638,8 +653,8 @@ class ZenohTransport:
                 allowed_destination=zenoh.Locality.REMOTE,
             )
             self._publishers[key] = pub
-        for sample in samples:
-            pub.put(sample)
+        for sample, signature in zip(samples, signatures, strict=True):
+            pub.put(sample, attachment=signature)
         if topic in self._subs:
             # as if it had arrived (checked, numbered, queued), but not a latency sample: it
             # never crossed a link
@@ -649,6 +664,18 @@ class ZenohTransport:
             s[0] += 1
             s[1] += sum(len(b) for b in samples)
         self.sent += 1
+
+    def _sign(self, sender: str, topic: str, samples: list[bytes]) -> list[bytes | None]:
+        """The attachment of each sample: its signature (None for each without
+        :attr:`ZenohParams.auth`)."""
+        auth = self.params.auth
+        if auth is None:
+            return [None] * len(samples)
+        if sender != auth.name:
+            signer = auth.name or "nobody"
+            raise WireError("auth", f"this session signs as {signer}, not as {sender}")
+        mission = self.params.mission
+        return [auth.sign(signed_bytes(mission, topic, s)) for s in samples]
 
     def _cut(self, body: bytes) -> list[bytes]:
         """``body`` as the samples that carry it (:func:`cut_body` at
@@ -687,6 +714,8 @@ class ZenohTransport:
         parts = str(sample.key_expr).split("/", 4)
         sender = parts[3] if len(parts) == 5 and parts[2] == "from" else "?"
         body = sample.payload.to_bytes()
+        att = sample.attachment
+        signature = att.to_bytes() if att is not None else None
         # only queued here: the checks run in deliver() (or stats()), off Zenoh's thread, so
         # that the next sample of a burst is taken in (and stamped) without waiting for them
         with self._lock:
@@ -694,7 +723,7 @@ class ZenohTransport:
                 self._count_received(topic, len(body))
                 self._drops["overflow"] += 1
                 return
-            self._raw.append((topic, body, now, sender))
+            self._raw.append((topic, body, now, sender, signature))
         self._ready.set()
 
     def _count_received(self, topic: str, size: int) -> None:
@@ -708,8 +737,10 @@ class ZenohTransport:
         with self._absorbing:
             with self._lock:
                 raw, self._raw = self._raw, []
-            for topic, body, now, sender in raw:
-                self._arrive(topic, body, recovered=False, arrived=now, keyed=sender)
+            for topic, body, now, sender, signature in raw:
+                self._arrive(
+                    topic, body, recovered=False, arrived=now, keyed=sender, signature=signature
+                )
 
     def _arrive(
         self,
@@ -722,12 +753,30 @@ class ZenohTransport:
         keyed: str = "",
         own: bool = False,
         part_of: Envelope | None = None,
+        signature: bytes | None = None,
     ) -> None:
         """Check ``body`` and queue it (any thread); ``arrived``: when it reached this
         process (UNIX seconds; default now); ``keyed``: the sender its key names; ``own``: a
         publication of this session (no latency sample); ``part_of``: a body joined from
-        parts, and the envelope they came in (counted as received part by part)."""
+        parts, and the envelope they came in (counted as received part by part);
+        ``signature``: the sample's attachment, checked first (:attr:`ZenohParams.auth`)."""
         env: Envelope | None = None
+        auth = self.params.auth
+        if auth is not None and not own and part_of is None:
+            signer = sender or keyed
+            why = auth.check(signer, signed_bytes(self.params.mission, topic, body), signature)
+            if why is not None:
+                with self._lock:
+                    self._count_received(topic, len(body))
+                    self._drops[f"auth:{why}"] += 1
+                _log.warning(
+                    "dropped a message under %s's key on %s: %s",
+                    signer,
+                    topic_pattern(self.params.mission, topic),
+                    {"unsigned": "not signed", "signer": "no certificate of this member",
+                     "signature": "a bad signature"}.get(why, why),
+                )  # fmt: skip
+                return
         try:
             env = decode(body, max_bytes=self.params.max_body_bytes)
             if sender and env.sender != sender:
@@ -759,18 +808,11 @@ class ZenohTransport:
         with self._lock:
             if part_of is None:
                 self._count_received(topic, len(body))
-            # not a reply (stamped at its first sending) nor this session's own body
-            if env.stamp is not None and not recovered and not own:
-                lat = self._latency.get(topic)
-                if lat is None:
-                    lat = self._latency[topic] = deque(maxlen=self.params.latency_window)
-                d = now - env.stamp
-                lat.append(d)
-                self._lat_hist[min(max(int(d / LATENCY_BIN), 0), LATENCY_BINS - 1)] += 1
-                self._lat_count += 1
-                self._lat_max = max(self._lat_max, d)
             self._order += 1
-            item = _Item(self._order, topic, env, body, recovered)
+            item = _Item(
+                self._order, topic, env, body, recovered, arrived=now, own=own,
+                signature=signature if part_of is None else None,
+            )  # fmt: skip
             if self._is_latest(topic):
                 key = (env.sender, topic)
                 q = self._latest.get(key)
@@ -856,39 +898,56 @@ class ZenohTransport:
             query.reply_err(exc.reason.encode())
             return
         assert parsed.robot is not None and parsed.topic is not None
+        auth = self.params.auth
+        own = auth is None or parsed.robot == auth.name
         with self._lock:
             h = self._history.get((parsed.robot, parsed.topic))
-            bodies: list[bytes] = []
+            bodies: list[tuple[bytes, bytes | None]] = []
             if h is not None and (run is None or h.run == run):
                 size = 0
-                for s, b in sorted(h.bodies.items()):
+                for s, (b, sig) in sorted(h.bodies.items()):
                     if lo <= s <= hi:
+                        if not own and sig is None:
+                            continue  # another's body, without its signature: it answers
                         size += len(b)
                         if size > self.params.max_reply_bytes:
                             break
-                        bodies.append(b)
+                        bodies.append((b, sig))
             self._counts["answered"] += len(bodies)
-        for b in bodies:
-            for sample in self._cut(b):
-                query.reply(query.key_expr, sample)
+        for b, sig in bodies:
+            if not own:  # another member's body, whole, with its own signature
+                query.reply(query.key_expr, b, attachment=sig)
+                continue
+            samples = self._cut(b)
+            signatures = self._sign(parsed.robot, parsed.topic, samples)
+            for sample, signature in zip(samples, signatures, strict=True):
+                query.reply(query.key_expr, sample, attachment=signature)
 
-    def _remember(self, key: tuple[str, str], run: int, seq: int, body: bytes) -> None:
-        """Keep a reliable body for re-requests (under the lock)."""
+    def _remember(
+        self,
+        key: tuple[str, str],
+        run: int,
+        seq: int,
+        body: bytes,
+        signature: bytes | None = None,
+    ) -> None:
+        """Keep a reliable body (and the signature it came with, if it came whole) for
+        re-requests (under the lock)."""
         if self.params.history_per_stream == 0:
             return
         h = self._history.get(key)
         if h is None or run > h.run:
             if h is not None:
-                self._history_size -= sum(len(b) for b in h.bodies.values())
+                self._history_size -= sum(len(b) for b, _ in h.bodies.values())
             h = self._history[key] = _History(run)
         elif run < h.run or seq in h.bodies:
             return
-        h.bodies[seq] = body
+        h.bodies[seq] = (body, signature)
         self._history_size += len(body)
         while len(h.bodies) > self.params.history_per_stream or (
             self._history_size > self.params.history_bytes and h.bodies
         ):
-            _, old = h.bodies.popitem(last=False)
+            _, (old, _sig) = h.bodies.popitem(last=False)
             self._history_size -= len(old)
 
     # ------------------------------------------------------------------ delivery
@@ -961,13 +1020,15 @@ class ZenohTransport:
                 self._count_drop("stale")
                 return 0
             st.last = env.seq
+            self._sample_latency(item)
             return self._call(item.topic, env.message)
         verdict = st.tracker.feed(env.seq)
         if verdict is SeqVerdict.DUPLICATE:
             self._count_drop("duplicate")
             return 0
+        self._sample_latency(item)
         with self._lock:
-            self._remember(key, env.run, env.seq, item.body)
+            self._remember(key, env.run, env.seq, item.body, item.signature)
             if item.recovered:
                 self._counts["recovered"] += 1
         if st.tracker.missing():
@@ -990,6 +1051,23 @@ class ZenohTransport:
         n = self._call(item.topic, env.message)
         st.next_release += 1
         return n + self._flush(key, st)
+
+    def _sample_latency(self, item: _Item) -> None:
+        """One latency sample for ``item``, taken only once it passed every check (a replayed
+        or stale body is counted as dropped, never as a sample); none for a reply (stamped at
+        its first sending) nor for this session's own body."""
+        env = item.env
+        if env is None or env.stamp is None or item.recovered or item.own:
+            return
+        d = item.arrived - env.stamp
+        with self._lock:
+            lat = self._latency.get(item.topic)
+            if lat is None:
+                lat = self._latency[item.topic] = deque(maxlen=self.params.latency_window)
+            lat.append(d)
+            self._lat_hist[min(max(int(d / LATENCY_BIN), 0), LATENCY_BINS - 1)] += 1
+            self._lat_count += 1
+            self._lat_max = max(self._lat_max, d)
 
     def _flush(self, key: tuple[str, str], st: _Stream) -> int:
         n = 0
@@ -1074,7 +1152,14 @@ class ZenohTransport:
                 with self._lock:
                     self._drops["bad-reply"] += 1
                 return
-            self._arrive(topic, sample.payload.to_bytes(), recovered=True, sender=sender)
+            att = sample.attachment
+            self._arrive(
+                topic,
+                sample.payload.to_bytes(),
+                recovered=True,
+                sender=sender,
+                signature=att.to_bytes() if att is not None else None,
+            )
 
         with self._lock:
             self._counts["requests"] += 1

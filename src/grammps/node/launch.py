@@ -642,28 +642,17 @@ def run_team(
 
 
 def _recorder_security(params: TeamParams, mission: str, order: Sequence[str]) -> dict[str, Any]:
-    """The recorder's ``tls`` and ``access_control`` for a secure team (issuing what the
-    fleet directory lacks), none for a plain one."""
+    """The recorder's ``tls``, ``access_control`` and ``auth`` for a secure team (issuing what
+    the fleet directory lacks), none for a plain one."""
     if params.secure is None:
         return {}
-    from grammps.security.acl import (
-        OBSERVER,
-        access_control_json,
-        fleet_roles,
-        prepare_team,
-        tls_files,
-    )
+    from grammps.security.acl import OBSERVER, prepare_team, secure_transport
 
     prepare_team(params.secure, order, OBSERVER)
-    operators, observers = fleet_roles(params.secure)
-    acl = access_control_json(
-        mission,
-        list(order),
-        operators=operators,
-        observers=observers,
+    return secure_transport(
+        params.secure, OBSERVER, "observer", mission, list(order),
         forwarding=params.topology == "ring",
-    )
-    return {"tls": tls_files(params.secure, OBSERVER, "observer"), "access_control": acl}
+    )  # fmt: skip
 
 
 def _open_when_up(rec: Recorder, team: Team) -> None:

@@ -61,6 +61,7 @@ __all__ = [
     "common_name",
     "fleet_roles",
     "prepare_team",
+    "secure_transport",
     "tls_files",
 ]
 
@@ -372,3 +373,36 @@ def fleet_roles(directory: str | Path) -> tuple[list[str], list[str]]:
     """The operators and observers whose certificates (public ``.pem``) are in
     ``directory``: the members a node lets in beside the scenario's robots."""
     return names(directory, "operator"), names(directory, "observer")
+
+
+def secure_transport(
+    directory: str | Path,
+    name: str,
+    role: str,
+    mission: str,
+    robots: Sequence[str],
+    *,
+    forwarding: bool = False,
+) -> dict[str, Any]:
+    """What :class:`~grammps.intercom.zenoh_transport.ZenohParams` takes for member ``name``
+    (a ``robot``, ``operator`` or ``observer``) of a secure fleet: ``tls`` (its TLS files,
+    checked), ``access_control`` (this mission's, for the fleet directory's operators and
+    observers) and ``auth`` (its signing key and every member's certificate,
+    :func:`~grammps.security.signing.fleet_authenticity`).
+
+    Raises
+    ------
+    CertError
+        A file missing or not the fleet's (one line naming it).
+    """
+    from grammps.security.signing import fleet_authenticity
+
+    tls = tls_files(directory, name, role)
+    operators, observers = fleet_roles(directory)
+    if role == "operator" and name not in operators:
+        operators.append(name)
+    acl = access_control_json(
+        mission, list(robots), operators=operators, observers=observers, forwarding=forwarding
+    )
+    auth = fleet_authenticity(directory, name, role, robots)
+    return {"tls": tls, "access_control": acl, "auth": auth}
