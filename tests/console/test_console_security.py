@@ -453,6 +453,8 @@ def test_a_console_of_another_authority_says_it_has_no_link(fleet: Path, tmp_pat
     other = tmp_path / "other"
     init_authority(other)
     issue(other, OPERATOR, "operator")
+    for r in ("R1", "R2"):  # the robots' certificates the console checks signatures with
+        issue(other, r)
     acl = access_control_json("m1", ["R1", "R2"], operators=[OPERATOR])
     node = None
     for port in range(47000 + os.getpid() % 1000, 49000, 7):

@@ -62,14 +62,27 @@ def test_a_cut_off_robot_finishes_its_visit_then_stops_and_does_not_lead(tmp_pat
             assigned={"R1": "G1", "R2": "G2", "R3": "G3"},
             status="running",
         )
+        # R1's token is seen while its state arrives (a node takes its first state from the
+        # robot that leads by the tokens and the members' claims), then goes with the link
+        node.transport.declare_alive("R1")
+        for _ in range(200):
+            node.tick()
+            if "R1" in node.transport.alive():
+                break
         node.transport.publish("state", state)
         for _ in range(200):
             node.tick()  # the robot starts with the first mission state
             if node.sim_time > 0:
                 break
+        assert node.state is not None
         node.transport.publish(
             "assign", Assignment("R1", 0.0, robot="R3", goal="G3", route=["G3", "G4"])
         )
+        for _ in range(200):
+            node.tick()
+            if node.robot.goal == "G3":
+                break
+        node.transport.retract_alive("R1")
         deadline = time.monotonic() + 30
         arrived_at: float | None = None
         while time.monotonic() < deadline:

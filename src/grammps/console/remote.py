@@ -20,9 +20,9 @@ snapshots; the server threads read snapshots under :attr:`RemoteSource.lock` and
 
 from __future__ import annotations
 
-import itertools
 import math
 import queue
+import secrets
 import threading
 import time
 from collections.abc import Mapping
@@ -38,7 +38,7 @@ from grammps.console.source import (
 )
 from grammps.errors import InputError
 from grammps.intercom.messages import OperatorRequest
-from grammps.intercom.wire import WireError, check_name
+from grammps.intercom.wire import MAX_SEQ, WireError, check_name
 from grammps.intercom.zenoh_transport import ZenohParams
 from grammps.mission.ast import goals_of
 from grammps.mission.parser import parse_mission
@@ -107,7 +107,9 @@ class RemoteSource(PublishedState):
         self._finished = False
         self._requests: queue.Queue[OperatorRequest] = queue.Queue()
         self._answers: dict[int, dict[str, Any]] = {}
-        self._numbers = itertools.count(1)
+        #: requests sent and not answered: number -> (the leader it went to, how many events
+        #: had been heard when it was sent); an answer counts only from that leader, after that
+        self._pending: dict[int, tuple[str | None, int]] = {}
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._in_mission_text: str | None = None
@@ -143,6 +145,12 @@ class RemoteSource(PublishedState):
                     req = self._requests.get_nowait()
                 except queue.Empty:
                     break
+                state = self.rec.state
+                with self.lock:
+                    self._pending[req.request] = (
+                        state.leader if state is not None else None,
+                        len(self.rec.events),
+                    )
                 self.rec.transport.publish("operator", req)
             self._take_events()
             now = time.monotonic()
@@ -206,7 +214,8 @@ class RemoteSource(PublishedState):
         state = self.rec.state
         if state is None or state.status != "running":
             raise CommandError("the mission has not started yet", status=409)
-        n = next(self._numbers)
+        # unguessable: no member can answer a request before it is made
+        n = secrets.randbelow(MAX_SEQ) + 1
         t = float(self.rec.mission_time() or 0.0)
         self._requests.put(OperatorRequest(self.operator, t, request=n, action=action, **fields))
         deadline = time.monotonic() + self.command_timeout
@@ -215,6 +224,7 @@ class RemoteSource(PublishedState):
                 lambda: n in self._answers, max(0.0, deadline - time.monotonic())
             )
             answer = self._answers.pop(n, None)
+            self._pending.pop(n, None)
         if answer is None:
             raise CommandError(
                 f"no answer from the leader within {self.command_timeout:g} s", status=504
@@ -229,15 +239,22 @@ class RemoteSource(PublishedState):
         evs = self.rec.events
         if len(evs) == self._heard:
             return
-        fresh = evs[self._heard :]
+        first = self._heard
+        fresh = evs[first:]
         self._heard = len(evs)
         with self._changed:
-            for e in fresh:
+            for i, e in enumerate(fresh, start=first):
                 self._events.append(encode(e))
-                if e.get("event") in _ANSWERS and e.get("operator") == self.operator:
-                    n = e.get("request")
-                    if isinstance(n, int):
-                        self._answers[n] = dict(e)
+                n = e.get("request")
+                if (
+                    e.get("event") in _ANSWERS
+                    and e.get("operator") == self.operator
+                    and isinstance(n, int)
+                    and n in self._pending
+                ):
+                    leader, mark = self._pending[n]
+                    if e.get("node") == leader and i >= mark:
+                        self._answers[n] = dict(e)  # the leader's, after the request
             self._changed.notify_all()
 
     def _plan_body(self) -> dict[str, Any]:

@@ -769,12 +769,15 @@ class ZenohTransport:
                 with self._lock:
                     self._count_received(topic, len(body))
                     self._drops[f"auth:{why}"] += 1
+                    n = self._drops[f"auth:{why}"]
+                if n & (n - 1):
+                    return  # logged at the 1st, 2nd, 4th, 8th... of a reason: a flood is counted
                 _log.warning(
-                    "dropped a message under %s's key on %s: %s",
+                    "dropped a message under %s's key on %s: %s (%d so far)",
                     signer,
                     topic_pattern(self.params.mission, topic),
                     {"unsigned": "not signed", "signer": "no certificate of this member",
-                     "signature": "a bad signature"}.get(why, why),
+                     "signature": "a bad signature"}.get(why, why), n,
                 )  # fmt: skip
                 return
         try:

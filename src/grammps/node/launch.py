@@ -24,6 +24,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import defaultdict, deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,7 +44,7 @@ from grammps.intercom.messages import (
 )
 from grammps.intercom.zenoh_transport import TransportError, ZenohParams, ZenohTransport
 from grammps.node.bus import NodeBus
-from grammps.node.mission import MissionContext, newer, state_publishers
+from grammps.node.mission import ABOUT_OTHERS, MEMBER_EVENTS, LeaderWitness, MissionContext
 from grammps.node.runtime import warm_kernels
 from grammps.sim.loop import start_map
 from grammps.sim.result import Frame, RobotRecord, RunResult, RunSummary, WorldRecord
@@ -243,6 +244,11 @@ class Team:
         self._files.clear()
 
 
+#: wall seconds a leader's kind of event from a member not believed to lead is held, in case
+#: that member is about to be (its predecessor's token not gone here yet)
+HOLD_EVENTS = 10.0
+
+
 class Recorder:
     """Listens to a mission and builds its result (a listener: no token, no publications).
 
@@ -272,6 +278,16 @@ class Recorder:
         self.shared = known.shared
         self.state: MissionState | None = None
         self.states: list[MissionState] = []
+        #: whom this listener believes leads (no member can make it believe so alone)
+        self.witness = LeaderWitness(self.ctx.order)
+        #: the leader's kind of events from a member not (yet) believed to lead, by sender:
+        #: (wall time heard, event); released when it is believed (a new leader's events may
+        #: come before its predecessor's token has gone here), dropped after HOLD_EVENTS
+        self._held: dict[str, deque[tuple[float, dict[str, Any]]]] = defaultdict(
+            lambda: deque(maxlen=1024)
+        )
+        #: what this listener refused, by reason (the nodes' ``refused`` counts theirs)
+        self.refused: dict[str, int] = defaultdict(int)
         self.poses: dict[str, Pose] = {}
         self.tracks: dict[str, list[tuple[float, float, float, float]]] = {
             r: [(0.0, s.position[0], s.position[1], math.radians(s.heading))]
@@ -290,7 +306,7 @@ class Recorder:
         self.bus.subscribe("events", self._on_event)
         self.bus.subscribe("report", self._on_report)
         # who is alive (no token of its own): a state is taken from the leader only
-        self.transport.watch_alive(lambda robot: None, lambda robot: None)
+        self.transport.watch_alive(lambda robot: None, self.witness.forget)
 
     def setup(self) -> None:
         """Open the session (again after a failed attempt)."""
@@ -320,29 +336,66 @@ class Recorder:
 
     def _on_state(self, m: Message) -> None:
         assert isinstance(m, MissionState)
-        if self.state is not None and m.sender not in state_publishers(
-            self.ctx.order, self.transport.alive(), self.state
-        ):
-            return  # not the leader: a member's forged state (the first one is taken as is)
-        if newer(m, self.state):
-            self.state = m
-            self.states.append(m)
+        self.witness.heard(m, self.clock())
+        self._follow()
+
+    def _follow(self) -> None:
+        """Follow the newest state of the robot the witness believes leads (kept while it
+        believes nobody: between a leader's end and the next, after the mission)."""
+        st = self.witness.state(self.transport.alive(), self.transport.changed_at, self.clock())
+        if st is None or st is self.state:
+            return
+        was = self.state.leader if self.state is not None else None
+        self.state = st
+        self.states.append(st)
+        if st.leader != was:
+            self._release(st.leader)
+
+    def _release(self, leader: str) -> None:
+        """Record the held events of ``leader`` that are recent enough; drop the rest."""
+        now = self.clock()
+        for sender, held in self._held.items():
+            keep = sender == leader
+            while held:
+                heard, e = held.popleft()
+                if keep and now - heard <= HOLD_EVENTS:
+                    self.events.append(e)
+                else:
+                    self.refused["not-leader"] += 1
 
     def _on_event(self, m: Message) -> None:
         assert isinstance(m, NodeEvent)
-        e = {"event": m.event, **m.data}
+        data = dict(m.data)
+        for k in ("event", "node"):  # the event's name and its real sender are not data
+            if data.pop(k, None) is not None:
+                self.refused[f"event-field:{k}"] += 1
+        e: dict[str, Any] = {"event": m.event, **data, "node": m.sender}
         e.setdefault("time", round(m.time, 3))
-        e.setdefault("node", m.sender)
-        self.events.append(e)
+        if m.event in MEMBER_EVENTS:
+            about = e.get("robot")
+            if about is not None and about != m.sender and m.event not in ABOUT_OTHERS:
+                self.refused["event-robot"] += 1  # a member logs only its own robot's events
+                return
+            self.events.append(e)
+        elif self.state is not None and m.sender == self.state.leader:
+            self.events.append(e)
+        else:
+            self._held[m.sender].append((self.clock(), e))
 
     def _on_report(self, m: Message) -> None:
         assert isinstance(m, NodeReport)
         self.reports[m.robot] = m
 
     def tick(self, timeout: float = 0.05) -> None:
-        """Deliver what arrived; take a frame when one is due."""
+        """Deliver what arrived; follow the leader; take a frame when one is due."""
         self.transport.wait(timeout)
         self.transport.deliver()
+        self._follow()  # a member falls silent, a token goes: the believed leader changes
+        now = self.clock()
+        for held in self._held.values():
+            while held and now - held[0][0] > HOLD_EVENTS:
+                held.popleft()
+                self.refused["not-leader"] += 1
         t = self.mission_time()
         if t is not None and t >= self._next_frame:
             self._frame(t)

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 from grammps.errors import InputError
 from grammps.intercom.mapping import SharedMap
@@ -33,7 +33,34 @@ from grammps.sim.base import BaseStation
 from grammps.sim.loop import goal_positions, robot_speeds, start_positions
 from grammps.sim.scenario import SimParams, SimRobotSpec, SimScenario
 
-__all__ = ["Leader", "MissionContext", "leader_of", "newer", "quorum", "state_publishers"]
+__all__ = [
+    "CLAIM_WINDOW",
+    "MEMBER_EVENTS",
+    "Leader",
+    "LeaderWitness",
+    "MissionContext",
+    "leader_of",
+    "newer",
+    "quorum",
+    "state_publishers",
+]
+
+#: the events a member logs of itself (its robot's, its node's view): every other kind is the
+#: leader's word (plans, assignments, visits credited, failures, amendments, answers to
+#: operators) and an observer records it only from the robot it believes leads
+MEMBER_EVENTS: Final = frozenset(
+    {
+        "failed_by_leader", "rejoined", "robot_back", "resign", "cut_off", "link_back", "lag",
+        "stalled", "collision", "too_close", "obstacle_appeared", "robot_trapped", "stop",
+        "resume", "scheduled_failure",
+    }
+)  # fmt: skip
+#: member events whose ``robot`` names another robot than their sender (what it saw)
+ABOUT_OTHERS: Final = frozenset({"robot_back"})
+
+#: wall seconds a robot's own word keeps its claim to lead fresh for an observer: a leader
+#: repeats its mission state every second (and a robot about to lead its starting state)
+CLAIM_WINDOW: Final = 2.5
 
 
 def leader_of(order: Sequence[str], alive: Iterable[str], failed: Iterable[str]) -> str | None:
@@ -107,6 +134,77 @@ def newer(state: MissionState, than: MissionState | None) -> bool:
     False
     """
     return than is None or (state.term, state.revision) > (than.term, than.revision)
+
+
+class LeaderWitness:
+    """Whose mission states an observer believes when it holds none it can build on: a
+    console or a recorder joining mid-mission (always), a node before its first state.
+
+    No single member can make it believe that it leads. A member's mission states are its own
+    *claim* to lead; the witness keeps each member's newest one and believes the **first
+    robot, in the scenario's order, whose token is alive and that is not silent** — silent
+    meaning that its token has been seen for :data:`CLAIM_WINDOW` seconds and it has claimed
+    nothing for as long. The real leader repeats its state every second (and the robot about
+    to lead at the start repeats a ``starting`` state while it waits for the others), so a
+    member after it in the order that claims to lead, whatever term it names, is never
+    believed while the leader is up; a robot that does not lead (failed, or resigned) falls
+    silent, and the one after it is believed. Terms are not compared across members: a claim
+    of a later term proves nothing.
+
+    Examples
+    --------
+    >>> w = LeaderWitness(["R1", "R2"])
+    >>> appeared = {"R1": 0.0, "R2": 0.0}.get
+    >>> w.heard(MissionState("R2", 1.0, term=5000, leader="R2", status="running"), 0.5)
+    >>> w.leader({"R1", "R2"}, appeared, 1.0), w.state({"R1", "R2"}, appeared, 1.0)
+    ('R1', None)
+    >>> w.heard(MissionState("R1", 1.0, term=1, leader="R1", status="running"), 2.0)
+    >>> w.state({"R1", "R2"}, appeared, 4.0).term
+    1
+    >>> w.heard(MissionState("R2", 8.0, term=2, leader="R2", status="running"), 8.0)
+    >>> w.leader({"R1", "R2"}, appeared, 9.0)  # R1 silent since 2.0: R2 is believed
+    'R2'
+    """
+
+    def __init__(self, order: Sequence[str], window: float = CLAIM_WINDOW) -> None:
+        self.order = tuple(order)
+        self.window = window
+        self._claimed: dict[str, float] = {}
+        self._latest: dict[str, MissionState] = {}
+
+    def heard(self, state: MissionState, now: float) -> None:
+        """``state`` arrived at wall time ``now`` (its sender's claim; a ``starting`` state is
+        a claim only)."""
+        self._claimed[state.sender] = now
+        if state.status != "starting" and newer(state, self._latest.get(state.sender)):
+            self._latest[state.sender] = state
+
+    def forget(self, robot: str) -> None:
+        """``robot``'s token went: what it claimed is void (back, it must claim anew)."""
+        self._claimed.pop(robot, None)
+        self._latest.pop(robot, None)
+
+    def leader(
+        self, alive: Iterable[str], appeared: Callable[[str], float | None], now: float
+    ) -> str | None:
+        """The robot believed to lead (None: nobody alive that is not silent); ``appeared``
+        gives when a robot's token was last seen appearing (wall seconds)."""
+        up = set(alive)
+        for r in self.order:
+            if r not in up:
+                continue
+            seen = appeared(r)
+            since = max(-math.inf if seen is None else seen, self._claimed.get(r, -math.inf))
+            if now - since < self.window:
+                return r
+        return None
+
+    def state(
+        self, alive: Iterable[str], appeared: Callable[[str], float | None], now: float
+    ) -> MissionState | None:
+        """The believed leader's newest mission state (None: none yet)."""
+        r = self.leader(alive, appeared, now)
+        return None if r is None else self._latest.get(r)
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,7 @@ from grammps.intercom.messages import (
     PathCosts,
     Pose,
     RobotStatus,
+    Votes,
 )
 from grammps.intercom.transport import InProcessTransport, Transport
 from grammps.intercom.wire import MAX_STR
@@ -61,6 +62,7 @@ from grammps.node.bus import Link, NodeBus
 from grammps.node.hosting import PlannerHost
 from grammps.node.mission import (
     Leader,
+    LeaderWitness,
     MissionContext,
     leader_of,
     newer,
@@ -169,6 +171,9 @@ class Node:
         self.transport = ZenohTransport(params.transport)
         self.bus = NodeBus(self.transport, self.ctx.order, self.ctx.goals)
         self.state: MissionState | None = None
+        #: the members' claims to lead: whom a node that holds no state yet believes
+        self.witness = LeaderWitness(self.ctx.order)
+        self._claims = 0
         self.leader: Leader | None = None
         self._leader_link: Link | None = None
         self.others: dict[str, Pose] = {}
@@ -278,8 +283,11 @@ class Node:
     # -- messages -----------------------------------------------------------------------------
 
     def _robot_accepts(self, topic: str, m: Message) -> bool:
-        if isinstance(m, Assignment):
-            return m.sender in self._leaders()
+        """Assignments and votes only from whom the mission state names as their source (the
+        leader computes both): a member that does not lead steers no robot."""
+        if isinstance(m, Assignment | Votes) and m.sender not in self._leaders():
+            self.bus.refused[f"not-leader:{m.type_name}"] += 1
+            return False
         return True
 
     def _leaders(self) -> set[str]:
@@ -356,20 +364,39 @@ class Node:
 
     def _on_state(self, m: Message) -> None:
         assert isinstance(m, MissionState)
+        own = m.sender == self.name
+        if not own:
+            self.witness.heard(m, self.clock())
+        if m.status == "starting":
+            return  # a robot about to lead says so while it waits for the others
+        if self.state is None and not own:
+            # the first state: from the one the members' own claims and their tokens say
+            # leads (LeaderWitness), whatever term another member claims
+            self._adopt_witnessed()
+            return
         if not newer(m, self.state):
             return
-        own = m.sender == self.name
-        stranger = self.state is not None and m.sender not in self._leaders()
+        stranger = m.sender not in self._leaders()
         if (own and self.leader is None) or (not own and stranger):
             # a member that is not the leader (a stolen robot's certificate may claim any
             # term), or this node's own name while it does not lead: the state's leader or
             # the one this node elects publish states, nobody else. A new leader's first
             # state waits here until its predecessor's token has gone for this node too (its
-            # states repeat every state_period). A node's first state is taken from any
-            # member (it knows no leader yet).
+            # states repeat every state_period).
             self.bus.refused["not-leader"] += 1
             _log.warning("ignored a mission state from %s: not the leader", m.sender)
             return
+        self._take_state(m)
+
+    def _adopt_witnessed(self) -> None:
+        """Take the first mission state from the robot the witness believes, if it has one."""
+        alive = self.transport.alive()
+        st = self.witness.state(alive, self.transport.changed_at, self.clock())
+        if st is not None and st.sender != self.name:
+            self._take_state(st)
+
+    def _take_state(self, m: MissionState) -> None:
+        """Follow mission state ``m`` (admitted: from the leader)."""
         if self.leader is not None and m.sender != self.name and m.term >= self.leader.term:
             self._resign(f"{m.sender} leads term {m.term}")
         self.state = m
@@ -413,6 +440,7 @@ class Node:
     def _on_disappear(self, robot: str) -> None:
         if robot == self.name or robot not in self.ctx.order:
             return
+        self.witness.forget(robot)
         self.lost.add(robot)
         # when the token's drop reached this process (Zenoh's thread), not when the loop got
         # round to it
@@ -541,8 +569,13 @@ class Node:
 
     def _startup(self, now: float) -> None:
         alive = self.transport.alive()
+        if self.state is None:
+            self._adopt_witnessed()
         everyone = all(r in alive for r in self.ctx.order)
         waited = now - self._t_wall0 >= self.params.startup_timeout
+        first = leader_of(self.ctx.order, alive | {self.name}, ()) == self.name
+        if first and not (everyone or waited) and now >= self._next_state:
+            self._claim_start(now)
         if not (everyone or waited):
             return
         if leader_of(self.ctx.order, alive, ()) != self.name:
@@ -550,6 +583,21 @@ class Node:
                 self._finish(EXIT_INCOMPLETE, now, linger=False)
             return
         self._lead(0.0, now, self.params.time_scale)
+
+    def _claim_start(self, now: float) -> None:
+        """The robot that will lead says so while it waits for the others' tokens (a
+        ``starting`` state, every state period): an observer then never takes another
+        member's claim to lead for its silence."""
+        self._claims += 1
+        sc = self.ctx.scenario
+        self.bus.publish(
+            "state",
+            MissionState(
+                self.name, 0.0, term=0, revision=self._claims, leader=self.name,
+                scale=self.params.time_scale, mission=sc.mission or "", status="starting",
+            ),
+        )  # fmt: skip
+        self._next_state = now + self.params.state_period
 
     def _start_robot(self) -> None:
         self._started_robot = True

@@ -1,0 +1,258 @@
+"""A stolen robot certificate (R2's, with its key: it signs as R2) next to a secure team of real
+node processes: it steers no other robot, cannot make the nodes or an operator's console that
+joins mid-mission believe that it leads, cannot answer the operator's requests, cannot log
+events in another robot's name; on the ring it cannot forge another member's messages at all.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import zenoh
+from _secure_fleet import Tally, raw_config
+
+from grammps.cli.node_cmd import load_scenario
+from grammps.console.remote import RemoteSource
+from grammps.intercom.auth import signed_bytes
+from grammps.intercom.messages import (
+    ArcSet,
+    GoalArrival,
+    Message,
+    MissionState,
+    NodeEvent,
+    Votes,
+)
+from grammps.intercom.transport import InProcessTransport
+from grammps.intercom.wire import encode
+from grammps.intercom.zenoh_transport import ZenohParams
+from grammps.node.launch import Recorder, Team, TeamParams, run_team
+from grammps.node.runtime import make_robot
+from grammps.security.acl import secure_transport, tls_files
+from grammps.security.certs import init_authority, issue
+from grammps.security.signing import fleet_authenticity
+from grammps.sim.loop import start_map
+from grammps.sim.scenario import resolve_scenario
+
+ROBOTS = ["R1", "R2"]
+OPERATOR = "alice"
+
+
+def _fleet(d: Path) -> Path:
+    init_authority(d)
+    for r in ROBOTS:
+        issue(d, r)
+    issue(d, OPERATOR, "operator")
+    return d
+
+
+class _Thief:
+    """Raw Zenoh sessions holding R2's certificate, signing as R2 (what a stolen R2 can do)."""
+
+    def __init__(
+        self, fleet: Path, mission: str, endpoints: list[str], arcs: ArcSet | None = None
+    ) -> None:
+        self.mission = mission
+        self.auth = fleet_authenticity(fleet, "R2", "robot", ROBOTS)
+        tls = tls_files(fleet, "R2")
+        self.sessions = [zenoh.open(raw_config(ep, tls)) for ep in endpoints]
+        self.run = time.time_ns()
+        self.seq: dict[str, int] = {}
+        self.arcs = arcs  # R1's arc set: the scenario's (what R1 announces)
+        self.sent: dict[str, int] = {}
+        self.errors: list[str] = []
+
+    def put(self, topic: str, m: Message, *, as_key: str = "R2", sign: bool = True) -> None:
+        n = self.seq[topic] = self.seq.get(topic, 0) + 1
+        body = encode(m, seq=n, run=self.run, stamp=time.time())
+        att = self.auth.sign(signed_bytes(self.mission, topic, body)) if sign else None
+        for s in self.sessions:
+            s.put(f"grammps/{self.mission}/from/{as_key}/{topic}", body, attachment=att)
+        self.sent[topic] = self.sent.get(topic, 0) + 1
+
+    def close(self) -> None:
+        for s in self.sessions:
+            s.close()  # type: ignore[no-untyped-call]
+
+
+def _arcs_of(sc: Any, robot: str) -> ArcSet:
+    """The arc set ``robot`` announces (its twin's, built from the scenario as a node does)."""
+    bus = InProcessTransport()
+    got: list[Message] = []
+    bus.subscribe("arcs", got.append)
+    twin = make_robot(sc, robot, 0, bus, start_map(sc))
+    twin.setup()
+    bus.deliver()
+    twin.shutdown()
+    arcs = got[0]
+    assert isinstance(arcs, ArcSet)
+    return arcs
+
+
+def _votes_away(arcs: ArcSet, pose: tuple[float, float, float], goal: tuple[float, float]) -> list:
+    """Votes favouring the arcs that end farthest from ``goal``."""
+    x, y, h = pose
+    ends = []
+    for head, k, length in arcs.arcs:
+        phi = h + head
+        if abs(k) < 1e-9:
+            ex, ey = x + length * math.cos(phi), y + length * math.sin(phi)
+        else:
+            ex = x + (math.sin(phi + k * length) - math.sin(phi)) / k
+            ey = y + (math.cos(phi) - math.cos(phi + k * length)) / k
+        ends.append(math.hypot(ex - goal[0], ey - goal[1]))
+    lo, hi = min(ends), max(ends)
+    return [2 * (d - lo) / (hi - lo or 1.0) - 1 for d in ends]
+
+
+def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, tally: Tally) -> None:
+    """Two-cars, secure, full topology. From t = 2 s the stolen R2 publishes, at every tick of
+    the listener (~20 Hz): votes for R1's current goal favouring the arcs that end farthest
+    from it; mission states led by R2 of term 5000+; an ``amendment_refused`` answer for
+    requests 1-3 of operator alice; an ``amended`` event whose data says ``node: R1``. A
+    console (alice) joins mid-mission linked to R1 and R2, and amends. Then: R1's node refused
+    the votes, the console never showed R2 as leader and ended with the mission, the
+    amendment was answered by R1 (the leader), and the record holds one amendment."""
+    fleet = _fleet(tmp_path / "fleet")
+    sc = load_scenario("two-cars", fast=True)
+    goals = {g.name: g.position for g in sc.goals}
+    box: dict[str, Any] = {"leaders": set(), "answer": None}
+
+    def amend(source: RemoteSource) -> None:
+        try:
+            box["answer"] = source.amend("(R1 | R2)(G9)", {"G9": (74.0, 6.0)})
+        except Exception as exc:  # what it raised, for the assertion below
+            box["answer"] = exc
+
+    def attack(team: Team, rec: Recorder) -> None:
+        st = rec.state
+        t = rec.mission_time()
+        if st is None or t is None or st.status != "running" or t < 2.0:
+            return
+        thief = box.get("thief")
+        if thief is None:
+            thief = box["thief"] = _Thief(
+                fleet, team.mission, list(team.endpoints.values()), _arcs_of(sc, "R1")
+            )
+        n = thief.sent.get("state", 0) + 1
+        thief.put("state", MissionState("R2", t, term=5000 + n, revision=n, leader="R2",
+                                        start=st.start, scale=st.scale, mission=st.mission,
+                                        status="running"))  # fmt: skip
+        goal, pose = st.assigned.get("R1"), rec.poses.get("R1")
+        if thief.arcs is not None and goal in goals and pose is not None:
+            votes = _votes_away(thief.arcs, (pose.x, pose.y, pose.heading), goals[goal])
+            where = [pose.x, pose.y, pose.heading]
+            thief.put("votes/R1", Votes("R2", t, robot="R1", goal=goal, pose=where, votes=votes))
+        if thief.sent["state"] <= 3:
+            for k in (1, 2, 3):
+                thief.put("events", NodeEvent("R2", t, event="amendment_refused", data={
+                    "request": k, "operator": OPERATOR, "error": "forged by R2"}))  # fmt: skip
+            thief.put("events", NodeEvent("R2", t, event="amended", data={
+                "node": "R1", "mission": "(R1 | R2)(G1)", "operator": OPERATOR}))  # fmt: skip
+        source = box.get("source")
+        if source is None and t >= 6.0:
+            eps = tuple(team.endpoints.values())
+            sec = secure_transport(fleet, OPERATOR, "operator", team.mission, ROBOTS)
+            source = box["source"] = RemoteSource(
+                sc, ZenohParams(team.mission, connect=eps, **sec), operator=OPERATOR
+            )
+            source.start()
+        if source is not None:
+            snap = source.snapshot()
+            if snap.get("leader") is not None:
+                box["leaders"].add(snap["leader"])
+            if snap.get("status") == "running" and "amending" not in box:
+                box["amending"] = threading.Thread(target=amend, args=(source,), daemon=True)
+                box["amending"].start()
+
+    params = TeamParams(
+        str(resolve_scenario("two-cars")), time_scale=4.0, fast=True, secure=str(fleet)
+    )
+    try:
+        result, codes, team = run_team(sc, params, timeout=150.0, on_tick=attack)
+        source = box["source"]
+        assert source is not None
+        end = time.monotonic() + 10
+        while not source.finished and time.monotonic() < end:
+            time.sleep(0.05)
+        assert "amending" in box
+        box["amending"].join(15)
+        final = source.snapshot()
+    finally:
+        if box.get("thief") is not None:
+            box["thief"].close()
+        if box.get("source") is not None:
+            box["source"].stop()
+    thief = box["thief"]
+    s = result.summary.to_dict()
+    logs = {r: team.log(r)[-1500:] for r in codes}
+    assert thief.sent.get("votes/R1", 0) > 10 and thief.sent["state"] > 10, thief.sent
+    # 1. the votes: refused by R1's node (they are the leader's word), R1 reached its goals
+    r1 = s["distributed"]["nodes"]["R1"]
+    assert r1["refused"].get("not-leader:votes", 0) > 0, (r1["refused"], logs)
+    tally.record("stolen R2: votes steering R1", r1["refused"].get("not-leader:votes", 0) > 0)
+    assert s["completed"] and "G9" in {g["goal"] for g in s["goals_reached"]}, (s, logs)
+    # 2. the console joined mid-mission: never believed R2, ended with the mission
+    assert box["leaders"] == {"R1"}, box["leaders"]
+    assert final["finished"] and final["status"] == "complete" and final["leader"] == "R1"
+    tally.record("stolen R2: a console joining mid-mission", box["leaders"] == {"R1"})
+    # 3. the answer to the amendment is R1's, not the forged refusal
+    assert isinstance(box["answer"], dict), box["answer"]
+    tally.record("stolen R2: forged answers to alice", isinstance(box["answer"], dict))
+    # 4. events in R1's name: the record (and the console) hold one amendment, R1's
+    assert [a["operator"] for a in s["amendments"]] == [OPERATOR], s["amendments"]
+    amended = [e for e in result.events if e["event"] == "amended"]
+    assert [e["node"] for e in amended] == ["R1"] and final["amendments"] == 1
+    assert not any(e["node"] == "R2" and e["event"] == "amendment_refused" for e in result.events)
+    tally.record("stolen R2: an event in R1's name", len(amended) == 1)
+    assert s["distributed"]["term"] < 5000
+
+
+def test_on_the_ring_a_stolen_certificate_forges_no_other_members_message(
+    tmp_path: Path, tally: Tally
+) -> None:
+    """Two-cars, secure ring (routers, whose access control must let any robot's certificate
+    put under any robot's key): the stolen R2 puts under R1's keys a finished mission state
+    of term 10**6 and R1's arrival at every goal, signed with its own key and unsigned. The
+    nodes drop every one of them (``auth:*``) and the mission ends as a plain run does."""
+    fleet = _fleet(tmp_path / "fleet")
+    sc = load_scenario("two-cars", fast=True)
+    box: dict[str, Any] = {}
+
+    def attack(team: Team, rec: Recorder) -> None:
+        t = rec.mission_time()
+        if t is None:
+            return
+        thief = box.get("thief")
+        if thief is None:
+            thief = box["thief"] = _Thief(fleet, team.mission, list(team.endpoints.values()))
+        n = thief.sent.get("state", 0)
+        done = MissionState("R1", t, term=10**6, revision=n, leader="R1", status="complete",
+                            end_time=t)  # fmt: skip
+        thief.put("state", done, as_key="R1", sign=n % 2 == 0)
+        g = sc.goals[n % len(sc.goals)].name  # R1's arrival at each goal in turn
+        thief.put("status", GoalArrival("R1", t, robot="R1", goal=g), as_key="R1")
+
+    params = TeamParams(
+        str(resolve_scenario("two-cars")), topology="ring", time_scale=10.0, fast=True,
+        secure=str(fleet),
+    )  # fmt: skip
+    try:
+        result, codes, team = run_team(sc, params, timeout=150.0, on_tick=attack)
+    finally:
+        if box.get("thief") is not None:
+            box["thief"].close()
+    s = result.summary.to_dict()
+    logs = {r: team.log(r)[-1500:] for r in codes}
+    assert box["thief"].sent["state"] > 10
+    assert s["distributed"]["term"] < 10**6, (s["distributed"], logs)
+    assert s["completed"], ({k: s[k] for k in ("goals_reached", "failed_robots")}, logs)
+    want = sorted(g.name for g in sc.goals)
+    assert sorted(g["goal"] for g in s["goals_reached"]) == want
+    for robot, node in s["distributed"]["nodes"].items():
+        auth = {k: v for k, v in node["dropped"].items() if k.startswith("auth:")}
+        assert auth.get("auth:signature", 0) > 0 and auth.get("auth:unsigned", 0) > 0, (robot, auth)
+    tally.record("ring: stolen R2 forging R1's state and arrivals", True)
