@@ -208,6 +208,8 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
     assert [e["node"] for e in amended] == ["R1"] and final["amendments"] == 1
     assert not any(e["node"] == "R2" and e["event"] == "amendment_refused" for e in result.events)
     tally.record("stolen R2: an event in R1's name", len(amended) == 1)
+    refused = s["distributed"]["recorder_refused"]
+    assert refused.get("event-field:node", 0) >= 1 and refused.get("not-leader", 0) >= 1, refused
     assert s["distributed"]["term"] < 5000
 
 

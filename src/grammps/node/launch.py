@@ -491,6 +491,9 @@ class Recorder:
                 "leaders": leaders,
                 "nodes": nodes,
                 "missing_reports": [r for r in ctx.order if r not in reps],
+                # what this listener refused, by reason: events with a sender's field in
+                # their data, of another robot, of a leader's kind from one not leading
+                "recorder_refused": dict(self.refused),
             },
             "leader_changes": changes,
             "amendments": [
