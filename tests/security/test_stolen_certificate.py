@@ -258,3 +258,42 @@ def test_on_the_ring_a_stolen_certificate_forges_no_other_members_message(
         auth = {k: v for k, v in node["dropped"].items() if k.startswith("auth:")}
         assert auth.get("auth:signature", 0) > 0 and auth.get("auth:unsigned", 0) > 0, (robot, auth)
     tally.record("ring: stolen R2 forging R1's state and arrivals", True)
+
+
+def test_on_the_ring_a_stolen_certificate_keeps_no_dead_robot_alive(tmp_path: Path) -> None:
+    """Two-cars, secure ring: the stolen R2 holds R2's liveliness token from the start (a
+    router may hold any robot's token there); the real R2 is killed after four visits. Its
+    token stays up, but nothing signed by R2 comes any more: R2 counts as gone within the
+    presence window, the leader fails it and R1 takes its goals over."""
+    fleet = _fleet(tmp_path / "fleet")
+    sc = load_scenario("two-cars", fast=True)
+    box: dict[str, Any] = {}
+
+    def attack(team: Team, rec: Recorder) -> None:
+        if "thief" not in box:
+            thief = box["thief"] = _Thief(fleet, team.mission, list(team.endpoints.values()))
+            box["tokens"] = [
+                s.liveliness().declare_token(f"grammps/{team.mission}/alive/R2")
+                for s in thief.sessions
+            ]
+        if "killed" not in box and rec.state is not None and len(rec.state.visits) >= 4:
+            box["killed"] = time.monotonic()
+            team.signal("R2", 9)  # SIGKILL
+
+    params = TeamParams(
+        str(resolve_scenario("two-cars")), topology="ring", time_scale=10.0, fast=True,
+        secure=str(fleet), lease_ms=1000,
+    )  # fmt: skip
+    try:
+        result, codes, team = run_team(sc, params, timeout=150.0, on_tick=attack)
+    finally:
+        if box.get("thief") is not None:
+            box["thief"].close()
+    s = result.summary.to_dict()
+    logs = {r: team.log(r)[-1500:] for r in codes}
+    assert "killed" in box
+    assert s["completed"] and s["failed_robots"] == ["R2"], ({k: s[k] for k in (
+        "goals_reached", "failed_robots")}, logs)  # fmt: skip
+    assert sorted(g["goal"] for g in s["goals_reached"]) == sorted(g.name for g in sc.goals)
+    lost = [e for e in result.events if e["event"] == "robot_lost" and e["robot"] == "R2"]
+    assert lost, [e["event"] for e in result.events]

@@ -147,7 +147,7 @@ def _pick(args: argparse.Namespace, cfg: dict[str, Any], name: str, default: Any
 
 
 def _secure(
-    directory: Any, robot: str, scenario: SimScenario, mission: str, mode: str
+    directory: Any, robot: str, scenario: SimScenario, mission: str, mode: str, lease_ms: Any
 ) -> dict[str, Any]:
     """``ZenohParams``' ``tls``, ``access_control`` and ``auth`` for ``--secure DIR`` (none
     without)."""
@@ -161,7 +161,7 @@ def _secure(
         raise InputError(f"--robot {robot}: not a robot of {scenario.name}")
     return secure_transport(
         directory, robot, "robot", mission, list(scenario.robot_names),
-        forwarding=mode == "router",
+        forwarding=mode == "router", lease_ms=lease_ms if isinstance(lease_ms, int) else 2000,
     )  # fmt: skip
 
 
@@ -181,15 +181,16 @@ def run(args: argparse.Namespace) -> int:
     mission = str(_pick(args, cfg, "mission", mission_id_for(scenario.name)))
     mode = str(_pick(args, cfg, "mode", "peer"))
     secure = _pick(args, cfg, "secure", None)
+    lease_ms = _pick(args, cfg, "lease_ms", 2000)
     try:
         transport = ZenohParams(
             mission=mission,
             listen=tuple(_pick(args, cfg, "listen", []) or ()),
             connect=tuple(_pick(args, cfg, "connect", []) or ()),
             mode=mode,
-            lease_ms=_pick(args, cfg, "lease_ms", 2000),
+            lease_ms=lease_ms,
             low_latency=cfg.get("low_latency", True),
-            **_secure(secure, args.robot, scenario, mission, mode),
+            **_secure(secure, args.robot, scenario, mission, mode, lease_ms),
         )
         params = NodeParams(
             robot=args.robot,

@@ -213,6 +213,13 @@ class ZenohParams:
         is not sent: ``send:auth``), and every sample received is checked against the key of
         the member its key names before it is unpacked (dropped as ``auth:unsigned``,
         ``auth:signer`` or ``auth:signature``). None: nothing is signed or checked.
+    presence
+        Seconds (0: off; needs ``auth``): a robot counts as alive only while its token is and
+        something it signed arrived within this time (or its token appeared within it).
+        Liveliness tokens carry nothing that can be signed: where a router forwards the
+        others' tokens (the ring), one could hold another robot's token and keep a dead
+        robot looking alive; its signed messages it cannot make up. A node publishes at least
+        a pose a second.
     """
 
     mission: str
@@ -240,6 +247,7 @@ class ZenohParams:
     tls: TlsFiles | None = None
     access_control: str = ""
     auth: Authenticity | None = None
+    presence: float = 0.0
 
     def __post_init__(self) -> None:
         def bad(text: str) -> TransportConfigError:
@@ -293,6 +301,11 @@ class ZenohParams:
             plain = [e for e in (*self.listen, *self.connect) if not e.startswith("tls/")]
             if plain:
                 raise bad(f"with TLS every endpoint must be tls/..., not {plain[0][:60]!r}")
+        v = self.presence
+        if isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 3600:
+            raise bad(f"presence must be a number of seconds in [0, 3600], got {v!r}")
+        if v and self.auth is None:
+            raise bad("presence needs auth (only signed messages prove a robot is there)")
         if self.access_control and self.tls is None:
             raise bad("access control needs TLS (it matches certificate common names)")
 
@@ -482,6 +495,11 @@ class ZenohTransport:
         self._watchers: list[tuple[AliveCallback, AliveCallback]] = []
         self._alive_sub: Any = None
         self._alive: set[str] = set()
+        # presence (ZenohParams.presence): tokens seen, when each appeared, when each robot's
+        # last signed message arrived (monotonic seconds)
+        self._tokens_up: set[str] = set()
+        self._token_at: dict[str, float] = {}
+        self._heard: dict[str, float] = {}
         self._changed_at: dict[str, float] = {}
         self._run = 0
         self._seq: dict[tuple[str, str], int] = {}
@@ -593,6 +611,7 @@ class ZenohTransport:
         self._gappy.clear()
         self._streams.clear()
         self._alive.clear()
+        self._tokens_up.clear()
 
     # ------------------------------------------------------------------ publish / subscribe
 
@@ -636,6 +655,7 @@ class ZenohTransport:
                 self._drops[f"send:{exc.code}"] += 1
             return
         self._seq[key] = seq
+        self._heard[message.sender] = time.monotonic()
         latest = self._is_latest(topic)
         if not latest:
             with self._lock:
@@ -811,6 +831,8 @@ class ZenohTransport:
         with self._lock:
             if part_of is None:
                 self._count_received(topic, len(body))
+            if auth is not None:
+                self._heard[env.sender] = time.monotonic()  # signed: it is there
             self._order += 1
             item = _Item(
                 self._order, topic, env, body, recovered, arrived=now, own=own,
@@ -992,6 +1014,8 @@ class ZenohTransport:
             if st is not None and now - st.held_since >= self.params.reorder_timeout:
                 n += self._release_held(key, st)
         self._request_due(now)
+        if self.params.presence:
+            self._check_presence()
         self.delivered += n
         return n
 
@@ -1237,20 +1261,42 @@ class ZenohTransport:
         return self._changed_at.get(robot)
 
     def _on_event(self, item: _Item) -> None:
-        if item.event == "appear":
-            if item.robot in self._alive:
-                return
-            self._alive.add(item.robot)
-            self._changed_at[item.robot] = item.wall
-            for on_appear, _ in self._watchers:
-                on_appear(item.robot)
+        if self.params.presence:
+            if item.event == "appear":
+                self._tokens_up.add(item.robot)
+                self._token_at[item.robot] = time.monotonic()
+            else:
+                self._tokens_up.discard(item.robot)
+        self._set_alive(item.robot, item.event == "appear", item.wall)
+
+    def _set_alive(self, robot: str, up: bool, wall: float) -> None:
+        if up == (robot in self._alive):
+            return
+        if up:
+            self._alive.add(robot)
         else:
-            if item.robot not in self._alive:
-                return
-            self._alive.discard(item.robot)
-            self._changed_at[item.robot] = item.wall
-            for _, on_disappear in self._watchers:
-                on_disappear(item.robot)
+            self._alive.discard(robot)
+        self._changed_at[robot] = wall
+        for on_appear, on_disappear in self._watchers:
+            (on_appear if up else on_disappear)(robot)
+
+    def _check_presence(self) -> None:
+        """A token with nothing signed behind it for :attr:`ZenohParams.presence` seconds
+        counts as gone (and as back with the next signed message)."""
+        window = self.params.presence
+        now = time.monotonic()
+        for robot in sorted(self._tokens_up):
+            last = max(self._token_at.get(robot, -math.inf), self._heard.get(robot, -math.inf))
+            up = now - last <= window
+            if up != (robot in self._alive):
+                if not up:
+                    with self._lock:
+                        self._counts["silent"] += 1
+                    _log.warning(
+                        "%s's token is held but nothing %s signed came for %.1f s: counted "
+                        "as gone", robot, robot, now - last,
+                    )  # fmt: skip
+                self._set_alive(robot, up, time.time())
 
     # ------------------------------------------------------------------ statistics
 

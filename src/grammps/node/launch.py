@@ -707,7 +707,7 @@ def _recorder_security(params: TeamParams, mission: str, order: Sequence[str]) -
     prepare_team(params.secure, order, OBSERVER)
     return secure_transport(
         params.secure, OBSERVER, "observer", mission, list(order),
-        forwarding=params.topology == "ring",
+        forwarding=params.topology == "ring", lease_ms=params.lease_ms,
     )  # fmt: skip
 
 

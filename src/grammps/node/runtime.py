@@ -108,6 +108,8 @@ class NodeParams:
         messages and report get out).
     max_lag
         Mission seconds the robot may fall behind mission time before it skips ahead.
+    heartbeat
+        Wall seconds after which a node that sent nothing sends its robot's pose.
     """
 
     robot: str
@@ -118,11 +120,19 @@ class NodeParams:
     state_period: float = 1.0
     linger: float = 1.0
     max_lag: float = 2.0
+    heartbeat: float = 1.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.time_scale, int | float) and 1e-3 <= self.time_scale <= 1e3):
             raise ValueError(f"time scale must be in [0.001, 1000], got {self.time_scale!r}")
-        for name in ("startup_timeout", "repeat_period", "state_period", "linger", "max_lag"):
+        for name in (
+            "startup_timeout",
+            "repeat_period",
+            "state_period",
+            "linger",
+            "max_lag",
+            "heartbeat",
+        ):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and 0 <= v <= 3600):
                 raise ValueError(f"{name} must be seconds in [0, 3600], got {v!r}")
@@ -211,6 +221,10 @@ class Node:
         #: is stale, the others' tokens may not have reached it again yet
         self._last_cycle: float | None = None
         self._hold_until = 0.0
+        #: the transport's sent count when it last changed, and when (wall): a node that sent
+        #: nothing for a second sends its pose (it is there; a secure ring's presence)
+        self._sent_mark = -1
+        self._sent_at = 0.0
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -540,6 +554,7 @@ class Node:
         """One cycle: deliver, start or step the robot, lead, repeat, wait."""
         self.transport.deliver()
         now = self.clock()
+        self._heartbeat(now)
         self._note_stall(now)
         if self._stopping:
             self._finish(EXIT_INCOMPLETE, now, linger=False)
@@ -583,6 +598,14 @@ class Node:
                 self._finish(EXIT_INCOMPLETE, now, linger=False)
             return
         self._lead(0.0, now, self.params.time_scale)
+
+    def _heartbeat(self, now: float) -> None:
+        """Send the robot's pose when this node sent nothing for ``heartbeat`` seconds (before
+        the start, or with its robot failed): its signed word that it is there."""
+        if self.transport.sent != self._sent_mark:
+            self._sent_mark, self._sent_at = self.transport.sent, now
+        elif now - self._sent_at >= self.params.heartbeat and self._started_robot:
+            self.robot_link.publish("pose", self.robot.pose_message(self.sim_time))
 
     def _claim_start(self, now: float) -> None:
         """The robot that will lead says so while it waits for the others' tokens (a

@@ -383,12 +383,15 @@ def secure_transport(
     robots: Sequence[str],
     *,
     forwarding: bool = False,
+    lease_ms: int = 2000,
 ) -> dict[str, Any]:
     """What :class:`~grammps.intercom.zenoh_transport.ZenohParams` takes for member ``name``
     (a ``robot``, ``operator`` or ``observer``) of a secure fleet: ``tls`` (its TLS files,
     checked), ``access_control`` (this mission's, for the fleet directory's operators and
     observers) and ``auth`` (its signing key and every member's certificate,
-    :func:`~grammps.security.signing.fleet_authenticity`).
+    :func:`~grammps.security.signing.fleet_authenticity`); with ``forwarding`` (routers: the
+    access control cannot hold a token to its robot) also ``presence``: a token counts only
+    with signed messages behind it, within three leases (at least 5 s).
 
     Raises
     ------
@@ -405,4 +408,7 @@ def secure_transport(
         mission, list(robots), operators=operators, observers=observers, forwarding=forwarding
     )
     auth = fleet_authenticity(directory, name, role, robots)
-    return {"tls": tls, "access_control": acl, "auth": auth}
+    out: dict[str, Any] = {"tls": tls, "access_control": acl, "auth": auth}
+    if forwarding:
+        out["presence"] = max(5.0, 3 * lease_ms / 1000)
+    return out
