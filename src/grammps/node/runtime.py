@@ -388,7 +388,8 @@ class Node:
             # leads (LeaderWitness), whatever term another member claims
             self._adopt_witnessed()
             return
-        if not newer(m, self.state):
+        assert self.state is not None
+        if not newer(m, self.state) and not self._elected_over(m, self.state):
             return
         stranger = m.sender not in self._leaders()
         if (own and self.leader is None) or (not own and stranger):
@@ -401,6 +402,15 @@ class Node:
             _log.warning("ignored a mission state from %s: not the leader", m.sender)
             return
         self._take_state(m)
+
+    def _elected_over(self, m: MissionState, held: MissionState) -> bool:
+        """Whether ``m`` comes from the robot this node elects (alive, not failed in the state
+        held) while the state held is another's: the elected robot's word is taken whatever
+        term the held state claims (a first state taken in the moment before the leader's
+        token was seen cannot hold this node to a stolen certificate's term)."""
+        alive = self.transport.alive() | {self.name}
+        elected = leader_of(self.ctx.order, alive, set(held.failed) | self.lost)
+        return m.sender == elected and m.sender != held.leader
 
     def _adopt_witnessed(self) -> None:
         """Take the first mission state from the robot the witness believes, if it has one."""
