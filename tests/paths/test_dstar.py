@@ -136,6 +136,7 @@ class TestPythonKernels(CostFieldContract):
             "compute",
             "apply_changes",
             "set_goal",
+            "set_focus",
             "rekey",
             "trace_path",
             "fresh_search",
@@ -261,6 +262,58 @@ def test_long_random_sequence(full: bool) -> None:
         path = p.path_from(robot)
         if len(path) > 1:
             robot = path[min(3, len(path) - 1)]
+
+
+def test_change_lists_applied_in_the_kernel_match_scipy() -> None:
+    """The kernel pads and applies change lists itself: cells repeated in a list (the last
+    entry wins), lists in any array layout, a list with a cell off the map rejected whole
+    (nothing of it applied), focus anchors given as arrays with one radius each; after every
+    replan the costs and the path equal scipy's on the map built entry by entry here."""
+    rng = np.random.default_rng(11)
+    rows, cols = 25, 30
+    costs = random_grid(rng, rows, cols, 0.2).costs.copy()
+    goal = (12, 15)
+    costs[goal] = 1.0
+    p = DStarLite(GridMap(costs), goal)
+    robot = (0, 0)
+    for step in range(60):
+        k = int(rng.integers(1, 10))
+        cells = np.stack([rng.integers(0, rows, k), rng.integers(0, cols, k)], axis=1)
+        cells = np.vstack([cells, cells[: k // 2 + 1]])  # repeated cells
+        new = rng.choice([1.0, 1.5, 3.0, INF], size=len(cells))
+        new[rng.random(len(cells)) < 0.3] = 1.0
+        if step % 3 == 1:
+            cells = np.asfortranarray(cells)
+        p.update(Changes(cells, new))
+        for (r, c), v in zip(cells.tolist(), new.tolist(), strict=True):
+            costs[r, c] = v
+        costs[goal] = costs[goal] if step % 10 else 1.0
+        p.update(Changes.of({goal: costs[goal]}))
+        if step % 5 == 2:  # a cell off the map after real changes: the list is refused whole
+            flip = np.where(np.isinf(costs[:3, 0]), 1.0, INF)
+            bad = Changes(np.array([[0, 0], [1, 0], [2, 0], [rows, 0]]), np.append(flip, 1.0))
+            with pytest.raises(ValueError, match=r"\(25, 0\) is off the"):
+                p.update(bad)
+            with pytest.raises(ValueError, match=r"\(-1, 3\) is off the"):
+                p.set_focus(np.array([[1, 1], [-1, 3]]))
+            with pytest.raises(ValueError, match="radii"):
+                p.set_focus([(1, 1), (2, 2)], [1.0, math.nan])
+        grid = GridMap(costs)
+        assert np.array_equal(p.grid.costs, costs)
+        if not grid.traversable(robot):
+            free = np.argwhere(np.isfinite(costs))
+            robot = tuple(free[rng.integers(len(free))].tolist())
+        other = (int(rng.integers(rows)), int(rng.integers(cols)))
+        anchors = np.array([[robot[0], other[0]], [robot[1], other[1]]]).T  # not C-contiguous
+        p.set_focus(anchors, np.array([0.0, 2.0 * (step % 2)]))
+        assert p.focus == [(robot, 0.0), (other, 2.0 * (step % 2))]
+        field = scipy_field(grid, goal)
+        check_cell(p, grid, field, robot)
+        check_cell(p, grid, field, other)
+        path = p.path_from(robot, max_cells=3)
+        assert path == p.path_from(robot)[:3]
+        if len(path) > 1:
+            robot = path[1]
 
 
 def test_cost_from_goal_and_unreachable() -> None:

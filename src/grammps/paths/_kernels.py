@@ -37,6 +37,9 @@ import numpy.typing as npt
 from numba import njit
 
 __all__ = [
+    "FOCUS_BAD_RADIUS",
+    "FOCUS_KEPT",
+    "FOCUS_MOVED",
     "I_EXPANSIONS",
     "I_GOAL",
     "I_POPS",
@@ -55,6 +58,7 @@ __all__ = [
     "focus_shift",
     "fresh_search",
     "rekey",
+    "set_focus",
     "set_goal",
     "trace_path",
 ]
@@ -536,8 +540,13 @@ def apply_changes(
     cells: IArr,
     costs: FArr,
     seen: U8Arr,
-) -> None:
+) -> int:
     """Set new cell costs and make every vertex whose moves changed consistent in ``rhs``.
+
+    ``cells`` is a change list's ``(k, 2)`` map ``(row, col)`` array (padding them is done
+    here), ``costs`` its ``k`` new costs; the last entry wins when a cell appears twice.
+    Returns -1 once applied, or the index of the first cell off the map — then nothing has
+    been changed.
 
     A changed cell changes its own moves, its neighbours' moves to it, and (when its
     traversability changes) the diagonal moves it stands beside — all between cells of its
@@ -545,14 +554,22 @@ def apply_changes(
     itself is left to :func:`compute`. The heap needs room for ``9 * len(cells)`` more entries.
     ``seen`` is an all-zero scratch array with one entry per padded cell, zero again on return.
     """
+    w = ist[I_W]
+    cols = w - 2
+    rows = cost.shape[0] // w - 2
+    n = cells.shape[0]
+    for i in range(n):
+        r = cells[i, 0]
+        c = cells[i, 1]
+        if r < 0 or r >= rows or c < 0 or c >= cols:
+            return i
     km = fst[0]
     scale = fst[1]
     goal = ist[I_GOAL]
-    n = cells.shape[0]
     for i in range(n):
-        cost[cells[i]] = costs[i]
+        cost[(cells[i, 0] + 1) * w + cells[i, 1] + 1] = costs[i]
     for i in range(n):
-        x = cells[i]
+        x = (cells[i, 0] + 1) * w + cells[i, 1] + 1
         for k in range(9):
             s = x if k == 8 else x + off[k]
             if seen[s] or s == goal:
@@ -563,9 +580,10 @@ def apply_changes(
                 rhs[s] = r
                 _update_vertex(s, g, rhs, hn, hk1, hk2, pos, ist, km, anc, arad, scale)
     for i in range(n):
-        x = cells[i]
+        x = (cells[i, 0] + 1) * w + cells[i, 1] + 1
         for k in range(9):
             seen[x if k == 8 else x + off[k]] = 0
+    return -1
 
 
 @_jit
@@ -664,6 +682,78 @@ def focus_shift(old: IArr, orad: FArr, new: IArr, nrad: FArr, scale: float) -> f
     return worst
 
 
+#: :func:`set_focus` status: the anchors and radii are the ones the planner had
+FOCUS_KEPT = -1
+#: :func:`set_focus` status: new anchors or radii (the queue's keys have been adjusted)
+FOCUS_MOVED = -2
+#: :func:`set_focus` status: a radius is negative, infinite or NaN (nothing changed)
+FOCUS_BAD_RADIUS = -3
+
+
+@_jit
+def set_focus(
+    g: FArr,
+    rhs: FArr,
+    hn: I32Arr,
+    hk1: FArr,
+    hk2: FArr,
+    pos: I32Arr,
+    ist: IArr,
+    fst: FArr,
+    anc: IArr,
+    arad: FArr,
+    cells: IArr,
+    radius: float,
+    radii: FArr,
+    new_anc: IArr,
+    new_rad: FArr,
+    adjust: bool,
+    rekey_work: int,
+) -> int:
+    """Validate and pad new focus anchors; with ``adjust``, make the queue's keys fit them.
+
+    ``cells`` are the ``(k, 2)`` map cells, their radii ``radii`` (``k`` of them) or, when
+    ``radii`` is empty, ``radius`` for all. ``new_anc`` (``(k, 2)``) and ``new_rad`` (``k``)
+    receive the padded anchors and radii. Returns the index of the first cell off the map, or
+    :data:`FOCUS_BAD_RADIUS` (nothing changed either way), :data:`FOCUS_KEPT` (the same as
+    ``anc, arad``) or :data:`FOCUS_MOVED`. When moved and ``adjust``: either ``km`` (``fst[0]``)
+    rises by :func:`focus_shift` — the keys stay lower bounds — or, when that is infinite or a
+    re-key costs at most ``rekey_work`` heuristic evaluations, ``km`` is reset and the whole
+    queue re-keyed (:func:`rekey`) with the new anchors.
+    """
+    w = ist[I_W]
+    cols = w - 2
+    rows = pos.shape[0] // w - 2
+    k = cells.shape[0]
+    for i in range(k):
+        r = cells[i, 0]
+        c = cells[i, 1]
+        if r < 0 or r >= rows or c < 0 or c >= cols:
+            return i
+    per_cell = radii.shape[0] > 0
+    same = anc.shape[0] == k
+    for i in range(k):
+        rad = radii[i] if per_cell else radius
+        if not (rad >= 0.0 and rad < INF):
+            return FOCUS_BAD_RADIUS
+        new_anc[i, 0] = cells[i, 0] + 1
+        new_anc[i, 1] = cells[i, 1] + 1
+        new_rad[i] = rad
+        if same and (anc[i, 0] != new_anc[i, 0] or anc[i, 1] != new_anc[i, 1] or arad[i] != rad):
+            same = False
+    if same:
+        return FOCUS_KEPT
+    if adjust:
+        shift = focus_shift(anc, arad, new_anc, new_rad, fst[1])
+        work = ist[I_SIZE] * (k if k > 1 else 1)
+        if shift == INF or work <= rekey_work:
+            fst[0] = 0.0
+            rekey(g, rhs, hn, hk1, hk2, pos, ist, fst, new_anc, new_rad)
+        else:
+            fst[0] += shift
+    return FOCUS_MOVED
+
+
 @_jit
 def trace_path(
     cost: FArr,
@@ -672,25 +762,28 @@ def trace_path(
     offr: IArr,
     offc: IArr,
     wst: FArr,
+    w: int,
     start: int,
     goal: int,
-    out: IArr,
-) -> int:
+    limit: int,
+) -> tuple[int, IArr]:
     """Follow the best move ``argmin_t c(s, t) + g(t)`` from ``start`` to ``goal``.
 
-    Writes the flat cells into ``out`` and returns their number; -1 when there is no path,
-    -2 when ``out`` filled up first (it then holds the path's beginning). Valid when
-    ``start`` is settled: every cell of the descent then is too, so the path has cost
-    ``g[start]``.
+    Returns ``(n, cells)``: the path's first ``n`` cells (at most ``limit``) as map ``(row,
+    col)`` in ``cells[:n]`` (an array that grows as the path does: nothing sized by the map is
+    allocated for a short path); ``n`` is 0 when there is no path. Valid when ``start`` is
+    settled: every cell of the descent then is too, so the path has cost ``g[start]``.
     """
+    cap = 64 if limit > 64 else limit
+    out = np.empty((cap, 2), dtype=np.int64)
     s = start
-    n = 0
-    out[n] = s
-    n += 1
-    lim = out.shape[0]
-    while s != goal:
+    r = s // w
+    out[0, 0] = r - 1
+    out[0, 1] = s - r * w - 1
+    n = 1
+    while s != goal and n < limit:
         if g[s] == INF:
-            return -1
+            return 0, out
         cs = cost[s]
         best = INF
         bt = -1
@@ -706,13 +799,18 @@ def trace_path(
                 best = v
                 bt = t
         if bt < 0:
-            return -1
-        if n >= lim:
-            return -2
+            return 0, out
         s = bt
-        out[n] = s
+        if n == cap:
+            cap = 2 * cap if 2 * cap < limit else limit
+            grown = np.empty((cap, 2), dtype=np.int64)
+            grown[:n] = out[:n]
+            out = grown
+        r = s // w
+        out[n, 0] = r - 1
+        out[n, 1] = s - r * w - 1
         n += 1
-    return n
+    return n, out
 
 
 # --------------------------------------------------------------------------- arcs

@@ -47,6 +47,8 @@ _H_SHRINK = 1e-12
 #: ``km`` is D* Lite's own way, and measured faster on the navigation benchmark
 _REKEY_WORK = 1 << 10
 _INITIAL_HEAP = 1024
+#: "no per-anchor radii" (one radius for all anchors) for the focus kernel
+_NO_RADII: FArr = np.zeros(0)
 
 
 #: the arrays every D* Lite kernel takes first (cost, g, rhs, heap nodes and keys, heap
@@ -128,6 +130,8 @@ class DStarLite:
         self._focused = False
         self._focus: tuple[IArr, FArr] = (self._anc, self._arad)
         self._scratch = np.zeros(self._n, dtype=np.uint8)
+        self._query = np.zeros(1, dtype=np.int64)  # a one-cell query, reused
+        self._state: _SearchState = self._search_state()
         self._pristine = True  # nothing searched yet: every g is inf
         self._updates = 0
         self._changed = 0
@@ -235,6 +239,7 @@ class DStarLite:
             arr = np.zeros(new, dtype=old.dtype)
             arr[:size] = old[:size]
             setattr(self, name, arr)
+        self._state = self._search_state()
 
     def _run(self, queries: IArr, exhaust: bool) -> None:
         if self._ist[K.I_SIZE] == 0:
@@ -246,7 +251,7 @@ class DStarLite:
         self._pristine = False
         while (
             K.compute(
-                *self._search_state(),
+                *self._state,
                 queries,
                 self._scratch,
                 exhaust,
@@ -258,7 +263,8 @@ class DStarLite:
     def _search_state(self) -> _SearchState:
         """The arrays every D* Lite kernel call takes first, in the kernels' order.
 
-        Built at call time: ``_room`` replaces the heap arrays when the queue grows.
+        Kept in ``_state``, rebuilt when ``_room`` replaces the heap arrays or
+        :meth:`set_focus` the anchors.
         """
         return (
             self._cost,
@@ -326,7 +332,8 @@ class DStarLite:
         yet, the first query's cells become its focus.
         """
         f = self._flat(cell)
-        self._settle(np.array([f], dtype=np.int64))
+        self._query[0] = f
+        self._settle(self._query)
         return float(self._g[f])
 
     def costs_to_goal(self, cells: npt.ArrayLike) -> FArr:
@@ -342,33 +349,31 @@ class DStarLite:
         Its cost is exactly :meth:`cost_to_goal` of ``cell``. With ``max_cells`` only the
         path's first cells (a robot needs its next move, not the whole way).
         """
-        f = self._flat(cell)
-        self._settle(np.array([f], dtype=np.int64))
-        if not math.isfinite(self._g[f]):
-            return []
         limit = self._rows * self._cols
         if max_cells is not None:
             if max_cells < 1:
                 raise ValueError(f"max_cells must be >= 1, got {max_cells}")
             limit = min(limit, int(max_cells))
-        out = np.empty(limit, dtype=np.int64)
-        n = K.trace_path(
+        f = self._flat(cell)
+        self._query[0] = f
+        self._settle(self._query)
+        if self._g[f] == math.inf:
+            return []
+        n, out = K.trace_path(
             self._cost,
             self._g,
             self._off,
             self._offr,
             self._offc,
             self._wst,
+            self._w,
             f,
             int(self._ist[K.I_GOAL]),
-            out,
+            limit,
         )
-        if n == -2:
-            n = limit
-        elif n < 0:  # pragma: no cover - would mean the settled invariant is broken
+        if n == 0:  # pragma: no cover - would mean the settled invariant is broken
             raise RuntimeError("D* Lite: no descent from a settled cell")
-        r, c = np.divmod(out[:n], self._w)
-        return list(zip((r - 1).tolist(), (c - 1).tolist(), strict=True))
+        return [(r, c) for r, c in out[:n].tolist()]
 
     def compute(self, cells: npt.ArrayLike | None = None) -> None:
         """Settle ``cells`` now (``None``: the whole field), instead of at the next query."""
@@ -393,14 +398,11 @@ class DStarLite:
         k = len(changes)
         if k == 0:
             return
-        flats = self._flats(changes.cells)
         self._room(9 * k)
-        K.apply_changes(
-            *self._search_state(),
-            flats,
-            np.ascontiguousarray(changes.costs, dtype=np.float64),
-            self._scratch,
-        )
+        bad = K.apply_changes(*self._state, changes.cells, changes.costs, self._scratch)
+        if bad >= 0:
+            cell = tuple(changes.cells[bad].tolist())
+            raise ValueError(f"cell {cell} is off the {self._rows} x {self._cols} map")
         self._updates += 1
         self._changed += k
 
@@ -408,10 +410,7 @@ class DStarLite:
         """Move the goal to another cell; costs are repaired lazily like after a change."""
         f = self._flat(goal)
         self._room(2)
-        K.set_goal(
-            *self._search_state(),
-            f,
-        )
+        K.set_goal(*self._state, f)
 
     def set_focus(self, cells: npt.ArrayLike, radius: float | npt.ArrayLike = 0.0) -> None:
         """Point the search at these cells (the robots, the other goals...).
@@ -421,33 +420,43 @@ class DStarLite:
         the robots move; it only affects how much work queries take, never their answers. In
         full-field mode the focus is recorded but not used.
         """
-        flats = self._flats(cells)
-        anc = np.stack(np.divmod(flats, self._w), axis=1).astype(np.int64)
-        rad = np.broadcast_to(np.asarray(radius, dtype=np.float64), flats.shape).copy()
-        if (rad < 0).any() or not np.isfinite(rad).all():
+        a = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        if not a.flags.c_contiguous:
+            a = np.ascontiguousarray(a)
+        k = a.shape[0]
+        if isinstance(radius, (float, int)):
+            scalar, radii = float(radius), _NO_RADII
+        else:
+            scalar = 0.0
+            radii = np.broadcast_to(np.asarray(radius, dtype=np.float64), (k,)).copy()
+        anc: IArr = np.empty((k, 2), dtype=np.int64)
+        rad: FArr = np.empty(k)
+        status = K.set_focus(
+            self._g,
+            self._rhs,
+            self._hn,
+            self._hk1,
+            self._hk2,
+            self._pos,
+            self._ist,
+            self._fst,
+            self._anc,
+            self._arad,
+            a,
+            scalar,
+            radii,
+            anc,
+            rad,
+            not self._full,
+            _REKEY_WORK,
+        )
+        if status >= 0:
+            cell = tuple(a[status].tolist())
+            raise ValueError(f"cell {cell} is off the {self._rows} x {self._cols} map")
+        if status == K.FOCUS_BAD_RADIUS:
             raise ValueError("focus radii must be finite and >= 0")
         self._focused = True
         self._focus = (anc, rad)
-        if self._full:
-            return
-        if np.array_equal(anc, self._anc) and np.array_equal(rad, self._arad):
-            return
-        shift = K.focus_shift(self._anc, self._arad, anc, rad, self._fst[1])
-        self._anc, self._arad = anc, rad
-        size = int(self._ist[K.I_SIZE])
-        if math.isinf(shift) or size * max(1, len(anc)) <= _REKEY_WORK:
-            self._fst[0] = 0.0
-            K.rekey(
-                self._g,
-                self._rhs,
-                self._hn,
-                self._hk1,
-                self._hk2,
-                self._pos,
-                self._ist,
-                self._fst,
-                self._anc,
-                self._arad,
-            )
-        else:
-            self._fst[0] += shift
+        if not self._full and status == K.FOCUS_MOVED:
+            self._anc, self._arad = anc, rad
+            self._state = self._search_state()

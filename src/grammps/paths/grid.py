@@ -159,7 +159,7 @@ class Changes:
     costs: FArr
 
     def __post_init__(self) -> None:
-        cells = np.array(self.cells, dtype=np.int64).reshape(-1, 2)
+        cells = np.array(self.cells, dtype=np.int64, order="C").reshape(-1, 2)
         costs = np.array(self.costs, dtype=np.float64).reshape(-1)
         if cells.shape[0] != costs.shape[0]:
             raise ValueError(f"Changes: {cells.shape[0]} cells but {costs.shape[0]} costs")
