@@ -131,6 +131,8 @@ class DStarLite:
         self._focus: tuple[IArr, FArr] = (self._anc, self._arad)
         self._scratch = np.zeros(self._n, dtype=np.uint8)
         self._query = np.zeros(1, dtype=np.int64)  # a one-cell query, reused
+        #: a cell the last search left settled, the planner unchanged since (-1: none)
+        self._settled = -1
         self._state: _SearchState = self._search_state()
         self._pristine = True  # nothing searched yet: every g is inf
         self._updates = 0
@@ -242,6 +244,7 @@ class DStarLite:
         self._state = self._search_state()
 
     def _run(self, queries: IArr, exhaust: bool) -> None:
+        self._settled = -1
         if self._ist[K.I_SIZE] == 0:
             return
         self._searches += 1
@@ -323,6 +326,14 @@ class DStarLite:
             self.set_focus([self._cell(int(f)) for f in np.unique(flats)[:64]])
         self._run(flats, False)
 
+    def _settle_one(self, f: int) -> None:
+        """:meth:`_settle` one cell; nothing to do when it is settled and nothing has changed
+        since (a path asked for right after the cost: no second kernel call)."""
+        if f != self._settled:
+            self._query[0] = f
+            self._settle(self._query)
+            self._settled = f
+
     # ------------------------------------------------------------------ queries
 
     def cost_to_goal(self, cell: Cell) -> float:
@@ -332,8 +343,7 @@ class DStarLite:
         yet, the first query's cells become its focus.
         """
         f = self._flat(cell)
-        self._query[0] = f
-        self._settle(self._query)
+        self._settle_one(f)
         return float(self._g[f])
 
     def costs_to_goal(self, cells: npt.ArrayLike) -> FArr:
@@ -355,8 +365,7 @@ class DStarLite:
                 raise ValueError(f"max_cells must be >= 1, got {max_cells}")
             limit = min(limit, int(max_cells))
         f = self._flat(cell)
-        self._query[0] = f
-        self._settle(self._query)
+        self._settle_one(f)
         if self._g[f] == math.inf:
             return []
         n, out = K.trace_path(
@@ -398,6 +407,7 @@ class DStarLite:
         k = len(changes)
         if k == 0:
             return
+        self._settled = -1
         self._room(9 * k)
         bad = K.apply_changes(*self._state, changes.cells, changes.costs, self._scratch)
         if bad >= 0:
@@ -409,6 +419,7 @@ class DStarLite:
     def move_goal(self, goal: Cell) -> None:
         """Move the goal to another cell; costs are repaired lazily like after a change."""
         f = self._flat(goal)
+        self._settled = -1
         self._room(2)
         K.set_goal(*self._state, f)
 
@@ -458,5 +469,6 @@ class DStarLite:
         self._focused = True
         self._focus = (anc, rad)
         if not self._full and status == K.FOCUS_MOVED:
+            self._settled = -1
             self._anc, self._arad = anc, rad
             self._state = self._search_state()
