@@ -316,6 +316,29 @@ def test_change_lists_applied_in_the_kernel_match_scipy() -> None:
             robot = path[1]
 
 
+def test_a_path_after_a_change_is_searched_again() -> None:
+    """A path asked for right after the cost reuses that search; after a change list, a goal
+    move or a new focus it is searched again (the change matters to it)."""
+    grid = GridMap(np.ones((5, 7)))
+    p = DStarLite(grid, (2, 6))
+    assert p.cost_to_goal((2, 0)) == 6.0
+    assert p.path_from((2, 0)) == [(2, c) for c in range(7)]
+    wall = Changes.of({(r, 3): INF for r in range(1, 5)})
+    grid = grid.apply(wall)
+    p.update(wall)
+    path = p.path_from((2, 0))
+    assert (0, 3) in path and close(path_cost(grid, path), scipy_field(grid, (2, 6))[2, 0])
+    p.cost_to_goal((2, 0))
+    p.move_goal((4, 0))
+    assert p.path_from((2, 0)) == [(2, 0), (3, 0), (4, 0)]
+    p.cost_to_goal((2, 0))
+    p.set_focus([(4, 6)], 1.0)
+    field = scipy_field(grid, (4, 0))
+    path = p.path_from((2, 0))
+    assert path[-1] == (4, 0) and close(path_cost(grid, path), field[2, 0])
+    check_cell(p, grid, field, (4, 6))
+
+
 def test_cost_from_goal_and_unreachable() -> None:
     grid = GridMap(np.array([[1.0, INF, 1.0]]))
     p = DStarLite(grid, (0, 0))
