@@ -66,13 +66,16 @@ def listening(
     raise RuntimeError("no free port")
 
 
-def raw_config(connect: str, tls: TlsFiles | None, *, cert: bool = True) -> zenoh.Config:
-    """An attacker's own session: scouting off, connecting to ``connect``, with the TLS
-    files given (``cert=False``: trusting the authority but presenting no certificate)."""
+def raw_config(
+    connect: str | list[str], tls: TlsFiles | None, *, cert: bool = True, listen: str = ""
+) -> zenoh.Config:
+    """An attacker's own session: scouting off, connecting to ``connect`` (and listening on
+    ``listen``, if given), with the TLS files given (``cert=False``: trusting the authority
+    but presenting no certificate)."""
     c: dict[str, Any] = {
         "mode": "peer",
-        "connect": {"endpoints": [connect]},
-        "listen": {"endpoints": []},
+        "connect": {"endpoints": [connect] if isinstance(connect, str) else list(connect)},
+        "listen": {"endpoints": [listen] if listen else []},
         "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
     }
     if tls is not None:

@@ -118,7 +118,14 @@ def test_a_team_with_a_certificate_of_another_authority_cannot_start(tmp_path: P
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "topology"), [("five-omni", "full"), ("takeover", "ring")])
+@pytest.mark.parametrize(
+    ("name", "topology"),
+    [
+        *((n, "full") for n in ("one-car", "two-cars", "five-omni", "takeover", "walled-goal",
+                                 "walled-amendment")),
+        *((n, "ring") for n in ("two-cars", "takeover", "walled-amendment")),
+    ],
+)  # fmt: skip
 def test_secure_runs_reach_the_plain_goals(tmp_path: Path, name: str, topology: str) -> None:
     plain = _team(name, None, topology)
     _check(name, *plain)

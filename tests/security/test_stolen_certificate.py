@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import zenoh
-from _secure_fleet import Tally, raw_config
+from _secure_fleet import Tally, free_port, raw_config
 
 from grammps.cli.node_cmd import load_scenario
 from grammps.console.remote import RemoteSource
@@ -53,12 +53,20 @@ class _Thief:
     """Raw Zenoh sessions holding R2's certificate, signing as R2 (what a stolen R2 can do)."""
 
     def __init__(
-        self, fleet: Path, mission: str, endpoints: list[str], arcs: ArcSet | None = None
+        self,
+        fleet: Path,
+        mission: str,
+        endpoints: list[str],
+        arcs: ArcSet | None = None,
+        listen: str = "",
     ) -> None:
         self.mission = mission
         self.auth = fleet_authenticity(fleet, "R2", "robot", ROBOTS)
         tls = tls_files(fleet, "R2")
-        self.sessions = [zenoh.open(raw_config(ep, tls)) for ep in endpoints]
+        if listen:  # one session, linked to every node, that others (a console) may join
+            self.sessions = [zenoh.open(raw_config(endpoints, tls, listen=listen))]
+        else:
+            self.sessions = [zenoh.open(raw_config(ep, tls)) for ep in endpoints]
         self.run = time.time_ns()
         self.seq: dict[str, int] = {}
         self.arcs = arcs  # R1's arc set: the scenario's (what R1 announces)
@@ -120,6 +128,7 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
     sc = load_scenario("two-cars", fast=True)
     goals = {g.name: g.position for g in sc.goals}
     box: dict[str, Any] = {"leaders": set(), "answer": None}
+    box["thief_ep"] = f"tls/127.0.0.1:{free_port()}"
 
     def amend(source: RemoteSource) -> None:
         try:
@@ -135,8 +144,9 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
         thief = box.get("thief")
         if thief is None:
             thief = box["thief"] = _Thief(
-                fleet, team.mission, list(team.endpoints.values()), _arcs_of(sc, "R1")
-            )
+                fleet, team.mission, list(team.endpoints.values()), _arcs_of(sc, "R1"),
+                listen=box["thief_ep"],
+            )  # fmt: skip
         n = thief.sent.get("state", 0) + 1
         thief.put("state", MissionState("R2", t, term=5000 + n, revision=n, leader="R2",
                                         start=st.start, scale=st.scale, mission=st.mission,
@@ -146,7 +156,7 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
             votes = _votes_away(thief.arcs, (pose.x, pose.y, pose.heading), goals[goal])
             where = [pose.x, pose.y, pose.heading]
             thief.put("votes/R1", Votes("R2", t, robot="R1", goal=goal, pose=where, votes=votes))
-        if thief.sent["state"] <= 3:
+        if thief.sent["state"] % 10 == 5:  # again and again: the first puts may precede links
             for k in (1, 2, 3):
                 thief.put("events", NodeEvent("R2", t, event="amendment_refused", data={
                     "request": k, "operator": OPERATOR, "error": "forged by R2"}))  # fmt: skip
@@ -154,7 +164,8 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
                 "node": "R1", "mission": "(R1 | R2)(G1)", "operator": OPERATOR}))  # fmt: skip
         source = box.get("source")
         if source is None and t >= 6.0:
-            eps = tuple(team.endpoints.values())
+            # linked to R1, R2 and the stolen R2, as the operator's console may well be
+            eps = (*team.endpoints.values(), box["thief_ep"])
             sec = secure_transport(fleet, OPERATOR, "operator", team.mission, ROBOTS)
             source = box["source"] = RemoteSource(
                 sc, ZenohParams(team.mission, connect=eps, **sec), operator=OPERATOR
@@ -181,6 +192,8 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
         assert "amending" in box
         box["amending"].join(15)
         final = source.snapshot()
+        seen = dict(source.rec.refused)
+        console_events = list(source.rec.events)
     finally:
         if box.get("thief") is not None:
             box["thief"].close()
@@ -208,8 +221,9 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
     assert [e["node"] for e in amended] == ["R1"] and final["amendments"] == 1
     assert not any(e["node"] == "R2" and e["event"] == "amendment_refused" for e in result.events)
     tally.record("stolen R2: an event in R1's name", len(amended) == 1)
-    refused = s["distributed"]["recorder_refused"]
-    assert refused.get("event-field:node", 0) >= 1 and refused.get("not-leader", 0) >= 1, refused
+    # the console heard the forged events (it is linked to the thief) and refused them
+    assert seen.get("event-field:node", 0) >= 1 and seen.get("not-leader", 0) >= 1, seen
+    assert [e["node"] for e in console_events if e["event"] == "amended"] == ["R1"]
     assert s["distributed"]["term"] < 5000
 
 

@@ -388,8 +388,8 @@ class Node:
             # leads (LeaderWitness), whatever term another member claims
             self._adopt_witnessed()
             return
-        assert self.state is not None
-        if not newer(m, self.state) and not self._elected_over(m, self.state):
+        held = self.state
+        if held is not None and not newer(m, held) and not self._elected_over(m, held):
             return
         stranger = m.sender not in self._leaders()
         if (own and self.leader is None) or (not own and stranger):
