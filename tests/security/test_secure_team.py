@@ -59,8 +59,10 @@ def _check(name: str, result: RunResult, codes: dict[str, int | None], team: Tea
     assert set(codes.values()) == {0 if want.summary.completed else 1}, (codes, logs)
     s = result.summary.to_dict()
     assert s["distributed"]["missing_reports"] == []
-    for node in s["distributed"]["nodes"].values():
-        assert node["sent_messages"] > 0 and "pose" in node["latency_ms"]
+    nodes = s["distributed"]["nodes"]
+    for node in nodes.values():
+        # a node hears the others' poses (a team of one hears none but its own)
+        assert node["sent_messages"] > 0 and ("pose" in node["latency_ms"] or len(nodes) == 1)
 
 
 def test_secure_two_cars_reaches_the_plain_goals_and_outsiders_are_kept_out(

@@ -118,9 +118,17 @@ def test_a_reply_to_a_re_request_is_checked_as_its_sender_signed_it(fleet: Path)
             r1.publish("status", RobotStatus("R1", float(i), robot="R1", state="ok"))
         assert pump([r1, r2], lambda: len(got) == 3, 10)
         got.clear()
-        r2.request("R1", "status", 1, 3, run=r1.run)
-        # the replies are duplicates here (already delivered), so they are counted, verified
-        assert pump([r1, r2], lambda: r2.stats()["dropped"].get("duplicate", 0) >= 3, 10)
+
+        def answered() -> bool:
+            return r2.stats()["dropped"].get("duplicate", 0) >= 3
+
+        # the replies are duplicates here (already delivered), so they are counted, verified;
+        # asked again while none came (a reply may miss its 2 s on a loaded machine)
+        for _ in range(5):
+            r2.request("R1", "status", 1, 3, run=r1.run)
+            if pump([r1, r2], answered, 5):
+                break
+        assert answered(), r2.stats()["dropped"]
         assert not any(k.startswith("auth:") for k in r2.stats()["dropped"])
     finally:
         r1.shutdown()

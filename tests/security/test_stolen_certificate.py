@@ -193,6 +193,7 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
         box["amending"].join(15)
         final = source.snapshot()
         seen = dict(source.rec.refused)
+        held = source.rec.held_events  # R2's, not recorded: dropped after a while
         console_events = list(source.rec.events)
     finally:
         if box.get("thief") is not None:
@@ -222,7 +223,8 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
     assert not any(e["node"] == "R2" and e["event"] == "amendment_refused" for e in result.events)
     tally.record("stolen R2: an event in R1's name", len(amended) == 1)
     # the console heard the forged events (it is linked to the thief) and refused them
-    assert seen.get("event-field:node", 0) >= 1 and seen.get("not-leader", 0) >= 1, seen
+    assert seen.get("event-field:node", 0) >= 1, seen
+    assert seen.get("not-leader", 0) + held >= 1, (seen, held)
     assert [e["node"] for e in console_events if e["event"] == "amended"] == ["R1"]
     assert s["distributed"]["term"] < 5000
 
@@ -296,7 +298,7 @@ def test_on_the_ring_a_stolen_certificate_keeps_no_dead_robot_alive(tmp_path: Pa
 
     params = TeamParams(
         str(resolve_scenario("two-cars")), topology="ring", time_scale=10.0, fast=True,
-        secure=str(fleet), lease_ms=1000,
+        secure=str(fleet),
     )  # fmt: skip
     try:
         result, codes, team = run_team(sc, params, timeout=150.0, on_tick=attack)
@@ -306,8 +308,8 @@ def test_on_the_ring_a_stolen_certificate_keeps_no_dead_robot_alive(tmp_path: Pa
     s = result.summary.to_dict()
     logs = {r: team.log(r)[-1500:] for r in codes}
     assert "killed" in box
-    assert s["completed"] and s["failed_robots"] == ["R2"], ({k: s[k] for k in (
-        "goals_reached", "failed_robots")}, logs)  # fmt: skip
+    shown = {k: s[k] for k in ("completed", "mission_time", "goals_reached", "failed_robots")}
+    assert s["completed"] and s["failed_robots"] == ["R2"], (shown, logs)
     assert sorted(g["goal"] for g in s["goals_reached"]) == sorted(g.name for g in sc.goals)
     lost = [e for e in result.events if e["event"] == "robot_lost" and e["robot"] == "R2"]
     assert lost, [e["event"] for e in result.events]

@@ -351,6 +351,11 @@ class Recorder:
         if st.leader != was:
             self._release(st.leader)
 
+    @property
+    def held_events(self) -> int:
+        """The leader's kind of events held from members not believed to lead (yet)."""
+        return sum(len(q) for q in self._held.values())
+
     def _release(self, leader: str) -> None:
         """Record the held events of ``leader`` that are recent enough; drop the rest."""
         now = self.clock()
