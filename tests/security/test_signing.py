@@ -72,32 +72,38 @@ def test_a_router_cannot_speak_for_another_member(fleet: Path, tally: Tally) -> 
             "unsigned": (body, None),
             "signer": (body, stolen.sign(signed_bytes(MISSION, "status", body))),
         }
-        for _why, (b, att) in forged.items():
-            thief.put(key, b, attachment=att)
         # R1's own signature over another body: bound to the bytes it signed
         honest = encode(GoalArrival("R1", 1.0, robot="R1", goal="G2"), seq=1, run=2)
         r1_auth = fleet_authenticity(fleet, "R1", "robot", ROBOTS)
         sig = r1_auth.sign(signed_bytes(MISSION, "status", honest))
-        thief.put(key, honest.replace(b"G2", b"G3"), attachment=sig)
-        # and a body signed for another topic, moved to status
-        thief.put(key, honest, attachment=r1_auth.sign(signed_bytes(MISSION, "pose", honest)))
-        r1.publish("status", RobotStatus("R1", 2.0, robot="R1", state="ok"))
+        forgeries = [
+            *forged.values(),
+            (honest.replace(b"G2", b"G3"), sig),
+            # and a body signed for another topic, moved to status
+            (honest, r1_auth.sign(signed_bytes(MISSION, "pose", honest))),
+        ]
 
         def dropped() -> dict[str, int]:
             return r2.stats()["dropped"]
 
-        assert pump(
-            [r1, r2],
-            lambda: (
-                sum(v for k, v in dropped().items() if k.startswith("auth:")) >= 4
-                and any(isinstance(m, RobotStatus) for m in got)
-            ),
-            10,
-        ), dropped()
+        # sent again until R2 has counted them (the thief's first puts may precede its link)
+        for _ in range(50):
+            for b, att in forgeries:
+                thief.put(key, b, attachment=att)
+            if pump([r1, r2], lambda: dropped().get("auth:unsigned", 0) > 0, 0.2):
+                break
+        r1.publish("status", RobotStatus("R1", 2.0, robot="R1", state="ok"))
+
+        def through() -> bool:
+            d = dropped()
+            return d.get("auth:signature", 0) >= 3 and any(isinstance(m, RobotStatus) for m in got)
+
+        assert pump([r1, r2], through, 10), dropped()
         d = dropped()
-        assert d.get("auth:unsigned") == 1 and d.get("auth:signer") is None
-        # R2's key over R1's key: the signature is checked against R1's certificate
-        assert d.get("auth:signature") == 3, d
+        assert d.get("auth:unsigned", 0) >= 1 and d.get("auth:signer") is None
+        # R2's key over R1's key: the signature is checked against R1's certificate; each
+        # round of forgeries counts one unsigned and three bad signatures
+        assert d["auth:signature"] >= 3 * d["auth:unsigned"] - 3, d
         assert [type(m).__name__ for m in got] == ["RobotStatus"], got
         tally.record("ring: unsigned / R2-signed / altered / moved bodies under R1's key", True)
     finally:
@@ -114,9 +120,14 @@ def test_a_reply_to_a_re_request_is_checked_as_its_sender_signed_it(fleet: Path)
     got = _collect(r2, "status")
     try:
         assert pump([r1, r2], lambda: bool(r2.peers()), 10)
-        for i in range(3):
+        # until R2's subscription has reached R1 (before, R1 drops what it sends)
+        for i in range(50):
             r1.publish("status", RobotStatus("R1", float(i), robot="R1", state="ok"))
-        assert pump([r1, r2], lambda: len(got) == 3, 10)
+            if pump([r1, r2], lambda: bool(got), 0.2):
+                break
+        for i in range(2):
+            r1.publish("status", RobotStatus("R1", 100.0 + i, robot="R1", state="ok"))
+        assert pump([r1, r2], lambda: any(m.time == 101.0 for m in got), 10)
         got.clear()
 
         def answered() -> bool:
