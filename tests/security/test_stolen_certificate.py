@@ -211,7 +211,10 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
     assert s["completed"] and "G9" in {g["goal"] for g in s["goals_reached"]}, (s, logs)
     # 2. the console joined mid-mission: never believed R2, ended with the mission
     assert box["leaders"] == {"R1"}, box["leaders"]
-    assert final["finished"] and final["status"] == "complete" and final["leader"] == "R1"
+    assert final["finished"] and final["status"] == "complete" and final["leader"] == "R1", (
+        {k: final.get(k) for k in ("finished", "status", "leader", "time")},
+        s["completed"],
+    )
     tally.record("stolen R2: a console joining mid-mission", box["leaders"] == {"R1"})
     # 3. the answer to the amendment is R1's, not the forged refusal
     assert isinstance(box["answer"], dict), box["answer"]

@@ -341,7 +341,11 @@ class Recorder:
 
     def _follow(self) -> None:
         """Follow the newest state of the robot the witness believes leads (kept while it
-        believes nobody: between a leader's end and the next, after the mission)."""
+        believes nobody: between a leader's end and the next, after the mission). A state
+        that ends the mission is final: when its leader has left, the robot after it in the
+        order (or a stolen certificate in its name, lingering) cannot take the mission back."""
+        if self.over():
+            return
         st = self.witness.state(self.transport.alive(), self.transport.changed_at, self.clock())
         if st is None or st is self.state:
             return
