@@ -281,12 +281,18 @@ def test_on_the_ring_a_stolen_certificate_forges_no_other_members_message(
 
 def test_on_the_ring_a_stolen_certificate_keeps_no_dead_robot_alive(tmp_path: Path) -> None:
     """Two-cars, secure ring: the stolen R2 holds R2's liveliness token from the start (a
-    router may hold any robot's token there); the real R2 is killed after four visits. Its
-    token stays up, but nothing signed by R2 comes any more: R2 counts as gone within the
+    router may hold any robot's token there) and records R2's signed poses; the real R2 is
+    killed after four visits, and the thief replays those poses. R2's token stays up, but
+    nothing new signed by R2 comes any more (a replay is no news): R2 counts as gone within the
     presence window, the leader fails it and R1 takes its goals over."""
     fleet = _fleet(tmp_path / "fleet")
     sc = load_scenario("two-cars", fast=True)
-    box: dict[str, Any] = {}
+    box: dict[str, Any] = {"poses": []}
+
+    def capture(sample: zenoh.Sample) -> None:
+        att = sample.attachment
+        if len(box["poses"]) < 500 and att is not None:
+            box["poses"].append((str(sample.key_expr), sample.payload.to_bytes(), att.to_bytes()))
 
     def attack(team: Team, rec: Recorder) -> None:
         if "thief" not in box:
@@ -295,9 +301,17 @@ def test_on_the_ring_a_stolen_certificate_keeps_no_dead_robot_alive(tmp_path: Pa
                 s.liveliness().declare_token(f"grammps/{team.mission}/alive/R2")
                 for s in thief.sessions
             ]
+            box["sub"] = thief.sessions[0].declare_subscriber(
+                f"grammps/{team.mission}/from/R2/pose", capture
+            )
         if "killed" not in box and rec.state is not None and len(rec.state.visits) >= 4:
             box["killed"] = time.monotonic()
             team.signal("R2", 9)  # SIGKILL
+        if "killed" in box and box["poses"]:
+            key, body, att = box["poses"][box.setdefault("replayed", 0) % len(box["poses"])]
+            box["replayed"] += 1
+            for s in box["thief"].sessions:
+                s.put(key, body, attachment=att)
 
     params = TeamParams(
         str(resolve_scenario("two-cars")), topology="ring", time_scale=10.0, fast=True,
@@ -310,7 +324,7 @@ def test_on_the_ring_a_stolen_certificate_keeps_no_dead_robot_alive(tmp_path: Pa
             box["thief"].close()
     s = result.summary.to_dict()
     logs = {r: team.log(r)[-1500:] for r in codes}
-    assert "killed" in box
+    assert "killed" in box and box.get("replayed", 0) > 20, box.get("replayed")
     shown = {k: s[k] for k in ("completed", "mission_time", "goals_reached", "failed_robots")}
     assert s["completed"] and s["failed_robots"] == ["R2"], (shown, logs)
     assert sorted(g["goal"] for g in s["goals_reached"]) == sorted(g.name for g in sc.goals)

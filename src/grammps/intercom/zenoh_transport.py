@@ -831,8 +831,6 @@ class ZenohTransport:
         with self._lock:
             if part_of is None:
                 self._count_received(topic, len(body))
-            if auth is not None:
-                self._heard[env.sender] = time.monotonic()  # signed: it is there
             self._order += 1
             item = _Item(
                 self._order, topic, env, body, recovered, arrived=now, own=own,
@@ -1082,9 +1080,16 @@ class ZenohTransport:
     def _sample_latency(self, item: _Item) -> None:
         """One latency sample for ``item``, taken only once it passed every check (a replayed
         or stale body is counted as dropped, never as a sample); none for a reply (stamped at
-        its first sending) nor for this session's own body."""
+        its first sending) nor for this session's own body. Notes its sender as heard
+        (:attr:`ZenohParams.presence`)."""
         env = item.env
-        if env is None or env.stamp is None or item.recovered or item.own:
+        if env is None or item.recovered:
+            return
+        # a new message of its sender, signed (when auth is on): the sender is there. Not a
+        # replay (dropped before this) nor a reply, which anyone holding the old bodies
+        # could send
+        self._heard[env.sender] = time.monotonic()
+        if env.stamp is None or item.own:
             return
         d = item.arrived - env.stamp
         with self._lock:
