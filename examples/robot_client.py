@@ -10,6 +10,14 @@ says the mission is over.
         --connect tcp/127.0.0.1:7447 --start 5,5 --speed 1.5 \\
         --goal G1=20,5 --goal G2=20,15
 
+In a secure fleet (``grammps node --secure DIR``) give it ``--secure DIR``, a fleet directory
+holding ``ca.pem``, its own ``robots/<NAME>.pem`` and ``.key`` and the other robots'
+certificates: its links are then TLS with its certificate, it signs every sample it puts (the
+attachment: an ECDSA P-256 / SHA-256 signature with its key over ``b"grammps-sig-v1\\0" +
+mission + b"\\0" + topic + b"\\0" + body``, see docs/security.md) and takes a mission state or
+an assignment only with a valid signature of its sender. That needs the ``cryptography``
+package too (imported only then).
+
 Exit status: 0 the mission was completed, 1 it ended incomplete (or never started).
 """
 
@@ -20,6 +28,7 @@ import json
 import math
 import threading
 import time
+from pathlib import Path
 
 import msgpack
 import zenoh
@@ -52,6 +61,10 @@ class Robot:
         cfg.insert_json5("scouting/gossip/enabled", "false")
         cfg.insert_json5("listen/endpoints", json.dumps(args.listen))
         cfg.insert_json5("connect/endpoints", json.dumps(args.connect))
+        self.signer = None
+        if args.secure:
+            self.signer = Signer(Path(args.secure), self.name, self.mission)
+            cfg.insert_json5("transport/link/tls", json.dumps(self.signer.tls))
         self.session = zenoh.open(cfg)
         root = f"grammps/{self.mission}"
         self.root = root
@@ -64,8 +77,9 @@ class Robot:
 
     # -- receiving: decode, check what we use, ignore the rest ---------------------------
 
-    @staticmethod
-    def decode(sample: zenoh.Sample) -> dict | None:
+    def decode(self, sample: zenoh.Sample, topic: str) -> dict | None:
+        if self.signer is not None and not self.signer.check(sample, topic):
+            return None  # not signed by the member its key names
         try:
             body = msgpack.unpackb(sample.payload.to_bytes(), raw=False)
         except (ValueError, msgpack.UnpackException):
@@ -73,7 +87,7 @@ class Robot:
         return body if isinstance(body, dict) and body.get("v") == 1 else None
 
     def on_state(self, sample: zenoh.Sample) -> None:
-        m = self.decode(sample)
+        m = self.decode(sample, "state")
         if m is None or m.get("type") != "mission_state":
             return
         with self.lock:
@@ -86,7 +100,7 @@ class Robot:
                 ]
 
     def on_assign(self, sample: zenoh.Sample) -> None:
-        m = self.decode(sample)
+        m = self.decode(sample, "assign")
         if m is None or m.get("type") != "assignment" or m.get("robot") != self.name:
             return
         with self.lock:
@@ -102,7 +116,9 @@ class Robot:
         self.seq[topic] = seq
         body = {"v": 1, "type": kind, "sender": self.name, "seq": seq, "time": max(0.0, t)}
         body.update(run=self.run, stamp=time.time(), **fields)
-        self.session.put(f"{self.root}/from/{self.name}/{topic}", msgpack.packb(body))
+        payload = msgpack.packb(body)
+        sig = self.signer.sign(topic, payload) if self.signer is not None else None
+        self.session.put(f"{self.root}/from/{self.name}/{topic}", payload, attachment=sig)
 
     def mission_time(self) -> float | None:
         s = self.state
@@ -168,6 +184,56 @@ class Robot:
         self.session.close()
 
 
+class Signer:
+    """A secure fleet's side: TLS files, signing with this robot's key, checking the others'."""
+
+    def __init__(self, fleet: Path, name: str, mission: str) -> None:
+        from cryptography import x509
+        from cryptography.hazmat.primitives import hashes, serialization
+        from cryptography.hazmat.primitives.asymmetric import ec
+
+        self.mission = mission
+        self.algorithm = ec.ECDSA(hashes.SHA256())
+        cert, key = fleet / "robots" / f"{name}.pem", fleet / "robots" / f"{name}.key"
+        self.tls = {
+            "root_ca_certificate": str(fleet / "ca.pem"),
+            "listen_private_key": str(key),
+            "listen_certificate": str(cert),
+            "connect_private_key": str(key),
+            "connect_certificate": str(cert),
+            "enable_mtls": True,
+            "verify_name_on_connect": False,
+        }
+        self.key = serialization.load_pem_private_key(key.read_bytes(), password=None)
+        # the robots' public keys (their certificates the fleet's authority signed: its links
+        # checked them; a file here that is not the authority's is not read)
+        ca = x509.load_pem_x509_certificate((fleet / "ca.pem").read_bytes())
+        self.public = {}
+        for pem in sorted((fleet / "robots").glob("*.pem")):
+            c = x509.load_pem_x509_certificate(pem.read_bytes())
+            c.verify_directly_issued_by(ca)
+            self.public[pem.stem] = c.public_key()
+
+    def data(self, topic: str, payload: bytes) -> bytes:
+        return (
+            b"grammps-sig-v1\0" + self.mission.encode() + b"\0" + topic.encode() + b"\0" + payload
+        )
+
+    def sign(self, topic: str, payload: bytes) -> bytes:
+        return self.key.sign(self.data(topic, payload), self.algorithm)
+
+    def check(self, sample: zenoh.Sample, topic: str) -> bool:
+        sender = str(sample.key_expr).split("/")[3]  # grammps/<mission>/from/<sender>/...
+        att, pk = sample.attachment, self.public.get(sender)
+        if att is None or pk is None:
+            return False
+        try:
+            pk.verify(att.to_bytes(), self.data(topic, sample.payload.to_bytes()), self.algorithm)
+        except Exception:  # InvalidSignature, or a malformed one
+            return False
+        return True
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--mission", required=True)
@@ -179,6 +245,7 @@ def main() -> int:
     p.add_argument("--radius", type=float, default=0.5)
     p.add_argument("--tolerance", type=float, default=1.0)
     p.add_argument("--goal", action="append", default=[], help="NAME=x,y")
+    p.add_argument("--secure", default="", help="a fleet directory: TLS links, signed samples")
     robot = Robot(p.parse_args())
     try:
         return robot.run_mission()
