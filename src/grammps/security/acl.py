@@ -35,16 +35,14 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any, Final
 
-from cryptography import x509
-from cryptography.exceptions import InvalidSignature
-from cryptography.x509.oid import NameOID
-
 from grammps.intercom.wire import WireError, check_mission_id, check_name, mission_prefix
 from grammps.intercom.zenoh_transport import TlsFiles
 from grammps.security.certs import (
     CA_CERT,
     ROLES,
     CertError,
+    check_issued,
+    common_name,
     identity_files,
     init_authority,
     issue,
@@ -301,12 +299,6 @@ def access_control_json(
     )
 
 
-def common_name(cert: x509.Certificate) -> str:
-    """The subject common name of ``cert`` ("" when it has none)."""
-    attrs = cert.subject.get_attributes_for_oid(NameOID.COMMON_NAME)
-    return str(attrs[0].value) if attrs else ""
-
-
 def tls_files(directory: str | Path, name: str, role: str = "robot") -> TlsFiles:
     """The TLS files of ``name`` (a ``robot``, ``operator`` or ``observer``) in the fleet
     directory ``directory``, checked: the authority's certificate exists, the member's
@@ -332,14 +324,7 @@ def tls_files(directory: str | Path, name: str, role: str = "robot") -> TlsFiles
                 f"--secure {d}: no {p.relative_to(d)} (issue it with `grammps certs {role} "
                 f"{name} --dir {d}` where the authority is)"
             )
-    ca = load_certificate(ca_path)
-    cert = load_certificate(cert_path)
-    if common_name(cert) != name:
-        raise CertError(f"{cert_path}: its common name is {common_name(cert)!r}, not {name!r}")
-    try:
-        cert.verify_directly_issued_by(ca)
-    except (ValueError, TypeError, InvalidSignature):
-        raise CertError(f"{cert_path}: not issued by the fleet authority {ca_path}") from None
+    check_issued(cert_path, load_certificate(ca_path), name, str(ca_path))
     return TlsFiles(
         ca=str(ca_path.resolve()), certificate=str(cert_path.resolve()), key=str(key_path.resolve())
     )

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Final
 
 from cryptography import x509
+from cryptography.exceptions import InvalidSignature
 from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
@@ -39,11 +40,14 @@ __all__ = [
     "ROLES",
     "CertError",
     "Issued",
+    "check_issued",
     "check_name",
+    "common_name",
     "identity_files",
     "init_authority",
     "issue",
     "load_certificate",
+    "load_private_key",
     "names",
 ]
 
@@ -202,16 +206,44 @@ def _load_authority(d: Path) -> tuple[x509.Certificate, ec.EllipticCurvePrivateK
         raise CertError(
             f"{d}: no fleet authority key ({CA_KEY}); make one with `grammps certs init {d}`"
         )
-    cert = load_certificate(cert_path)
+    return load_certificate(cert_path), load_private_key(key_path, "grammps certs init")
+
+
+def load_private_key(path: Path, made_by: str = "grammps certs") -> ec.EllipticCurvePrivateKey:
+    """The EC private key in the PEM file ``path`` (:class:`CertError` if it is not one that
+    ``made_by`` writes)."""
     try:
-        key = serialization.load_pem_private_key(key_path.read_bytes(), password=None)
+        key = serialization.load_pem_private_key(path.read_bytes(), password=None)
     except OSError as exc:
-        raise CertError(f"{key_path}: cannot read it ({exc.strerror})") from None
+        raise CertError(f"{path}: cannot read it ({exc.strerror})") from None
     except (ValueError, TypeError):
-        raise CertError(f"{key_path}: not an unencrypted PEM private key") from None
+        raise CertError(f"{path}: not an unencrypted PEM private key") from None
     if not isinstance(key, ec.EllipticCurvePrivateKey):
-        raise CertError(f"{key_path}: not an EC key made by `grammps certs init`")
-    return cert, key
+        raise CertError(f"{path}: not an EC key made by `{made_by}`")
+    return key
+
+
+def common_name(cert: x509.Certificate) -> str:
+    """The subject common name of ``cert`` ("" when it has none)."""
+    attrs = cert.subject.get_attributes_for_oid(NameOID.COMMON_NAME)
+    return str(attrs[0].value) if attrs else ""
+
+
+def check_issued(
+    path: Path, ca: x509.Certificate, name: str, authority: str = ""
+) -> x509.Certificate:
+    """The certificate in ``path``, checked to be ``name``'s (its common name) and signed by
+    ``ca`` (:class:`CertError` naming the file otherwise; ``authority``: how the message names
+    the authority's file, if at all)."""
+    cert = load_certificate(path)
+    if common_name(cert) != name:
+        raise CertError(f"{path}: its common name is {common_name(cert)!r}, not {name!r}")
+    try:
+        cert.verify_directly_issued_by(ca)
+    except (ValueError, TypeError, InvalidSignature):
+        where = f" {authority}" if authority else ""
+        raise CertError(f"{path}: not issued by the fleet authority{where}") from None
+    return cert
 
 
 def names(directory: str | Path, role: str) -> list[str]:

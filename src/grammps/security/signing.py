@@ -22,11 +22,18 @@ from typing import Final
 
 from cryptography import x509
 from cryptography.exceptions import InvalidSignature
-from cryptography.hazmat.primitives import hashes, serialization
+from cryptography.hazmat.primitives import hashes
 from cryptography.hazmat.primitives.asymmetric import ec
-from cryptography.x509.oid import NameOID
 
-from grammps.security.certs import CA_CERT, ROLES, CertError, identity_files, load_certificate
+from grammps.security.certs import (
+    CA_CERT,
+    ROLES,
+    CertError,
+    check_issued,
+    identity_files,
+    load_certificate,
+    load_private_key,
+)
 
 __all__ = ["SIGNING_ROLES", "FleetAuthenticity", "fleet_authenticity"]
 
@@ -107,21 +114,10 @@ class FleetAuthenticity:
         return None
 
 
-def _common_name(cert: x509.Certificate) -> str:
-    attrs = cert.subject.get_attributes_for_oid(NameOID.COMMON_NAME)
-    return str(attrs[0].value) if attrs else ""
-
-
 def _checked_public_key(
     path: Path, ca: x509.Certificate, name: str, now: dt.datetime
 ) -> ec.EllipticCurvePublicKey:
-    cert = load_certificate(path)
-    if _common_name(cert) != name:
-        raise CertError(f"{path}: its common name is {_common_name(cert)!r}, not {name!r}")
-    try:
-        cert.verify_directly_issued_by(ca)
-    except (ValueError, TypeError, InvalidSignature):
-        raise CertError(f"{path}: not issued by the fleet authority") from None
+    cert = check_issued(path, ca, name)
     if not cert.not_valid_before_utc <= now <= cert.not_valid_after_utc:
         raise CertError(f"{path}: not valid now (valid {cert.not_valid_before_utc:%Y-%m-%d} to "
                         f"{cert.not_valid_after_utc:%Y-%m-%d})")  # fmt: skip
@@ -166,14 +162,7 @@ def fleet_authenticity(
     if role not in SIGNING_ROLES:
         return FleetAuthenticity("", None, public)
     cert_path, key_path = identity_files(d, name, role)
-    try:
-        key = serialization.load_pem_private_key(key_path.read_bytes(), password=None)
-    except OSError as exc:
-        raise CertError(f"{key_path}: cannot read it ({exc.strerror})") from None
-    except (ValueError, TypeError):
-        raise CertError(f"{key_path}: not an unencrypted PEM private key") from None
-    if not isinstance(key, ec.EllipticCurvePrivateKey):
-        raise CertError(f"{key_path}: not an EC key made by `grammps certs`")
+    key = load_private_key(key_path)
     own = public.get(name) or _checked_public_key(cert_path, ca, name, now)
     if key.public_key().public_numbers() != own.public_numbers():
         raise CertError(f"{key_path}: not the key of {cert_path.name}")
