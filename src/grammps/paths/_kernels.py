@@ -509,6 +509,18 @@ def fresh_search(
 
 
 @_jit
+def _off_map(cells: IArr, rows: int, cols: int) -> int:
+    """The index of the first of ``cells`` (``(k, 2)`` rows and columns) off a ``rows`` x
+    ``cols`` map, or -1."""
+    for i in range(cells.shape[0]):
+        r = cells[i, 0]
+        c = cells[i, 1]
+        if r < 0 or r >= rows or c < 0 or c >= cols:
+            return i
+    return -1
+
+
+@_jit
 def adopt_queue(
     src_n: I32Arr, src_k: FArr, size: int, hn: I32Arr, hk1: FArr, hk2: FArr, ist: IArr
 ) -> None:
@@ -558,11 +570,9 @@ def apply_changes(
     cols = w - 2
     rows = cost.shape[0] // w - 2
     n = cells.shape[0]
-    for i in range(n):
-        r = cells[i, 0]
-        c = cells[i, 1]
-        if r < 0 or r >= rows or c < 0 or c >= cols:
-            return i
+    bad = _off_map(cells, rows, cols)
+    if bad >= 0:
+        return bad
     km = fst[0]
     scale = fst[1]
     goal = ist[I_GOAL]
@@ -725,11 +735,9 @@ def set_focus(
     cols = w - 2
     rows = pos.shape[0] // w - 2
     k = cells.shape[0]
-    for i in range(k):
-        r = cells[i, 0]
-        c = cells[i, 1]
-        if r < 0 or r >= rows or c < 0 or c >= cols:
-            return i
+    bad = _off_map(cells, rows, cols)
+    if bad >= 0:
+        return bad
     per_cell = radii.shape[0] > 0
     same = anc.shape[0] == k
     for i in range(k):
