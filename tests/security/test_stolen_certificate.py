@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import zenoh
-from _secure_fleet import Tally, free_port, raw_config
+from _secure_fleet import OPERATOR, Tally, free_port, make_fleet, raw_config
 
 from grammps.cli.node_cmd import load_scenario
 from grammps.console.remote import RemoteSource
@@ -32,21 +32,11 @@ from grammps.intercom.zenoh_transport import ZenohParams
 from grammps.node.launch import Recorder, Team, TeamParams, run_team
 from grammps.node.runtime import make_robot
 from grammps.security.acl import secure_transport, tls_files
-from grammps.security.certs import init_authority, issue
 from grammps.security.signing import fleet_authenticity
 from grammps.sim.loop import start_map
 from grammps.sim.scenario import resolve_scenario
 
-ROBOTS = ["R1", "R2"]
-OPERATOR = "alice"
-
-
-def _fleet(d: Path) -> Path:
-    init_authority(d)
-    for r in ROBOTS:
-        issue(d, r)
-    issue(d, OPERATOR, "operator")
-    return d
+ROBOTS = ["R1", "R2"]  # two-cars' robots (the fleet directory holds R3 too: unused)
 
 
 class _Thief:
@@ -71,7 +61,6 @@ class _Thief:
         self.seq: dict[str, int] = {}
         self.arcs = arcs  # R1's arc set: the scenario's (what R1 announces)
         self.sent: dict[str, int] = {}
-        self.errors: list[str] = []
 
     def put(self, topic: str, m: Message, *, as_key: str = "R2", sign: bool = True) -> None:
         n = self.seq[topic] = self.seq.get(topic, 0) + 1
@@ -84,6 +73,21 @@ class _Thief:
     def close(self) -> None:
         for s in self.sessions:
             s.close()  # type: ignore[no-untyped-call]
+
+
+def _attacked(
+    sc: Any, fleet: Path, attack: Any, box: dict[str, Any], **params: Any
+) -> tuple[Any, dict[str, int | None], Team]:
+    """Run two-cars as a secure team with ``attack`` at every tick of the listener; the thief
+    it makes (``box["thief"]``) is closed when the team has ended, whatever happens."""
+    team_params = TeamParams(
+        str(resolve_scenario("two-cars")), fast=True, secure=str(fleet), **params
+    )
+    try:
+        return run_team(sc, team_params, timeout=150.0, on_tick=attack)
+    finally:
+        if box.get("thief") is not None:
+            box["thief"].close()
 
 
 def _arcs_of(sc: Any, robot: str) -> ArcSet:
@@ -120,11 +124,11 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
     """Two-cars, secure, full topology. From t = 2 s the stolen R2 publishes, at every tick of
     the listener (~20 Hz): votes for R1's current goal favouring the arcs that end farthest
     from it; mission states led by R2 of term 5000+; an ``amendment_refused`` answer for
-    requests 1-3 of operator alice; an ``amended`` event whose data says ``node: R1``. A
-    console (alice) joins mid-mission linked to R1 and R2, and amends. Then: R1's node refused
-    the votes, the console never showed R2 as leader and ended with the mission, the
-    amendment was answered by R1 (the leader), and the record holds one amendment."""
-    fleet = _fleet(tmp_path / "fleet")
+    requests 1-3 of the operator; an ``amended`` event whose data says ``node: R1``. The
+    operator's console joins mid-mission linked to R1, R2 and the thief, and amends. Then: R1's
+    node refused the votes, the console never showed R2 as leader and ended with the mission,
+    the amendment was answered by R1 (the leader), and the record holds one amendment."""
+    fleet = make_fleet(tmp_path / "fleet")
     sc = load_scenario("two-cars", fast=True)
     goals = {g.name: g.position for g in sc.goals}
     box: dict[str, Any] = {"leaders": set(), "answer": None}
@@ -195,7 +199,7 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
         seen = dict(source.rec.refused)
         held = source.rec.held_events  # R2's, not recorded: dropped after a while
         console_events = list(source.rec.events)
-    finally:
+    finally:  # the thief stays on until the console has seen the end
         if box.get("thief") is not None:
             box["thief"].close()
         if box.get("source") is not None:
@@ -218,7 +222,7 @@ def test_a_stolen_robot_steers_nobody_and_deceives_no_console(tmp_path: Path, ta
     tally.record("stolen R2: a console joining mid-mission", box["leaders"] == {"R1"})
     # 3. the answer to the amendment is R1's, not the forged refusal
     assert isinstance(box["answer"], dict), box["answer"]
-    tally.record("stolen R2: forged answers to alice", isinstance(box["answer"], dict))
+    tally.record("stolen R2: forged answers to the operator", isinstance(box["answer"], dict))
     # 4. events in R1's name: the record (and the console) hold one amendment, R1's
     assert [a["operator"] for a in s["amendments"]] == [OPERATOR], s["amendments"]
     amended = [e for e in result.events if e["event"] == "amended"]
@@ -239,7 +243,7 @@ def test_on_the_ring_a_stolen_certificate_forges_no_other_members_message(
     put under any robot's key): the stolen R2 puts under R1's keys a finished mission state
     of term 10**6 and R1's arrival at every goal, signed with its own key and unsigned. The
     nodes drop every one of them (``auth:*``) and the mission ends as a plain run does."""
-    fleet = _fleet(tmp_path / "fleet")
+    fleet = make_fleet(tmp_path / "fleet")
     sc = load_scenario("two-cars", fast=True)
     box: dict[str, Any] = {}
 
@@ -257,15 +261,7 @@ def test_on_the_ring_a_stolen_certificate_forges_no_other_members_message(
         g = sc.goals[n % len(sc.goals)].name  # R1's arrival at each goal in turn
         thief.put("status", GoalArrival("R1", t, robot="R1", goal=g), as_key="R1")
 
-    params = TeamParams(
-        str(resolve_scenario("two-cars")), topology="ring", time_scale=10.0, fast=True,
-        secure=str(fleet),
-    )  # fmt: skip
-    try:
-        result, codes, team = run_team(sc, params, timeout=150.0, on_tick=attack)
-    finally:
-        if box.get("thief") is not None:
-            box["thief"].close()
+    result, codes, team = _attacked(sc, fleet, attack, box, topology="ring", time_scale=10.0)
     s = result.summary.to_dict()
     logs = {r: team.log(r)[-1500:] for r in codes}
     assert box["thief"].sent["state"] > 10
@@ -285,7 +281,7 @@ def test_on_the_ring_a_stolen_certificate_keeps_no_dead_robot_alive(tmp_path: Pa
     killed after four visits, and the thief replays those poses. R2's token stays up, but
     nothing new signed by R2 comes any more (a replay is no news): R2 counts as gone within the
     presence window, the leader fails it and R1 takes its goals over."""
-    fleet = _fleet(tmp_path / "fleet")
+    fleet = make_fleet(tmp_path / "fleet")
     sc = load_scenario("two-cars", fast=True)
     box: dict[str, Any] = {"poses": []}
 
@@ -313,15 +309,7 @@ def test_on_the_ring_a_stolen_certificate_keeps_no_dead_robot_alive(tmp_path: Pa
             for s in box["thief"].sessions:
                 s.put(key, body, attachment=att)
 
-    params = TeamParams(
-        str(resolve_scenario("two-cars")), topology="ring", time_scale=10.0, fast=True,
-        secure=str(fleet),
-    )  # fmt: skip
-    try:
-        result, codes, team = run_team(sc, params, timeout=150.0, on_tick=attack)
-    finally:
-        if box.get("thief") is not None:
-            box["thief"].close()
+    result, codes, team = _attacked(sc, fleet, attack, box, topology="ring", time_scale=10.0)
     s = result.summary.to_dict()
     logs = {r: team.log(r)[-1500:] for r in codes}
     assert "killed" in box and box.get("replayed", 0) > 20, box.get("replayed")
