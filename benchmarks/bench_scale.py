@@ -53,7 +53,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import subprocess
 import sys
 import tempfile
@@ -65,7 +64,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_sim import peer_tree
+from bench_sim import peer_tree, run_on_tree
 
 PEER_COMMIT = "329174f"
 DEFAULT_SIZES = "5x18,10x40,20x80"
@@ -251,16 +250,8 @@ def write_scenario(m: int, n: int, seed: int, folder: Path) -> Path:
 
 def run_child(src: Path, path: Path, warm: Path, timeout: float) -> dict[str, Any]:
     """One measured run in a fresh subprocess on the tree ``src``: its JSON, or an error."""
-    env = {**os.environ, "PYTHONPATH": str(src)}
     try:
-        res = subprocess.run(
-            [sys.executable, "-c", _CHILD, str(path), str(warm)],
-            capture_output=True,
-            text=True,
-            env=env,
-            cwd=src.parent,
-            timeout=timeout,
-        )
+        res = run_on_tree(src, _CHILD, [str(path), str(warm)], timeout)
     except subprocess.TimeoutExpired:
         return {"error": f"still running after {timeout:g} s (killed)"}
     if res.returncode != 0:

@@ -89,18 +89,25 @@ def peer_tree(commit: str) -> Path:
     return src
 
 
+def run_on_tree(
+    src: Path, code: str, args: list[str], timeout: float
+) -> subprocess.CompletedProcess[str]:
+    """``python -c code args...`` in a fresh process importing grammps from the tree ``src``
+    (its output captured; :class:`subprocess.TimeoutExpired` after ``timeout`` seconds)."""
+    return subprocess.run(
+        [sys.executable, "-c", code, *args],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(src)},
+        cwd=src.parent,
+        timeout=timeout,
+    )
+
+
 def peer_run(src: Path, name: str, repeat: int, timeout: float) -> dict[str, float] | None:
     """The peer's median wall time and mission result for one scenario (None: it failed)."""
-    env = {**os.environ, "PYTHONPATH": str(src)}
     try:
-        res = subprocess.run(
-            [sys.executable, "-c", _PEER, name, str(repeat)],
-            capture_output=True,
-            text=True,
-            env=env,
-            cwd=src.parent,
-            timeout=timeout,
-        )
+        res = run_on_tree(src, _PEER, [name, str(repeat)], timeout)
     except subprocess.TimeoutExpired:
         print(f"peer: {name!r} still running after {timeout} s", file=sys.stderr)
         return None
